@@ -1,0 +1,28 @@
+# The README's two commands are `make run` and `make test`; both do all set-up they need.
+SHELL := /bin/bash
+.DEFAULT_GOAL := help
+RUN_DIR ?= runs/$(shell date -u +%Y%m%dT%H%M%SZ)
+
+.PHONY: help build run test bench clean
+
+help:
+	@echo "make run    simulated depth-hold mission through the ROS graph, bag + plot in runs/"
+	@echo "make test   the whole test suite"
+	@echo "make build  set-up only: .venv with pinned wheels, colcon build"
+	@echo "make bench  benchmarks (figures printed, one per line)"
+
+build:
+	tools/setup.sh
+
+run: build
+	RUN_DIR=$(RUN_DIR) ROS_HOME=$(abspath $(RUN_DIR))/ros_home tools/with_env.sh tools/run_mission.sh
+
+test: build
+	FISH_REQUIRE_ROS=1 ROS_HOME=$(abspath runs/test)/ros_home \
+		tools/with_env.sh python -m pytest -p no:cacheprovider
+
+bench: build
+	tools/with_env.sh bash -c 'for b in bench/bench_*.py; do python "$$b" || exit 1; done'
+
+clean:
+	rm -rf build install log runs

@@ -1,0 +1,28 @@
+"""Fixtures shared by every test of the workspace."""
+
+import os
+
+import pytest
+
+from graph_helpers import graph_env, next_domain_id, ros_available
+
+
+@pytest.fixture(scope="session")
+def ros():
+    """Require the built workspace; a skip outside it, a failure under ``make test``."""
+    if not ros_available():
+        if os.environ.get("FISH_REQUIRE_ROS") == "1":
+            pytest.fail("rclpy or the colcon install is not usable; run `make build`")
+        pytest.skip("needs the colcon-built workspace (source env.sh)")
+
+
+@pytest.fixture
+def domain_id(ros):
+    """Return a ROS domain id of the test's own."""
+    return next_domain_id()
+
+
+@pytest.fixture
+def env(domain_id, tmp_path):
+    """Return the environment for the test's processes (own domain, loopback, tmp ROS_HOME)."""
+    return graph_env(domain_id, tmp_path / "ros_home")

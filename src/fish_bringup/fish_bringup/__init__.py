@@ -1,0 +1,1 @@
+"""Bring-up of the fish robot stack: launch, recording, scenarios, plots."""

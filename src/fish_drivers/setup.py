@@ -1,0 +1,30 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = "fish_drivers"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+        ("share/" + package_name + "/config", glob("config/*.yaml")),
+        ("share/" + package_name + "/launch", glob("launch/*.launch.py")),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="Fish robot maintainers",
+    maintainer_email="maintainers@fish-robot.dev",
+    description="HMR3300 compass and PDCR4010 pressure drivers on a serial port or a simulated device.",
+    license="Apache-2.0",
+    tests_require=["pytest"],
+    entry_points={
+        "console_scripts": [
+            "hmr3300_driver = fish_drivers.hmr3300_node:main",
+            "pdcr4010_driver = fish_drivers.pdcr4010_node:main",
+        ],
+    },
+)

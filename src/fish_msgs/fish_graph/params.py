@@ -1,0 +1,54 @@
+"""Parameter declaration with descriptors, ranges and validation reasons."""
+
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
+
+
+def declare(node, name, default, description, value_range=None, read_only=False):
+    """Declare a parameter with a descriptor and, for numbers, an inclusive range.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        Node that owns the parameter.
+    name : str
+        snake_case parameter name.
+    default : bool, int, float, str or list
+        Default value; its type is the parameter's type.
+    description : str
+        One line with the unit, shown by ``ros2 param describe``.
+    value_range : tuple of (float, float), optional
+        Inclusive (low, high) bounds; rclpy rejects values outside them.
+    read_only : bool
+        True for parameters that only take effect at start-up.
+
+    Returns
+    -------
+    The parameter's value after overrides from the command line or a YAML file.
+    """
+    descriptor = ParameterDescriptor(description=description, read_only=read_only)
+    if value_range is not None:
+        low, high = value_range
+        if isinstance(default, bool):
+            raise TypeError(f"parameter {name!r}: a bool has no range")
+        if isinstance(default, int) and isinstance(low, int) and isinstance(high, int):
+            descriptor.integer_range = [IntegerRange(from_value=low, to_value=high, step=0)]
+        else:
+            descriptor.floating_point_range = [
+                FloatingPointRange(from_value=float(low), to_value=float(high), step=0.0)
+            ]
+    return node.declare_parameter(name, default, descriptor).value
+
+
+def accept():
+    """Return the result that accepts a parameter change."""
+    return SetParametersResult(successful=True)
+
+
+def reject(reason):
+    """Return the result that rejects a parameter change with a readable reason."""
+    return SetParametersResult(successful=False, reason=reason)

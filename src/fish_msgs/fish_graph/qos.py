@@ -1,0 +1,23 @@
+"""QoS profiles of the stack.
+
+Sensor streams are best effort with a shallow queue (``qos_profile_sensor_data``): a late
+sample is worth less than the next one. Commands, setpoints and states are reliable with a
+depth of 10 so that a controller's once-per-cycle output is never silently dropped.
+"""
+
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+    qos_profile_sensor_data,
+)
+
+SENSOR_QOS = qos_profile_sensor_data
+COMMAND_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=10,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+STATE_QOS = COMMAND_QOS

@@ -1,0 +1,36 @@
+"""Topic names of the stack (relative, so they follow the node's namespace).
+
+The simulator publishes ground truth under ``sim/``; the drivers publish what the robot's
+real sensors would; controllers publish under their own node name.
+"""
+
+# fish_msgs/ServoCommand, gait generator -> simulator (or the real servo board).
+SERVO_COMMAND = "servo_command"
+# fish_msgs/GaitState, gait generator -> controllers.
+GAIT_STATE = "gait_state"
+
+# Simulator truth: sensor_msgs/Imu, sensor_msgs/FluidPressure, nav_msgs/Odometry.
+SIM_IMU = "sim/imu"
+SIM_PRESSURE = "sim/pressure"
+SIM_ODOM = "sim/odom"
+# sensor_msgs/JointState of the actual servo angles.
+JOINT_STATES = "joint_states"
+
+# Driver outputs: sensor_msgs/Imu (orientation only), sensor_msgs/MagneticField,
+# sensor_msgs/FluidPressure (Pa), fish_msgs/Depth (m, positive down).
+IMU = "imu"
+MAGNETIC_FIELD = "magnetic_field"
+PRESSURE = "pressure"
+DEPTH = "depth"
+DIAGNOSTICS = "/diagnostics"
+
+# Setpoints, std_msgs/Float64: heading as ENU yaw in rad, depth in m positive down.
+HEADING_SETPOINT = "heading_setpoint"
+DEPTH_SETPOINT = "depth_setpoint"
+
+# Controller outputs: fish_msgs/ServoCommand with only the controller's joints masked in,
+# and fish_msgs/ControllerState.
+HEADING_COMMAND = "heading_controller/command"
+HEADING_STATE = "heading_controller/state"
+DEPTH_COMMAND = "depth_controller/command"
+DEPTH_STATE = "depth_controller/state"

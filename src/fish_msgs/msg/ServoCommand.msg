@@ -1,0 +1,15 @@
+# Joint angle targets for the robot's four servos.
+#
+# Angles in rad, in the paper's joint order. A publisher sets `mask[i]` true for the joints
+# it commands; the others are left to whoever owns them (a depth controller commands only the
+# pectoral fins). Signs: tail joints positive turn the tail toward +y (left) about body +z;
+# pectoral fins positive pitch the leading edge up about the fin axis (+y).
+
+uint8 PEDUNCLE = 0
+uint8 CAUDAL = 1
+uint8 PECTORAL_RIGHT = 2
+uint8 PECTORAL_LEFT = 3
+
+std_msgs/Header header
+float64[4] angle
+bool[4] mask

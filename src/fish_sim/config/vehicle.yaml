@@ -1,0 +1,101 @@
+# Vehicle parameters of the UW carangiform fish robot for the fish_sim dynamics core.
+#
+# Sources: "paper" is "Geometric methods for modeling and control of a free-swimming
+# carangiform fish robot" (shared/paper), cited by section. Every value the paper does not
+# give is marked "ASSUMPTION" with the reason for the number. Frames: base_link x forward,
+# y left, z up, origin at the centre of the body ellipsoid (= body centre of mass).
+# Angles are in degrees in this file where the paper uses degrees (converted on load).
+# Every extension beyond the paper has a switch in `options`; `options` set to the values in
+# the comment recovers the paper's printed model.
+
+environment:
+  water_density: 1000.0        # kg/m^3, fresh water. ASSUMPTION: test tank (paper silent).
+  gravity: 9.81                # m/s^2, the paper's gamma.
+
+body:
+  total_mass: 2.0              # kg, whole robot. Paper sec 2 ("approximately 2 kg"), sec 5.
+  semi_axes: [0.15, 0.05, 0.075]  # m, ellipsoid a_x1, a_x2, a_x3. Paper sec 5.
+  buoyancy_center_height: 0.02 # m, h_b: centre of buoyancy above the centre of mass. Paper sec 5.
+  buoyancy_excess: 0.0         # (B - W)/W. Paper sec 3.2: neutrally buoyant.
+  # Quadratic body drag D_j = -1/2 rho C_j A_j |V_j| V_j on projected ellipse areas
+  # A = (pi a2 a3, pi a1 a3, pi a1 a2). Paper sec 3.4 gives the form, not C_d.
+  # ASSUMPTION: axial 0.3 for the blunt box-and-fin body at Re ~ 5e4 (streamlined ellipsoid
+  # would be ~0.1); 1.0 broadside (bluff body).
+  drag_coefficients: [0.3, 1.0, 1.0]
+  # Rotational damping tau_j = -(k_lin_j + k_quad_j |Omega_j|) Omega_j, N m s and N m s^2.
+  # EXTENSION (paper has none; switch options.rotational_damping). ASSUMPTION: k_quad from
+  # strip drag, C_d = 1 over the ellipsoid (yaw 1/2 rho C_d 2 a3 a1^4/2 = 0.019, pitch with
+  # 2 a2: 0.013, roll 0.002); k_lin small skin-friction term so small oscillations decay.
+  rotational_damping_quadratic: [0.002, 0.013, 0.019]
+  rotational_damping_linear: [0.002, 0.004, 0.004]
+
+peduncle:                      # tail link 1, joint 0; a "wishbone" open frame (paper sec 2)
+  joint_position: [-0.15, 0.0, 0.0]  # m, base frame. ASSUMPTION: at the rear of the ellipsoid.
+  length: 0.08                 # m, joint 0 to joint 1. ASSUMPTION: Fig. 2 dimensions not in text.
+  mass: 0.08                   # kg. ASSUMPTION: aluminium wishbone plus joint-1 horn.
+
+caudal_fin:                    # tail link 2, joint 1; rectangular flat plate (paper sec 2)
+  chord: 0.08                  # m, along the link. ASSUMPTION.
+  span: 0.12                   # m, vertical. ASSUMPTION: a little less than the body height.
+  mass: 0.05                   # kg. ASSUMPTION: thin plate.
+  # Lift slope per degree. ASSUMPTION: low-aspect-ratio plate (AR 1.5, Helmbold ~ 2.1/rad,
+  # raised for the plate's leading-edge suction at these Re) ~ 0.05/deg.
+  lift_slope_per_deg: 0.05
+  alpha_limit_deg: 20.0        # ASSUMPTION: same stall limit as the pectoral fins (sec 3.3).
+
+pectoral_fins:                 # joints 2 (right, y < 0) and 3 (left, y > 0)
+  chord: 0.069                 # m, NACA 0021. Paper sec 2.
+  span: 0.078                  # m. Paper sec 2.
+  lift_slope_per_deg: 0.07     # C_l = 0.07 alpha, alpha in degrees. Paper sec 2.
+  alpha_limit_deg: 20.0        # Paper sec 3.3.
+  # Left fin shaft at mid-span; the right fin is its mirror image (y -> -y). Paper sec 2:
+  # "forward and above the center of mass". ASSUMPTION: 8 cm forward, 3 cm up, root at the
+  # body side (a2 = 5 cm) so mid-span at 5 + 7.8/2 = 8.9 cm.
+  shaft_position: [0.08, 0.089, 0.03]
+  # Shaft location along the chord from the leading edge. ASSUMPTION: at the quarter chord,
+  # where the lift acts (sec 2), so the 23 oz-in servo carries no steady hinge moment.
+  shaft_chord_fraction: 0.25
+  mass: 0.03                   # kg each. ASSUMPTION: dense styrofoam + fibreglass, 5e-5 m^3.
+  # Drag C_d(alpha) = cd0 + cd90 sin^2(alpha) (paper sec 3.4 leaves C_d(alpha) open).
+  # ASSUMPTION: NACA 0021 profile drag at Re ~ 1e4 and a flat plate broadside.
+  drag_coefficient_zero: 0.03
+  drag_coefficient_broadside: 1.2
+
+servos:
+  # Position servos: commanded angle clipped to the travel, velocity demand
+  # rate_limit * tanh(error / (time_constant * rate_limit)) (first-order lag for small
+  # errors, rate limit for large), followed by a motor velocity lag.
+  # Paper sec 2 names Airtronics 94091Z (fins) and 94358Z (tail). ASSUMPTION: speeds from
+  # typical datasheet figures at 6 V no load, time constants of a hobby-servo position loop.
+  tail:
+    rate_limit_deg_s: 600.0    # 0.10 s/60 deg. ASSUMPTION (94358Z).
+    time_constant: 0.025       # s. ASSUMPTION.
+    motor_time_constant: 0.008 # s. ASSUMPTION.
+    travel_deg: 60.0           # +/- deg. ASSUMPTION: common 120 deg travel.
+  fin:
+    rate_limit_deg_s: 545.0    # 0.11 s/60 deg. ASSUMPTION (94091Z).
+    time_constant: 0.025       # s. ASSUMPTION.
+    motor_time_constant: 0.008 # s. ASSUMPTION.
+    travel_deg: 60.0           # +/- deg. ASSUMPTION.
+
+simplified:                    # paper sec 3.6 / sec 5 simplified body orientation model
+  mass: 2.0                    # kg. Paper sec 5.
+  semi_axes: [0.15, 0.05, 0.075]  # m. Paper sec 5.
+  buoyancy_center_height: 0.02 # m. Paper sec 5.
+  thrust_point: [-0.15, 0.0, 0.0]  # m, base frame. ASSUMPTION: at the tail root.
+
+options:
+  # Buoyancy/gravity torque: "physical" (restoring, m g h_b sin tilt) or "paper_printed"
+  # (the -1/2 m gamma Gamma x r_b of sec 3.2, destabilising; see DYNAMICS.md).
+  buoyancy_torque: physical
+  surface_boundary: true       # EXTENSION: buoyancy times submerged fraction near z = 0. Paper: false.
+  rotational_damping: true     # EXTENSION. Paper: false.
+  link_added_mass: true        # EXTENSION: strip-theory added mass of fins and caudal fin. Paper: false.
+  # Chord fraction (from the leading edge) where the foil velocity for lift and drag is taken:
+  # 0.75 is quasi-steady thin-aerofoil theory (pitch-rate term r_f x omega_f of sec 3.3);
+  # 0.25 is the velocity at the quarter chord.
+  foil_velocity_chord_fraction: 0.75
+  angle_of_attack_drag: true   # EXTENSION: cd90 sin^2 alpha term. Paper: false (C_d = cd0).
+
+integration:
+  default_dt: 0.01             # s, fixed-step RK4; convergence argument in DYNAMICS.md.

@@ -1,0 +1,139 @@
+"""The workspace foundation: packages, executables, messages and node processes."""
+
+import ast
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from graph_helpers import WORKSPACE, executable, graph_probe, process_group
+
+PYTHON_PACKAGES = ("fish_sim", "fish_drivers", "fish_control", "fish_bringup")
+PACKAGES = ("fish_msgs",) + PYTHON_PACKAGES
+# Executables that are ROS nodes, by package, with the node name they register.
+NODES = {
+    ("fish_sim", "simulator"): "/simulator",
+    ("fish_drivers", "hmr3300_driver"): "/hmr3300_driver",
+    ("fish_drivers", "pdcr4010_driver"): "/pdcr4010_driver",
+    ("fish_control", "gait_generator"): "/gait_generator",
+    ("fish_control", "heading_controller"): "/heading_controller",
+    ("fish_control", "depth_controller"): "/depth_controller",
+    ("fish_bringup", "recorder"): "/recorder",
+}
+
+
+def console_scripts(package):
+    """Return the console script names declared in a package's setup.py."""
+    tree = ast.parse((WORKSPACE / "src" / package / "setup.py").read_text())
+    for call in ast.walk(tree):
+        if isinstance(call, ast.Call) and getattr(call.func, "id", "") == "setup":
+            for keyword in call.keywords:
+                if keyword.arg == "entry_points":
+                    entry_points = ast.literal_eval(keyword.value)
+                    return [s.split("=")[0].strip() for s in entry_points["console_scripts"]]
+    raise AssertionError(f"{package}/setup.py declares no console_scripts")
+
+
+@pytest.mark.parametrize("package", PACKAGES)
+def test_package_is_in_the_ament_index(ros, package):
+    from ament_index_python.packages import get_package_share_directory, get_packages_with_prefixes
+
+    assert package in get_packages_with_prefixes()
+    share = get_package_share_directory(package)
+    assert (WORKSPACE / "install" / package / "share" / package).samefile(share)
+    assert (WORKSPACE / "install" / package / "share" / package / "package.xml").exists()
+
+
+@pytest.mark.parametrize("package", PYTHON_PACKAGES)
+def test_config_and_launch_are_installed(ros, package):
+    share = WORKSPACE / "install" / package / "share" / package
+    assert list((share / "config").glob("*.yaml")), f"{package}: no config YAML installed"
+    assert list((share / "launch").glob("*.launch.py")), f"{package}: no launch file installed"
+
+
+def test_every_node_executable_is_declared_and_installed(ros):
+    declared = {(p, s) for p in PYTHON_PACKAGES for s in console_scripts(p)}
+    assert set(NODES) <= declared
+    for package, script in declared:
+        assert executable(package, script).is_file(), f"{package}/{script} not installed"
+
+
+def test_fish_cli_starts(ros, env):
+    result = subprocess.run(
+        [executable("fish_bringup", "fish"), "--help"], env=env, capture_output=True, timeout=60
+    )
+    assert result.returncode == 0, result.stderr.decode()
+    assert b"run" in result.stdout
+
+
+def test_messages_serialise_round_trip(ros):
+    from rclpy.serialization import deserialize_message, serialize_message
+
+    from fish_msgs.msg import ControllerState, Depth, GaitState, ServoCommand
+
+    command = ServoCommand()
+    command.angle = [0.1, -0.2, 0.3, -0.4]
+    command.mask = [True, True, False, False]
+    command.header.frame_id = "base_link"
+    gait = GaitState(gait_name="forward", phase=1.25, cycle_index=7, period=0.4488)
+    state = ControllerState(setpoint=0.38, measurement=0.1, error=0.28, output=0.5, stale=True)
+    depth = Depth(depth=0.38, variance=2.5e-4)
+    for message in (command, gait, state, depth):
+        copy = deserialize_message(serialize_message(message), type(message))
+        assert copy == message
+    assert ServoCommand.PECTORAL_LEFT == 3
+
+
+PUBLISHER = """
+import sys, time, rclpy
+from fish_msgs.msg import ServoCommand
+from fish_graph import COMMAND_QOS
+rclpy.init()
+node = rclpy.create_node("fixture_publisher")
+pub = node.create_publisher(ServoCommand, "servo_command", COMMAND_QOS)
+msg = ServoCommand(angle=[0.25, -0.5, 0.125, -0.0625], mask=[True, False, True, False])
+deadline = time.monotonic() + 20.0
+while rclpy.ok() and time.monotonic() < deadline:
+    pub.publish(msg)
+    rclpy.spin_once(node, timeout_sec=0.05)
+rclpy.try_shutdown()
+"""
+
+
+def test_servo_command_crosses_two_processes(ros, env, domain_id, tmp_path):
+    from fish_graph import COMMAND_QOS
+    from fish_msgs.msg import ServoCommand
+
+    received = []
+    with process_group(env, tmp_path) as group, graph_probe(domain_id) as probe:
+        probe.node.create_subscription(
+            ServoCommand, "servo_command", received.append, COMMAND_QOS
+        )
+        group.start("publisher", [sys.executable, "-c", PUBLISHER])
+        assert probe.spin_until(lambda: received, timeout=20.0), group.log_tail("publisher")
+    message = received[0]
+    assert list(message.angle) == [0.25, -0.5, 0.125, -0.0625]
+    assert list(message.mask) == [True, False, True, False]
+
+
+@pytest.mark.parametrize("package,script", sorted(NODES))
+def test_node_starts_joins_graph_and_stops_on_signal(ros, env, domain_id, tmp_path, package,
+                                                     script):
+    with process_group(env, tmp_path) as group, graph_probe(domain_id) as probe:
+        process = group.start(script, [executable(package, script)])
+        assert probe.wait_for_node(NODES[(package, script)]), group.log_tail(script)
+        assert process.poll() is None, group.log_tail(script)
+        started = time.monotonic()
+        status = group.interrupt(script, timeout=5.0)
+        assert status == 0, f"exit {status} after SIGINT\n{group.log_tail(script)}"
+        assert time.monotonic() - started < 5.0
+
+
+def test_node_stops_on_sigterm(ros, env, domain_id, tmp_path):
+    with process_group(env, tmp_path) as group, graph_probe(domain_id) as probe:
+        process = group.start("depth", [executable("fish_control", "depth_controller")])
+        assert probe.wait_for_node("/depth_controller"), group.log_tail("depth")
+        process.send_signal(signal.SIGTERM)
+        assert process.wait(timeout=5.0) == 0, group.log_tail("depth")

@@ -6,7 +6,8 @@
 std_msgs/Header header
 float64 setpoint
 float64 measurement
-# setpoint - measurement, latest sample (heading wrapped to (-pi, pi]).
+# The controller's error term e of the paper's section 6.2, latest sample: heading
+# wrap(setpoint - measurement) to (-pi, pi]; depth x3d - x3 = measurement - setpoint (z up).
 float64 error
 # Error averaged over the last completed gait cycle.
 float64 averaged_error

@@ -2,8 +2,10 @@
 #
 # Angles in rad, in the paper's joint order. A publisher sets `mask[i]` true for the joints
 # it commands; the others are left to whoever owns them (a depth controller commands only the
-# pectoral fins). Signs: tail joints positive turn the tail toward +y (left) about body +z;
-# pectoral fins positive pitch the leading edge up about the fin axis (+y).
+# pectoral fins). Signs: every angle is a right-handed rotation about its joint axis (as in
+# sensor_msgs/JointState): the tail joints about body +z, so positive swings the tail tip
+# toward -y (starboard); the pectoral fins about body +y, so positive pitches the leading
+# edge down.
 
 uint8 PEDUNCLE = 0
 uint8 CAUDAL = 1

@@ -1,0 +1,16 @@
+"""ROS-free core of fish_control: gaits, gait synthesis, cycle-averaged controllers.
+
+Modules
+-------
+gaits
+    Joint input form of section 5.1, the paper's named gaits, superposition and the
+    cycle-boundary :class:`~fish_control.core.gaits.GaitScheduler`.
+synthesis
+    Lie bracket parser, Lemmas 5.1-5.3, averaging conditions, acceleration <-> angle map.
+controllers
+    Cycle-averaged PID, heading and depth controllers of section 6.2.
+validation
+    Parameter ranges and validators returning a reason string.
+
+Nothing here imports rclpy or reads the wall clock; time is always an argument.
+"""

@@ -1,0 +1,73 @@
+"""Parameter validators return None for good values and a clear reason otherwise."""
+
+import math
+
+import pytest
+
+from fish_control.core import controllers as C
+from fish_control.core import validation as V
+
+
+def test_paper_values_accepted():
+    assert V.validate_depth_parameters(
+        kp=C.PAPER_DEPTH_KP, ki=C.PAPER_DEPTH_KI, kd=C.PAPER_DEPTH_KD,
+        output_limit=C.PAPER_FIN_LIMIT, integral_limit=0.15, setpoint=0.38, timeout=0.5,
+        output_sign=1.0, min_samples=1,
+    ) is None
+    assert V.validate_heading_parameters(
+        kp=0.32, ki=0.0, kd=0.08, output_limit=math.radians(30), output_sign=-1
+    ) is None
+    assert V.validate_gait("forward", a1=0.4, a2=0.4, w=8.0) is None
+    assert V.validate_gait("tail_yaw_experiment") is None
+    assert V.validate_gait("pitch", angle=0.2, thrust=1.0) is None
+
+
+@pytest.mark.parametrize(
+    "params,fragment",
+    [
+        ({"kp": -0.1}, "kp = -0.1 is outside [0, 20] rad/m"),
+        ({"ki": float("nan")}, "ki must be finite"),
+        ({"kd": "big"}, "kd must be a number"),
+        ({"output_limit": 0.0}, "output_limit = 0 is outside (0,"),
+        ({"output_limit": 2.0}, "output_limit"),
+        ({"integral_limit": -1.0}, "integral_limit"),
+        ({"setpoint": -0.5}, "setpoint"),
+        ({"timeout": 0.0}, "timeout"),
+        ({"min_samples": 1.5}, "min_samples must be an integer"),
+        ({"output_sign": 0.5}, "output_sign must be +1 or -1"),
+        ({"output_sign": True}, "output_sign must be +1 or -1"),
+        ({"gain": 1.0}, "unknown parameter 'gain'"),
+    ],
+)
+def test_depth_rejections(params, fragment):
+    reason = V.validate_depth_parameters(**params)
+    assert reason is not None and fragment in reason
+
+
+def test_heading_rejections():
+    assert "kp" in V.validate_heading_parameters(kp=11.0)
+    assert "inf" in V.validate_heading_parameters(kd=float("inf"))
+
+
+@pytest.mark.parametrize(
+    "name,params,fragment",
+    [
+        ("moonwalk", {}, "unknown gait"),
+        ("forward", {"w": 0.0}, "w = 0 is outside (0, 30] rad/s"),
+        ("forward", {"w": 40.0}, "outside"),
+        ("forward", {"a1": 2.0}, "a1 = 2 is outside"),
+        ("dolphin", {"a": 1.2}, "a = 1.2 is outside"),
+        ("forward", {"zeta": 1.0}, "unknown gait parameter"),
+        ("forward", {"a": 0.1}, "rejects"),  # valid range but not a forward-gait keyword
+        ("pitch", {"thrust": -1.0}, "thrust"),
+    ],
+)
+def test_gait_rejections(name, params, fragment):
+    reason = V.validate_gait(name, **params)
+    assert reason is not None and fragment in reason
+
+
+def test_ranges_describe_and_convert():
+    assert V.GAIT_RANGES["frequency"].describe() == "(0, 30] rad/s"
+    p = V.deg_to_rad_parameters({"kp": 78.7, "integral_limit": 0.15}, angular=("kp",))
+    assert p["kp"] == pytest.approx(C.PAPER_DEPTH_KP) and p["integral_limit"] == 0.15

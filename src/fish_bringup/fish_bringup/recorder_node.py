@@ -1,20 +1,143 @@
-"""MCAP recorder node (skeleton: parameters only)."""
+"""MCAP recorder node: records topics of the graph, as received, in the rosbag2 layout."""
+
+import importlib
+import sys
 
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from fish_bringup.bag import BagWriter
 from fish_graph import run_node
 from fish_graph.params import declare
 
 
+def message_class(type_name):
+    """Import the Python class of a ``pkg/msg/Type`` message type."""
+    package, kind, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{package}.{kind}"), name)
+
+
+def _policy_name(policy):
+    return policy.name.lower()
+
+
 class Recorder(Node):
-    """Declares the recorder's parameters; recording arrives with issue 6."""
+    """Subscribe to the recorded topics as they appear and write every message to MCAP.
+
+    The subscription of each topic takes the publishers' offered QoS into account (best
+    effort if any publisher is best effort, transient local only if all are), so that every
+    publisher matches. Messages are taken as serialized bytes and written unchanged.
+    """
 
     def __init__(self):
         super().__init__("recorder")
-        declare(self, "output", "run.mcap", "Path of the MCAP file to write", read_only=True)
-        declare(self, "topics", [""], "Topics to record; empty for all", read_only=True)
+        self._output = declare(self, "output", "run.mcap", "MCAP file to write", read_only=True)
+        topics = declare(self, "topics", [""], "Topics to record; empty for all", read_only=True)
+        self._wanted = {t for t in topics if t}
+        self._excluded = set(declare(self, "exclude", [""], "Topics never recorded",
+                                     read_only=True)) - {""}
+        chunk_kib = declare(self, "chunk_size", 256, "MCAP chunk size, KiB", (4, 65536),
+                            read_only=True)
+        compression = declare(self, "compression", "zstd", "zstd, lz4 or none", read_only=True)
+        split_mib = declare(self, "split_size", 0.0, "Split files at this size, MiB; 0 off",
+                            (0.0, 1e6), read_only=True)
+        split_s = declare(self, "split_duration", 0.0, "Split files after this long, s; 0 off",
+                          (0.0, 1e6), read_only=True)
+        flush_period = declare(self, "flush_period", 1.0,
+                               "Write the chunk in progress this often, s (bounds crash loss)",
+                               (0.05, 3600.0), read_only=True)
+        discovery_period = declare(self, "discovery_period", 0.2,
+                                   "Look for new topics this often, s", (0.01, 60.0),
+                                   read_only=True)
+        self._bag = BagWriter(
+            self._output,
+            chunk_size=chunk_kib * 1024,
+            compression=compression,
+            split_size=int(split_mib * 1024 * 1024) or None,
+            split_duration=split_s or None,
+        )
+        self._recorded = {}
+        self.received = 0
+        self._discover()
+        self.create_timer(discovery_period, self._discover)
+        self.create_timer(flush_period, self._bag.flush)
+        self.get_logger().info(f"recording to {self._output}")
+
+    def _records(self, topic):
+        if topic in self._excluded:
+            return False
+        return not self._wanted or topic in self._wanted
+
+    def _offered_qos(self, topic):
+        profiles = []
+        for info in self.get_publishers_info_by_topic(topic):
+            qos = info.qos_profile
+            profiles.append(
+                {
+                    "history": _policy_name(qos.history),
+                    "depth": qos.depth,
+                    "reliability": _policy_name(qos.reliability),
+                    "durability": _policy_name(qos.durability),
+                    "liveliness": _policy_name(qos.liveliness),
+                }
+            )
+        return profiles
+
+    def _discover(self):
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self._recorded or not self._records(topic):
+                continue
+            offered = self._offered_qos(topic)
+            if not offered:
+                continue  # no publisher yet: its QoS decides ours
+            type_name = types[0]
+            try:
+                msg_type = message_class(type_name)
+            except (ImportError, AttributeError, ValueError) as error:
+                self.get_logger().warning(f"not recording {topic}: {type_name}: {error}")
+                self._recorded[topic] = None
+                continue
+            best_effort = any(p["reliability"] == "best_effort" for p in offered)
+            latched = all(p["durability"] == "transient_local" for p in offered)
+            qos = QoSProfile(
+                history=HistoryPolicy.KEEP_LAST,
+                depth=1000,
+                reliability=(ReliabilityPolicy.BEST_EFFORT if best_effort
+                             else ReliabilityPolicy.RELIABLE),
+                durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched
+                            else DurabilityPolicy.VOLATILE),
+            )
+            self._bag.add_topic(topic, type_name, offered)
+            self._recorded[topic] = self.create_subscription(
+                msg_type, topic, self._writer_for(topic), qos, raw=True
+            )
+            self.get_logger().info(f"recording {topic} [{type_name}]")
+
+    def _writer_for(self, topic):
+        def write(data, info):
+            self.received += 1
+            self._bag.write(
+                topic,
+                data,
+                self.get_clock().now().nanoseconds,
+                info.get("source_timestamp") if isinstance(info, dict) else None,
+            )
+
+        return write
+
+    def destroy_node(self):
+        """Finalise the recording, then destroy the node."""
+        counts = dict(self._bag.counts)
+        self._bag.close({"received": self.received, "written": sum(counts.values())})
+        # The context is usually shut down by now (SIGINT), so rosout is gone: print.
+        print(
+            f"[recorder] recorded {sum(counts.values())} of {self.received} received messages "
+            f"on {len(counts)} topics to {', '.join(str(p) for p in self._bag.paths)}",
+            file=sys.stderr,
+        )
+        return super().destroy_node()
 
 
 def main(args=None):
-    """Run the recorder until SIGINT or SIGTERM."""
+    """Run the recorder until SIGINT or SIGTERM, then finalise the MCAP file."""
     return run_node(Recorder, args)

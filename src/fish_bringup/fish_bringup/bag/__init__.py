@@ -1,0 +1,19 @@
+"""MCAP recordings in the rosbag2 layout: schemas, writing, reading, summaries.
+
+Nothing here imports rclpy: the recorder node feeds :class:`BagWriter` with raw CDR bytes,
+and analysis code reads bags with :func:`read_messages` on any machine with the mcap
+packages and the message definitions installed.
+"""
+
+from fish_bringup.bag.reader import BagInfo, bag_info, read_messages
+from fish_bringup.bag.schema import message_definition
+from fish_bringup.bag.writer import BagWriter, qos_metadata
+
+__all__ = [
+    "BagInfo",
+    "BagWriter",
+    "bag_info",
+    "message_definition",
+    "qos_metadata",
+    "read_messages",
+]

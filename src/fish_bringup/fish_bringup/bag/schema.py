@@ -1,0 +1,112 @@
+"""Complete ``ros2msg`` message definitions composed the way rosbag2 does.
+
+The top-level ``.msg`` text comes first; each type it depends on, recursively, follows once,
+preceded by a line of 80 ``=`` and a line ``MSG: <package>/msg/<Type>``. The ``.msg`` files
+are those installed by the message packages (``share/<package>/msg/<Type>.msg``), found
+through the ament index, so the schema always matches the types the nodes were built with.
+"""
+
+import functools
+import re
+from pathlib import Path
+
+SEPARATOR = "=" * 80
+PRIMITIVES = frozenset(
+    "bool byte char float32 float64 int8 uint8 int16 uint16 int32 uint32 int64 uint64 "
+    "string wstring".split()
+)
+# A field line: type (with optional array or bound suffix) then name; constants have '='.
+_FIELD = re.compile(r"^\s*([A-Za-z0-9_/]+)(?:<=\d+)?(?:\[[^\]]*\])?\s+([A-Za-z0-9_]+)\s*(=)?")
+
+
+def split_type_name(type_name):
+    """Split ``pkg/msg/Type`` or ``pkg/Type`` into ``(pkg, Type)``."""
+    parts = type_name.split("/")
+    if len(parts) == 3 and parts[1] == "msg":
+        return parts[0], parts[2]
+    if len(parts) == 2:
+        return parts[0], parts[1]
+    raise ValueError(f"not a message type name: {type_name!r}")
+
+
+@functools.lru_cache(maxsize=None)
+def _msg_text(package, name):
+    from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+
+    try:
+        share = get_package_share_directory(package)
+    except PackageNotFoundError as error:
+        raise LookupError(f"message package {package!r} is not installed") from error
+    path = Path(share, "msg", f"{name}.msg")
+    if not path.is_file():
+        raise LookupError(f"no message definition {path}")
+    return path.read_text()
+
+
+def dependencies(text, package):
+    """Return the message types a ``.msg`` text refers to, in order of first use.
+
+    Parameters
+    ----------
+    text : str
+        Contents of a ``.msg`` file.
+    package : str
+        Package of that file; bare type names refer to it.
+
+    Returns
+    -------
+    list of tuple of (str, str)
+        ``(package, Type)`` pairs, without duplicates.
+    """
+    found = []
+    for line in text.splitlines():
+        line = line.split("#", 1)[0]
+        match = _FIELD.match(line)
+        if not match or match.group(3):
+            continue
+        field_type = match.group(1)
+        if field_type in PRIMITIVES:
+            continue
+        if field_type == "Header":
+            dep = ("std_msgs", "Header")
+        elif "/" in field_type:
+            dep = split_type_name(field_type)
+        else:
+            dep = (package, field_type)
+        if dep not in found:
+            found.append(dep)
+    return found
+
+
+def message_definition(type_name):
+    """Return the complete ``ros2msg`` definition of a message type.
+
+    Parameters
+    ----------
+    type_name : str
+        For example ``sensor_msgs/msg/Imu``.
+
+    Returns
+    -------
+    str
+        The schema text an MCAP ``ros2msg`` schema record carries.
+
+    Raises
+    ------
+    LookupError
+        When the type or one of its dependencies has no installed ``.msg`` file.
+    """
+    package, name = split_type_name(type_name)
+    root = _msg_text(package, name)
+    parts = [root.rstrip("\n")]
+    seen = {(package, name)}
+    pending = dependencies(root, package)
+    while pending:
+        dep = pending.pop(0)
+        if dep in seen:
+            continue
+        seen.add(dep)
+        text = _msg_text(*dep)
+        parts.append(f"{SEPARATOR}\nMSG: {dep[0]}/msg/{dep[1]}\n{text.rstrip(chr(10))}")
+        pending.extend(d for d in dependencies(text, dep[0]) if d not in seen)
+    return "\n".join(parts) + "\n"

@@ -1,0 +1,190 @@
+"""Write ROS 2 messages, as the raw CDR bytes received, to MCAP files (rosbag2 layout)."""
+
+from pathlib import Path
+
+import yaml
+from mcap.writer import CompressionType, Writer
+
+from fish_bringup.bag.schema import message_definition
+
+# Duration "infinite" as rmw reports it, in the form rosbag2 writes to channel metadata.
+_INFINITE = {"sec": 2147483647, "nsec": 4294967295}
+
+
+def qos_metadata(profiles):
+    """Return the ``offered_qos_profiles`` YAML of a channel, as rosbag2 writes it.
+
+    Parameters
+    ----------
+    profiles : list of dict
+        One dict per publisher with keys ``history``, ``depth``, ``reliability``,
+        ``durability`` and ``liveliness`` (lower-case policy names, e.g. ``keep_last``,
+        ``best_effort``, ``volatile``, ``automatic``).
+    """
+    entries = []
+    for profile in profiles:
+        entries.append(
+            {
+                "history": profile.get("history", "keep_last"),
+                "depth": int(profile.get("depth", 0)),
+                "reliability": profile.get("reliability", "reliable"),
+                "durability": profile.get("durability", "volatile"),
+                "deadline": dict(_INFINITE),
+                "lifespan": dict(_INFINITE),
+                "liveliness": profile.get("liveliness", "automatic"),
+                "liveliness_lease_duration": dict(_INFINITE),
+                "avoid_ros_namespace_conventions": False,
+            }
+        )
+    return yaml.safe_dump(entries, sort_keys=False)
+
+
+class BagWriter:
+    """Chunked, compressed MCAP writer with the ``ros2`` profile and optional splitting.
+
+    Messages are written as received (serialized CDR, encapsulation header included), never
+    deserialised. The file stays readable up to its last complete chunk if the process is
+    killed: call :meth:`flush` periodically to bound what a crash can lose.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        Output file. With splitting, files are ``<stem>_0.mcap``, ``<stem>_1.mcap`` ...
+    chunk_size : int
+        Uncompressed bytes per chunk before it is compressed and written.
+    compression : {"zstd", "lz4", "none"}
+        Chunk compression.
+    split_size : int, optional
+        Start a new file when the current one exceeds this many bytes.
+    split_duration : float, optional
+        Start a new file when the current one spans more than this many seconds of log time.
+    """
+
+    def __init__(self, path, chunk_size=256 * 1024, compression="zstd", split_size=None,
+                 split_duration=None):
+        if compression not in ("zstd", "lz4", "none"):
+            raise ValueError(f"compression must be zstd, lz4 or none, not {compression!r}")
+        if split_size is not None and split_size <= 0:
+            raise ValueError("split_size must be positive")
+        if split_duration is not None and split_duration <= 0:
+            raise ValueError("split_duration must be positive")
+        self._base = Path(path)
+        self._split = split_size is not None or split_duration is not None
+        self._split_size = split_size
+        self._split_duration_ns = None if split_duration is None else int(split_duration * 1e9)
+        self._chunk_size = chunk_size
+        self._compression = {
+            "zstd": CompressionType.ZSTD,
+            "lz4": CompressionType.LZ4,
+            "none": CompressionType.NONE,
+        }[compression]
+        self._topics = {}  # topic -> (type name, metadata)
+        self.counts = {}  # topic -> messages written, over all files
+        self.paths = []
+        self._open()
+
+    def _open(self):
+        path = (
+            self._base.with_name(f"{self._base.stem}_{len(self.paths)}{self._base.suffix}")
+            if self._split
+            else self._base
+        )
+        path.parent.mkdir(parents=True, exist_ok=True)
+        self._file = open(path, "wb")
+        self._writer = Writer(
+            self._file, chunk_size=self._chunk_size, compression=self._compression
+        )
+        self._writer.start(profile="ros2", library="fish_bringup recorder")
+        self._schemas = {}
+        self._channels = {}
+        self._first_log_time = None
+        self.paths.append(path)
+
+    def add_topic(self, topic, type_name, offered_qos):
+        """Declare a topic before its first message.
+
+        Parameters
+        ----------
+        topic : str
+            Fully qualified topic name.
+        type_name : str
+            For example ``sensor_msgs/msg/Imu``.
+        offered_qos : list of dict
+            The publishers' QoS, see :func:`qos_metadata`.
+        """
+        if topic in self._topics:
+            return
+        self._topics[topic] = (type_name, {"offered_qos_profiles": qos_metadata(offered_qos)})
+        self.counts[topic] = 0
+
+    def _channel(self, topic):
+        channel = self._channels.get(topic)
+        if channel is None:
+            type_name, metadata = self._topics[topic]
+            schema = self._schemas.get(type_name)
+            if schema is None:
+                schema = self._writer.register_schema(
+                    name=type_name,
+                    encoding="ros2msg",
+                    data=message_definition(type_name).encode(),
+                )
+                self._schemas[type_name] = schema
+            channel = self._writer.register_channel(
+                topic=topic, message_encoding="cdr", schema_id=schema, metadata=metadata
+            )
+            self._channels[topic] = channel
+        return channel
+
+    def write(self, topic, data, log_time_ns, publish_time_ns=None):
+        """Write one serialized message.
+
+        Parameters
+        ----------
+        topic : str
+            A topic declared with :meth:`add_topic`.
+        data : bytes
+            The CDR bytes as received.
+        log_time_ns : int
+            Receive time on the recorder's clock, ns.
+        publish_time_ns : int, optional
+            Publisher's send time, ns; the log time when unknown.
+        """
+        if self._split and self._first_log_time is not None and (
+            (self._split_size is not None and self._file.tell() >= self._split_size)
+            or (
+                self._split_duration_ns is not None
+                and log_time_ns - self._first_log_time >= self._split_duration_ns
+            )
+        ):
+            self._close_file()
+            self._open()
+        if self._first_log_time is None:
+            self._first_log_time = log_time_ns
+        self._writer.add_message(
+            channel_id=self._channel(topic),
+            log_time=int(log_time_ns),
+            data=bytes(data),
+            publish_time=int(log_time_ns if publish_time_ns is None else publish_time_ns),
+            sequence=self.counts[topic],
+        )
+        self.counts[topic] += 1
+
+    def flush(self):
+        """Write the chunk in progress so a crash after this loses nothing before it."""
+        self._writer.flush()
+
+    def _close_file(self):
+        self._writer.finish()
+        self._file.close()
+
+    def close(self, metadata=None):
+        """Finalise the file (summary, indexes, footer).
+
+        Parameters
+        ----------
+        metadata : dict of str to str, optional
+            Written as an MCAP metadata record named ``fish_recorder``.
+        """
+        if metadata:
+            self._writer.add_metadata("fish_recorder", {k: str(v) for k, v in metadata.items()})
+        self._close_file()

@@ -1,0 +1,147 @@
+"""The MCAP recorder: rosbag2 layout, counts, independent reader, crash tolerance."""
+
+import random
+import signal
+import string
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from fish_bringup.bag import BagWriter, bag_info, message_definition, read_messages
+from fish_bringup.bag.reader import BagTruncatedError
+from graph_helpers import executable, graph_probe, process_group
+
+# A fixture node: waits for the recorder to subscribe, publishes COUNT messages on two topics
+# with different QoS (reliable commands, best-effort sensor data), then idles.
+PUBLISHER = """
+import sys, time, rclpy
+from fish_msgs.msg import ServoCommand
+from sensor_msgs.msg import FluidPressure
+from fish_graph import COMMAND_QOS, SENSOR_QOS
+count, period = int(sys.argv[1]), float(sys.argv[2])
+rclpy.init()
+node = rclpy.create_node("fixture_publisher")
+commands = node.create_publisher(ServoCommand, "servo_command", COMMAND_QOS)
+pressures = node.create_publisher(FluidPressure, "sim/pressure", SENSOR_QOS)
+while commands.get_subscription_count() == 0 or pressures.get_subscription_count() == 0:
+    rclpy.spin_once(node, timeout_sec=0.05)
+time.sleep(0.5)  # let discovery settle both ways
+for i in range(count):
+    commands.publish(ServoCommand(angle=[0.001 * i, 0.0, 0.0, -0.001 * i], mask=[True] * 4))
+    pressures.publish(FluidPressure(fluid_pressure=101325.0 + i, variance=25600.0))
+    time.sleep(period)
+print("published", count, flush=True)
+while rclpy.ok():
+    rclpy.spin_once(node, timeout_sec=0.1)
+"""
+
+
+def _record(env, tmp_path, domain_id, count, period, stop_signal, extra=()):
+    bag = tmp_path / "run.mcap"
+    with process_group(env, tmp_path / "logs") as group, graph_probe(domain_id):
+        recorder = group.start(
+            "recorder",
+            [executable("fish_bringup", "recorder"), "--ros-args", "-p", f"output:={bag}",
+             "-p", "exclude:=[/rosout, /parameter_events]", *extra],
+        )
+        group.start("publisher", [sys.executable, "-c", PUBLISHER, str(count), str(period)])
+        deadline = time.monotonic() + 30.0
+        while "published" not in group.log_tail("publisher") and time.monotonic() < deadline:
+            assert recorder.poll() is None, group.log_tail("recorder")
+            time.sleep(0.1)
+        assert "published" in group.log_tail("publisher"), group.log_tail("publisher")
+        time.sleep(0.5)
+        recorder.send_signal(stop_signal)
+        status = recorder.wait(timeout=10.0)
+        log = group.log_tail("recorder")
+    return bag, status, log
+
+
+def test_schema_is_composed_like_rosbag2(ros):
+    text = message_definition("sensor_msgs/msg/Imu")
+    sections = text.split("=" * 80 + "\n")
+    assert sections[0].startswith("# This is a message to hold data from an IMU")
+    names = [s.splitlines()[0] for s in sections[1:]]
+    assert names == [
+        "MSG: std_msgs/msg/Header",
+        "MSG: geometry_msgs/msg/Quaternion",
+        "MSG: geometry_msgs/msg/Vector3",
+        "MSG: builtin_interfaces/msg/Time",
+    ]
+    ours = message_definition("fish_msgs/msg/ServoCommand")
+    assert "float64[4] angle" in ours and "MSG: std_msgs/msg/Header" in ours
+
+
+def test_recording_counts_match_file_and_independent_reader(ros, env, tmp_path, domain_id):
+    from rosbags.highlevel import AnyReader
+
+    count = 150
+    bag, status, log = _record(env, tmp_path, domain_id, count, 0.004, signal.SIGINT)
+    assert status == 0, log
+    info = bag_info(bag)
+    assert not info.truncated
+    assert info.topics["/servo_command"].count == count
+    assert info.topics["/sim/pressure"].count == count
+    assert info.topics["/servo_command"].type_name == "fish_msgs/msg/ServoCommand"
+    recorded = info.metadata["fish_recorder"]
+    assert int(recorded["received"]) == int(recorded["written"]) == info.message_count
+    assert f"recorded {info.message_count} of {info.message_count}" in log
+
+    with AnyReader([Path(bag)]) as reader:
+        by_topic = {c.topic: c for c in reader.connections}
+        assert by_topic["/servo_command"].msgtype == "fish_msgs/msg/ServoCommand"
+        assert by_topic["/sim/pressure"].msgtype == "sensor_msgs/msg/FluidPressure"
+        assert by_topic["/servo_command"].msgcount == count
+        pressures = [
+            reader.deserialize(raw, c.msgtype).fluid_pressure
+            for c, _, raw in reader.messages(connections=[by_topic["/sim/pressure"]])
+        ]
+    assert pressures == [101325.0 + i for i in range(count)]
+    (offered,) = by_topic["/sim/pressure"].ext.offered_qos_profiles
+    assert offered.reliability.name == "BEST_EFFORT"
+
+
+def test_sigkill_keeps_everything_up_to_the_last_flushed_chunk(ros, env, tmp_path, domain_id):
+    count, period, flush = 300, 0.01, 0.2
+    bag, status, _ = _record(env, tmp_path, domain_id, count, period, signal.SIGKILL,
+                             extra=("-p", f"flush_period:={flush}"))
+    assert status == -signal.SIGKILL
+    with pytest.raises(BagTruncatedError):
+        list(read_messages(bag, strict=True))
+    angles = [m.message.angle[0] for m in read_messages(bag, topics=["/servo_command"])]
+    # Published for 3 s, killed 0.5 s after the last one, flushed every 0.2 s: all are on disk.
+    assert len(angles) == count
+    assert angles == pytest.approx([0.001 * i for i in range(count)])
+    assert bag_info(bag).truncated
+
+
+def test_writer_splits_by_size_and_reads_back_as_one_recording(ros, tmp_path):
+    writer = BagWriter(tmp_path / "split" / "run.mcap", chunk_size=4096, split_size=20_000)
+    writer.add_topic("/blob", "std_msgs/msg/String", [{"reliability": "reliable"}])
+    from rclpy.serialization import serialize_message
+    from std_msgs.msg import String
+
+    noise = random.Random(7)
+    for i in range(400):
+        # Incompressible payloads, so the files really grow past the split size.
+        text = f"{i:05d}" + "".join(noise.choices(string.ascii_letters, k=200))
+        writer.write("/blob", serialize_message(String(data=text)), i * 1_000_000)
+    writer.close()
+    assert len(writer.paths) > 2
+    texts = [m.message.data[:5] for m in read_messages(tmp_path / "split")]
+    assert texts == [f"{i:05d}" for i in range(400)]
+    assert bag_info(tmp_path / "split").message_count == 400
+
+
+def test_writer_rejects_bad_options(tmp_path):
+    with pytest.raises(ValueError, match="compression"):
+        BagWriter(tmp_path / "x.mcap", compression="gzip")
+    with pytest.raises(ValueError, match="split_size"):
+        BagWriter(tmp_path / "y.mcap", split_size=0)
+
+
+def test_missing_recording_is_a_clear_error(tmp_path):
+    with pytest.raises(FileNotFoundError, match="no recording"):
+        bag_info(tmp_path / "absent.mcap")

@@ -19,7 +19,9 @@ setup(
     zip_safe=True,
     maintainer="Fish robot maintainers",
     maintainer_email="maintainers@fish-robot.dev",
-    description="Launch files, configuration, MCAP recorder, scenario runner and plots of the fish robot stack.",
+    description=(
+        "Launch files, configuration, MCAP recorder, scenario runner and plots of the fish robot stack."
+    ),
     license="Apache-2.0",
     tests_require=["pytest"],
     entry_points={

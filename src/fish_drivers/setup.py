@@ -18,7 +18,9 @@ setup(
     zip_safe=True,
     maintainer="Fish robot maintainers",
     maintainer_email="maintainers@fish-robot.dev",
-    description="HMR3300 compass and PDCR4010 pressure drivers on a serial port or a simulated device.",
+    description=(
+        "HMR3300 compass and PDCR4010 pressure drivers on a serial port or a simulated device."
+    ),
     license="Apache-2.0",
     tests_require=["pytest"],
     entry_points={

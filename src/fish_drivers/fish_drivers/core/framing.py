@@ -1,0 +1,137 @@
+"""Line framing shared by the HMR3300 and PDCR4010 serial protocols.
+
+Both devices send ASCII lines terminated by ``<CR><LF>``. Serial reads deliver those bytes
+in arbitrary chunks, so a line may be split anywhere (even between ``CR`` and ``LF``), and
+line noise, a hot-plugged cable or a device booting adds garbage. :class:`LineFramer` is the
+single place that turns a byte stream into complete lines; the device parsers only ever see
+one complete line at a time.
+
+Framing rules
+-------------
+- ``CR``, ``LF`` and ``CRLF`` each end a line (any of them, mixed freely). Empty lines, which
+  is what ``CRLF`` leaves between ``CR`` and ``LF``, are dropped silently: they are not
+  errors.
+- A line longer than ``max_line_length`` bytes (terminator excluded) is discarded in full,
+  up to its terminator, and counted once as ``overlong``. Memory is bounded by
+  ``max_line_length`` whatever arrives.
+- Bytes are passed through unchanged otherwise (non-ASCII bytes included): deciding that a
+  line is garbage is the device parser's job, which counts it by reason.
+"""
+
+from __future__ import annotations
+
+import re
+
+__all__ = ["LineFramer", "RejectionCounters"]
+
+_TERMINATOR = re.compile(rb"\r|\n")
+
+
+class LineFramer:
+    r"""Incremental splitter of a byte stream into terminator-free lines.
+
+    Parameters
+    ----------
+    max_line_length : int, optional
+        Longest accepted line in bytes, terminator excluded (default 82, the NMEA 0183
+        sentence limit, comfortably above both devices' lines). Must be >= 1.
+
+    Attributes
+    ----------
+    overlong : int
+        Number of lines discarded because they exceeded ``max_line_length``.
+
+    Examples
+    --------
+    >>> f = LineFramer()
+    >>> f.feed(b"12.5, 1.0, -0.5\r")
+    [b'12.5, 1.0, -0.5']
+    >>> f.feed(b"\n13.0, 1")
+    []
+    >>> f.feed(b".0, 0.0\n")
+    [b'13.0, 1.0, 0.0']
+    """
+
+    def __init__(self, max_line_length: int = 82) -> None:
+        if int(max_line_length) < 1:
+            raise ValueError(f"max_line_length must be >= 1, got {max_line_length!r}")
+        self.max_line_length = int(max_line_length)
+        self.overlong = 0
+        self._buffer = b""
+        self._discarding = False
+
+    def feed(self, data: bytes) -> list[bytes]:
+        """Add received bytes; return the lines they complete, in order.
+
+        Parameters
+        ----------
+        data : bytes
+            Any chunk of the stream (may be empty, may hold zero, one or many lines, may
+            end in the middle of a line or between ``CR`` and ``LF``).
+
+        Returns
+        -------
+        list of bytes
+            Complete, non-empty lines without their terminators. Overlong lines are
+            dropped and counted in :attr:`overlong`.
+        """
+        if not data:
+            return []
+        parts = _TERMINATOR.split(self._buffer + bytes(data))
+        tail = parts.pop()  # bytes after the last terminator: an unfinished line
+        limit = self.max_line_length
+        lines: list[bytes] = []
+        if parts and self._discarding:
+            # The first part is the end of a line already counted as overlong.
+            parts = parts[1:]
+            self._discarding = False
+        if not self._discarding:
+            for part in parts:
+                if not part:
+                    continue
+                if len(part) > limit:
+                    self.overlong += 1
+                    continue
+                lines.append(part)
+        if self._discarding or len(tail) > limit:
+            if not self._discarding:
+                self.overlong += 1
+                self._discarding = True
+            tail = b""
+        self._buffer = tail
+        return lines
+
+    @property
+    def pending(self) -> bytes:
+        """Bytes of the unfinished line currently buffered (empty while discarding)."""
+        return self._buffer
+
+    def reset(self) -> None:
+        """Forget any partial line (e.g. after reopening the port). Counters are kept."""
+        self._buffer = b""
+        self._discarding = False
+
+
+class RejectionCounters(dict):
+    """Counters by reason, a ``dict[str, int]`` with a fixed, pre-zeroed key set.
+
+    Keys are created at construction so diagnostics always show every reason, even at 0.
+    ``lines`` counts every complete line seen, ``accepted`` those that produced a record;
+    the other keys are rejection reasons (and, for the pressure bridge, sequence
+    statistics).
+
+    Parameters
+    ----------
+    reasons : iterable of str
+        Rejection reasons this parser can report, in display order.
+    """
+
+    def __init__(self, reasons) -> None:
+        super().__init__({"lines": 0, "accepted": 0, "overlong": 0})
+        for reason in reasons:
+            self[reason] = 0
+
+    @property
+    def rejected(self) -> int:
+        """Total number of rejected lines (every reason whose name is a rejection)."""
+        return self["lines"] - self["accepted"] + self["overlong"]

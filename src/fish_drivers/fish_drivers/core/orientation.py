@@ -1,0 +1,310 @@
+"""Orientation conventions: HMR3300 compass angles <-> REP-103 ENU / body FLU.
+
+Frames and signs
+----------------
+Compass (HMR3300 output, aircraft convention; world NED, body x forward, y right, z down):
+
+- heading psi, deg, clockwise from **magnetic** north seen from above, in [0, 360);
+- pitch theta, deg, positive **nose up**;
+- roll phi, deg, positive **right side down** (starboard down).
+
+The compass attitude is the ZYX (yaw-pitch-roll) Euler sequence
+``R_ned_frd = Rz(psi) Ry(theta) Rx(phi)``. The HMR3300 datasheet gives the tilt range but not
+its signs; the signs above are the usual Honeywell/aircraft convention and are an
+**assumption** to confirm on the bench (tilt the nose up: pitch must grow). Each sign can be
+flipped with the ``pitch_nose_up_positive`` / ``roll_right_down_positive`` arguments.
+The device derives pitch/roll from a two-axis accelerometer; at the robot's small tilts the
+difference from true Euler angles is below the 0.4 deg accuracy, and it is treated as ZYX.
+
+REP-103 (ROS; world ENU, body ``base_link`` x forward, y left, z up):
+
+- yaw, rad, counter-clockwise from **east** about z up;
+- pitch, rad, about body y (left): positive **nose down**;
+- roll, rad, about body x (forward): positive **right side down** (left side up).
+
+``R_enu_flu = Rz(yaw) Ry(pitch) Rx(roll)``. With the true heading
+``psi_true = psi + declination`` (declination positive east of true north) the two
+descriptions of the same attitude are related exactly by::
+
+    yaw   = pi/2 - psi_true      (wrapped to (-pi, pi])
+    pitch = -theta
+    roll  = phi
+
+(``R_enu_flu = T R_ned_frd F`` with ``T`` the NED->ENU axis swap and ``F = diag(1, -1, -1)``
+the FLU->FRD flip; the tests check this identity numerically.)
+
+Quaternions are ``(x, y, z, w)`` numpy arrays (ROS ``geometry_msgs/Quaternion`` order),
+unit norm, ``w >= 0``, rotating body-frame vectors into the world frame.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = [
+    "compass_to_rep103",
+    "compass_to_quaternion",
+    "enu_yaw_to_heading",
+    "heading_to_enu_yaw",
+    "orientation_covariance",
+    "quaternion_from_rpy",
+    "rep103_to_compass",
+    "rotation_from_rpy",
+    "rpy_from_quaternion",
+    "wrap_360",
+    "wrap_pi",
+]
+
+_TWO_PI = 2.0 * math.pi
+
+
+def wrap_pi(angle_rad: float) -> float:
+    """Wrap an angle to (-pi, pi] rad."""
+    a = math.fmod(float(angle_rad) + math.pi, _TWO_PI)
+    if a <= 0.0:
+        a += _TWO_PI
+    return a - math.pi
+
+
+def wrap_360(angle_deg: float) -> float:
+    """Wrap an angle to [0, 360) deg (so 360.0 -> 0.0 and -0.1 -> 359.9)."""
+    a = math.fmod(float(angle_deg), 360.0)
+    if a < 0.0:
+        a += 360.0
+    if a >= 360.0:  # fmod of a tiny negative number + 360 can round up to 360
+        a = 0.0
+    return a + 0.0  # turn -0.0 into 0.0
+
+
+def heading_to_enu_yaw(heading_deg: float, declination_deg: float = 0.0) -> float:
+    """Convert a magnetic compass heading to REP-103 ENU yaw.
+
+    Parameters
+    ----------
+    heading_deg : float
+        Compass heading, deg, clockwise from magnetic north.
+    declination_deg : float, optional
+        Magnetic declination, deg, positive when magnetic north is east of true north
+        (Seattle, 2026: about +15 deg). True heading = heading + declination.
+
+    Returns
+    -------
+    float
+        Yaw, rad, counter-clockwise from east, in (-pi, pi].
+    """
+    return wrap_pi(math.pi / 2.0 - math.radians(float(heading_deg) + float(declination_deg)))
+
+
+def enu_yaw_to_heading(yaw_rad: float, declination_deg: float = 0.0) -> float:
+    """Convert REP-103 ENU yaw to a magnetic compass heading (inverse of the above).
+
+    Parameters
+    ----------
+    yaw_rad : float
+        Yaw, rad, counter-clockwise from east.
+    declination_deg : float, optional
+        Magnetic declination, deg, positive east.
+
+    Returns
+    -------
+    float
+        Heading, deg, clockwise from magnetic north, in [0, 360).
+    """
+    return wrap_360(90.0 - math.degrees(float(yaw_rad)) - float(declination_deg))
+
+
+def compass_to_rep103(
+    heading_deg: float,
+    pitch_deg: float,
+    roll_deg: float,
+    declination_deg: float = 0.0,
+    *,
+    pitch_nose_up_positive: bool = True,
+    roll_right_down_positive: bool = True,
+) -> tuple[float, float, float]:
+    """Convert HMR3300 heading/pitch/roll to REP-103 roll, pitch, yaw.
+
+    Parameters
+    ----------
+    heading_deg, pitch_deg, roll_deg : float
+        Compass output, deg (conventions in the module docstring).
+    declination_deg : float, optional
+        Magnetic declination, deg, positive east.
+    pitch_nose_up_positive, roll_right_down_positive : bool, optional
+        The device's tilt sign conventions (defaults: the assumed HMR3300 ones).
+
+    Returns
+    -------
+    tuple of float
+        ``(roll, pitch, yaw)`` in rad: REP-103 body FLU in world ENU, ZYX Euler angles.
+    """
+    theta = float(pitch_deg) if pitch_nose_up_positive else -float(pitch_deg)
+    phi = float(roll_deg) if roll_right_down_positive else -float(roll_deg)
+    return (
+        math.radians(phi),
+        -math.radians(theta),
+        heading_to_enu_yaw(heading_deg, declination_deg),
+    )
+
+
+def rep103_to_compass(
+    roll_rad: float,
+    pitch_rad: float,
+    yaw_rad: float,
+    declination_deg: float = 0.0,
+    *,
+    pitch_nose_up_positive: bool = True,
+    roll_right_down_positive: bool = True,
+) -> tuple[float, float, float]:
+    """Convert REP-103 roll, pitch, yaw to HMR3300 heading, pitch, roll (inverse).
+
+    Parameters
+    ----------
+    roll_rad, pitch_rad, yaw_rad : float
+        ZYX Euler angles of body FLU in world ENU, rad.
+    declination_deg : float, optional
+        Magnetic declination, deg, positive east.
+    pitch_nose_up_positive, roll_right_down_positive : bool, optional
+        The device's tilt sign conventions.
+
+    Returns
+    -------
+    tuple of float
+        ``(heading_deg, pitch_deg, roll_deg)``: heading in [0, 360) from magnetic north.
+    """
+    theta = -math.degrees(float(pitch_rad))
+    phi = math.degrees(float(roll_rad))
+    return (
+        enu_yaw_to_heading(yaw_rad, declination_deg),
+        theta if pitch_nose_up_positive else -theta,
+        phi if roll_right_down_positive else -phi,
+    )
+
+
+def quaternion_from_rpy(roll_rad: float, pitch_rad: float, yaw_rad: float) -> np.ndarray:
+    """Quaternion of the ZYX Euler rotation ``Rz(yaw) Ry(pitch) Rx(roll)``.
+
+    Parameters
+    ----------
+    roll_rad, pitch_rad, yaw_rad : float
+        Rotation angles, rad, about the x, y, z axes (right-handed).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(x, y, z, w)``, unit norm, ``w >= 0``.
+    """
+    cr, sr = math.cos(0.5 * roll_rad), math.sin(0.5 * roll_rad)
+    cp, sp = math.cos(0.5 * pitch_rad), math.sin(0.5 * pitch_rad)
+    cy, sy = math.cos(0.5 * yaw_rad), math.sin(0.5 * yaw_rad)
+    q = np.array(
+        [
+            sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy,
+            cr * cp * cy + sr * sp * sy,
+        ]
+    )
+    q /= np.linalg.norm(q)
+    return -q if q[3] < 0.0 else q
+
+
+def rpy_from_quaternion(q_xyzw) -> tuple[float, float, float]:
+    """ZYX Euler angles of a quaternion (inverse of :func:`quaternion_from_rpy`).
+
+    Parameters
+    ----------
+    q_xyzw : array_like, shape (4,)
+        Quaternion ``(x, y, z, w)``; need not be normalised.
+
+    Returns
+    -------
+    tuple of float
+        ``(roll, pitch, yaw)`` in rad; pitch in [-pi/2, pi/2], roll and yaw in (-pi, pi].
+        All NaN for a zero or non-finite quaternion (e.g. an unset message), so callers
+        such as the emulator can skip it instead of crashing.
+    """
+    x, y, z, w = (float(v) for v in q_xyzw)
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    if not (math.isfinite(n) and n > 0.0):
+        return math.nan, math.nan, math.nan
+    x, y, z, w = x / n, y / n, z / n, w / n
+    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    pitch = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
+    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    return roll, pitch, yaw
+
+
+def rotation_from_rpy(roll_rad: float, pitch_rad: float, yaw_rad: float) -> np.ndarray:
+    """Rotation matrix ``Rz(yaw) Ry(pitch) Rx(roll)`` (body vectors -> world vectors).
+
+    Parameters
+    ----------
+    roll_rad, pitch_rad, yaw_rad : float
+        ZYX Euler angles, rad.
+
+    Returns
+    -------
+    numpy.ndarray, shape (3, 3)
+        Proper orthogonal matrix.
+    """
+    cr, sr = math.cos(roll_rad), math.sin(roll_rad)
+    cp, sp = math.cos(pitch_rad), math.sin(pitch_rad)
+    cy, sy = math.cos(yaw_rad), math.sin(yaw_rad)
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
+
+
+def compass_to_quaternion(
+    heading_deg: float, pitch_deg: float, roll_deg: float, declination_deg: float = 0.0, **signs
+) -> np.ndarray:
+    """REP-103 orientation quaternion (body FLU in ENU) from HMR3300 angles.
+
+    Parameters
+    ----------
+    heading_deg, pitch_deg, roll_deg : float
+        Compass output, deg.
+    declination_deg : float, optional
+        Magnetic declination, deg, positive east.
+    **signs
+        ``pitch_nose_up_positive`` / ``roll_right_down_positive``, see
+        :func:`compass_to_rep103`.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(x, y, z, w)``.
+    """
+    return quaternion_from_rpy(
+        *compass_to_rep103(heading_deg, pitch_deg, roll_deg, declination_deg, **signs)
+    )
+
+
+def orientation_covariance(heading_std_deg: float = 1.0, tilt_std_deg: float = 0.4) -> np.ndarray:
+    """Orientation covariance for ``sensor_msgs/Imu`` from the compass accuracy.
+
+    Parameters
+    ----------
+    heading_std_deg : float, optional
+        Heading standard deviation, deg (datasheet: 1.0 deg RMS level, 3.0 up to 30 deg
+        tilt, 4.0 up to 60 deg).
+    tilt_std_deg : float, optional
+        Pitch/roll standard deviation, deg (datasheet: 0.4 deg up to 30 deg, 1.0 beyond).
+
+    Returns
+    -------
+    numpy.ndarray, shape (3, 3)
+        ``diag(tilt^2, tilt^2, heading^2)`` in rad^2, about the x, y, z axes (REP-145
+        ``orientation_covariance``, row-major when flattened). Declination uncertainty is
+        not included.
+    """
+    t2 = math.radians(float(tilt_std_deg)) ** 2
+    h2 = math.radians(float(heading_std_deg)) ** 2
+    return np.diag([t2, t2, h2])

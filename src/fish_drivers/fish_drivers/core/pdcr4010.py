@@ -1,0 +1,552 @@
+r"""Druck PDCR4010 pressure transducer behind an ADC bridge: protocol, parser, emulator.
+
+The PDCR4010 is a millivolt-output strain-gauge bridge; it has no digital interface. On the
+robot a small microcontroller board (the *ADC bridge*) excites the bridge, digitises its
+differential output and streams the raw counts on a serial line. This module defines that
+line protocol (it is ours, not Druck's), converts counts to pressure and depth, and models
+the bridge byte for byte.
+
+Line protocol (full description in the package README)
+-------------------------------------------------------
+``$PDCR,<seq>,<counts>*HH<CR><LF>``, ASCII, 115200 baud 8N1, 20 lines per second:
+
+- ``seq``: sample sequence number, decimal 0-65535, +1 per ADC sample, wraps 65535 -> 0.
+  Every sample taken gets a number, so a gap in the received numbers is a dropped sample.
+- ``counts``: raw ADC reading, signed decimal integer (12-bit bipolar ADC, -2048..2047).
+  The rails -2048 and 2047 mean saturation.
+- ``HH``: NMEA-0183 checksum, XOR of every byte strictly between ``$`` and ``*``, two hex
+  digits (sent upper case, either case accepted).
+
+Example: ``$PDCR,0,625*04`` (sample 0, 625 counts = 1 atm on the default calibration).
+
+Calibration
+-----------
+``p_sensor = (counts - zero_offset_counts) / span_counts * full_scale_pa``; an absolute
+transducer reads ``p_abs = p_sensor``, a gauge (vented) one ``p_abs = p_sensor +
+atmospheric_pa``. Depth, positive down from the surface, is
+``(p_abs - atmospheric_pa) / (water_density * gravity)``.
+
+Default: 2.0 atm full scale, 1250 counts per full scale, so one count is 0.08 % of full
+scale = 162.1 Pa = 1.65 cm of fresh water, the resolution the paper quotes.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from fish_drivers.core.framing import LineFramer, RejectionCounters
+from fish_drivers.core.timing import SampleClock
+
+__all__ = [
+    "ATM_PA",
+    "BAUD_RATE",
+    "PDCR4010Emulator",
+    "PDCR4010Framer",
+    "PDCRCalibration",
+    "PressureRecord",
+    "RATE_HZ",
+    "SEQ_MODULUS",
+    "encode_line",
+    "nmea_checksum",
+    "parse_line",
+]
+
+ATM_PA = 101325.0
+"""One standard atmosphere, Pa."""
+BAUD_RATE = 115200
+"""Serial speed of the ADC bridge, baud (8N1)."""
+RATE_HZ = 20.0
+"""Default sample rate of the bridge, Hz."""
+SEQ_MODULUS = 65536
+"""Sequence numbers run 0 .. SEQ_MODULUS - 1 and wrap to 0."""
+TALKER = b"PDCR"
+"""Sentence identifier."""
+
+
+@dataclass(frozen=True)
+class PDCRCalibration:
+    """Calibration of the transducer + ADC bridge chain, and the water it sits in.
+
+    Parameters
+    ----------
+    zero_offset_counts : float
+        ADC counts at zero sensor pressure (vacuum for an absolute transducer, ambient for
+        a gauge one).
+    span_counts : float
+        Count increase from zero to full-scale pressure (> 0). The default 1250 makes one
+        count 0.08 % of full scale.
+    full_scale_pa : float
+        Transducer full scale, Pa (robot: 2.0 atm = 202650 Pa).
+    absolute : bool
+        True for an absolute transducer (reads ~1 atm in air), False for gauge (vented).
+    atmospheric_pa : float
+        Atmospheric pressure at the water surface, Pa; the depth reference (and, for a
+        gauge transducer, the offset added to obtain absolute pressure).
+    water_density_kg_m3 : float
+        Water density, kg/m^3 (fresh water 1000, sea water ~1025).
+    gravity_m_s2 : float
+        Gravitational acceleration, m/s^2 (Seattle 9.8073; default standard 9.80665).
+    noise_std_counts : float
+        White noise of the chain, counts RMS (an assumption: the datasheet gives no noise
+        figure). Used for the reported variance and by the emulator.
+    adc_min, adc_max : int
+        ADC rails; readings at or beyond them are saturated.
+    """
+
+    zero_offset_counts: float = 0.0
+    span_counts: float = 1250.0
+    full_scale_pa: float = 2.0 * ATM_PA
+    absolute: bool = True
+    atmospheric_pa: float = ATM_PA
+    water_density_kg_m3: float = 1000.0
+    gravity_m_s2: float = 9.80665
+    noise_std_counts: float = 0.3
+    adc_min: int = -2048
+    adc_max: int = 2047
+
+    def __post_init__(self) -> None:
+        """Validate: every number finite, span/full scale/density/g positive."""
+        for name in (
+            "zero_offset_counts",
+            "span_counts",
+            "full_scale_pa",
+            "atmospheric_pa",
+            "water_density_kg_m3",
+            "gravity_m_s2",
+            "noise_std_counts",
+        ):
+            value = getattr(self, name)
+            if not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise ValueError(f"{name} must be a finite number, got {value!r}")
+        for name in ("span_counts", "full_scale_pa", "water_density_kg_m3", "gravity_m_s2"):
+            if getattr(self, name) <= 0.0:
+                raise ValueError(f"{name} must be > 0, got {getattr(self, name)!r}")
+        if self.noise_std_counts < 0.0 or self.atmospheric_pa < 0.0:
+            raise ValueError("noise_std_counts and atmospheric_pa must be >= 0")
+        if not int(self.adc_min) < int(self.adc_max):
+            raise ValueError(f"need adc_min < adc_max, got {self.adc_min}, {self.adc_max}")
+
+    @property
+    def pa_per_count(self) -> float:
+        """Pressure of one ADC count, Pa (the resolution)."""
+        return self.full_scale_pa / self.span_counts
+
+    @property
+    def pressure_variance_pa2(self) -> float:
+        """Variance of one reading, Pa^2: quantisation (q^2 / 12) plus white noise."""
+        q = self.pa_per_count
+        return q * q / 12.0 + (self.noise_std_counts * q) ** 2
+
+    @property
+    def rho_g(self) -> float:
+        """Hydrostatic gradient rho * g, Pa/m."""
+        return self.water_density_kg_m3 * self.gravity_m_s2
+
+    def sensor_pressure_from_counts(self, counts: float) -> float:
+        """Pressure on the transducer's own reference (absolute or gauge), Pa."""
+        return (counts - self.zero_offset_counts) / self.span_counts * self.full_scale_pa
+
+    def absolute_from_counts(self, counts: float) -> float:
+        """Absolute pressure, Pa, from ADC counts."""
+        p = self.sensor_pressure_from_counts(counts)
+        return p if self.absolute else p + self.atmospheric_pa
+
+    def counts_from_absolute(self, absolute_pa: float) -> float:
+        """Ideal (unquantised, noise-free, unsaturated) ADC counts for an absolute pressure."""
+        p = absolute_pa if self.absolute else absolute_pa - self.atmospheric_pa
+        return self.zero_offset_counts + p / self.full_scale_pa * self.span_counts
+
+    def depth_from_absolute(self, absolute_pa: float) -> float:
+        """Depth below the surface, m, positive down, from absolute pressure in Pa."""
+        return (absolute_pa - self.atmospheric_pa) / self.rho_g
+
+    def absolute_from_depth(self, depth_m: float) -> float:
+        """Absolute pressure, Pa, at a depth in m (positive down)."""
+        return self.atmospheric_pa + depth_m * self.rho_g
+
+    def surface_tare(self, mean_counts_at_surface: float) -> PDCRCalibration:
+        """Calibration re-zeroed from the mean reading with the sensor at the surface.
+
+        A gauge transducer gets a new ``zero_offset_counts``; an absolute one keeps its
+        zero and gets a new ``atmospheric_pa`` (today's barometric pressure). Either way
+        the surface then reads depth 0.
+        """
+        if self.absolute:
+            return replace(self, atmospheric_pa=self.absolute_from_counts(mean_counts_at_surface))
+        return replace(self, zero_offset_counts=float(mean_counts_at_surface))
+
+
+@dataclass(frozen=True, slots=True)
+class PressureRecord:
+    """One accepted bridge sample.
+
+    Attributes
+    ----------
+    stamp : float
+        Receive time, s (the ``stamp`` of the feed call that completed the line).
+    seq : int
+        Sequence number of the sample.
+    counts : int
+        Raw ADC counts.
+    pressure_pa : float
+        Absolute pressure, Pa (``sensor_msgs/FluidPressure.fluid_pressure``).
+    pressure_variance_pa2 : float
+        Its variance, Pa^2.
+    depth_m : float
+        Depth below the surface, m, positive down (world ENU z = -depth).
+    depth_variance_m2 : float
+        Its variance, m^2.
+    dropped_before : int
+        Sequence numbers between the previous *accepted* record and this one: samples
+        lost on the line plus samples received but rejected (0 after a bridge restart).
+    """
+
+    stamp: float
+    seq: int
+    counts: int
+    pressure_pa: float
+    pressure_variance_pa2: float
+    depth_m: float
+    depth_variance_m2: float
+    dropped_before: int
+
+
+def nmea_checksum(payload: bytes) -> int:
+    """XOR of all bytes of ``payload`` (the text between ``$`` and ``*``), 0-255."""
+    c = 0
+    for b in payload:
+        c ^= b
+    return c
+
+
+def encode_line(seq: int, counts: int) -> bytes:
+    r"""Encode one bridge line.
+
+    Parameters
+    ----------
+    seq : int
+        Sequence number; taken modulo :data:`SEQ_MODULUS`.
+    counts : int
+        ADC counts.
+
+    Returns
+    -------
+    bytes
+        ``$PDCR,<seq>,<counts>*HH\r\n``.
+    """
+    payload = b"PDCR,%d,%d" % (int(seq) % SEQ_MODULUS, int(counts))
+    return b"$%s*%02X\r\n" % (payload, nmea_checksum(payload))
+
+
+_SENTENCE_RE = re.compile(rb"\$([^*$]*)\*([0-9A-Fa-f]{2})")
+_FIELDS_RE = re.compile(rb"PDCR,(\d{1,5}),([+-]?\d{1,6})")
+_NON_FINITE_RE = re.compile(rb"nan|inf", re.IGNORECASE)
+
+REJECTION_REASONS = (
+    "non_ascii",
+    "parse_error",
+    "checksum_error",
+    "non_finite",
+    "out_of_range",
+    "duplicate",
+)
+"""Reasons a bridge line is rejected (keys of :attr:`PDCR4010Framer.counters`)."""
+SEQUENCE_COUNTERS = ("sequence_gaps", "dropped", "sequence_resets")
+"""Sequence statistics (not rejections) in :attr:`PDCR4010Framer.counters`."""
+
+
+def parse_line(line: bytes):
+    """Parse the syntax of one terminator-free bridge line (no calibration, no sequence).
+
+    Parameters
+    ----------
+    line : bytes
+        One line without ``CR``/``LF``.
+
+    Returns
+    -------
+    tuple of (int, int) or str
+        ``(seq, counts)``, or a rejection reason: ``non_ascii``, ``parse_error``,
+        ``checksum_error``, ``non_finite`` or ``out_of_range`` (sequence number above
+        65535). Never raises.
+    """
+    if not line.isascii():
+        return "non_ascii"
+    m = _SENTENCE_RE.fullmatch(line)
+    if m is None:
+        return "non_finite" if _NON_FINITE_RE.search(line) else "parse_error"
+    payload = m.group(1)
+    if nmea_checksum(payload) != int(m.group(2), 16):
+        return "checksum_error"
+    f = _FIELDS_RE.fullmatch(payload)
+    if f is None:
+        return "non_finite" if _NON_FINITE_RE.search(payload) else "parse_error"
+    seq = int(f.group(1))
+    if seq >= SEQ_MODULUS:
+        return "out_of_range"
+    return seq, int(f.group(2))
+
+
+class PDCR4010Framer:
+    """Incremental bridge stream parser: bytes -> :class:`PressureRecord`, counted rejections.
+
+    Parameters
+    ----------
+    calibration : PDCRCalibration, optional
+        Conversion to pressure and depth (default: the robot's 2 atm absolute transducer).
+    over_range_fraction : float, optional
+        Readings whose sensor pressure lies outside
+        ``[-f, 1 + f] * full_scale_pa`` are rejected as ``out_of_range`` (default 0.1),
+        as are readings at the ADC rails (saturated).
+    max_gap : int, optional
+        A sequence jump larger than this many samples is taken as a bridge restart
+        (``sequence_resets``), not as dropped samples.
+    max_line_length : int, optional
+        Longer lines are discarded and counted as ``overlong``.
+
+    Attributes
+    ----------
+    counters : RejectionCounters
+        ``lines``, ``accepted``, ``overlong``, the reasons in :data:`REJECTION_REASONS`
+        and the sequence statistics ``sequence_gaps`` (gap events), ``dropped`` (samples
+        missing) and ``sequence_resets``.
+    last_rejection : tuple of (str, bytes) or None
+        Reason and (first 40 bytes of) the last rejected line.
+
+    Notes
+    -----
+    The sequence is tracked over every line that passes the checksum and the syntax, even
+    if its value is then rejected as out of range: such a sample arrived, so it is not
+    counted as dropped. A line lost to a checksum error *is* counted as dropped when the
+    next good line shows the gap. A repeated sequence number is rejected as ``duplicate``.
+    """
+
+    def __init__(
+        self,
+        calibration: PDCRCalibration | None = None,
+        over_range_fraction: float = 0.1,
+        max_gap: int = 1000,
+        max_line_length: int = 82,
+    ) -> None:
+        self.calibration = calibration if calibration is not None else PDCRCalibration()
+        if not (math.isfinite(over_range_fraction) and over_range_fraction >= 0.0):
+            raise ValueError(f"over_range_fraction must be >= 0, got {over_range_fraction!r}")
+        if int(max_gap) < 0:
+            raise ValueError(f"max_gap must be >= 0, got {max_gap!r}")
+        self.over_range_fraction = float(over_range_fraction)
+        self.max_gap = int(max_gap)
+        self._lines = LineFramer(max_line_length)
+        self.counters = RejectionCounters(REJECTION_REASONS + SEQUENCE_COUNTERS)
+        self.last_rejection = None
+        self.last_seq: int | None = None
+        self._last_accepted_seq: int | None = None
+
+    def feed(self, data: bytes, stamp: float) -> list[PressureRecord]:
+        """Parse received bytes.
+
+        Parameters
+        ----------
+        data : bytes
+            Any chunk of the serial stream.
+        stamp : float
+            Receive time of the chunk, s; every line completed by this chunk gets it.
+
+        Returns
+        -------
+        list of PressureRecord
+            Accepted samples in stream order.
+        """
+        counters = self.counters
+        cal = self.calibration
+        fs = cal.full_scale_pa
+        lo = -self.over_range_fraction * fs
+        hi = (1.0 + self.over_range_fraction) * fs
+        var_p = cal.pressure_variance_pa2
+        var_d = var_p / cal.rho_g**2
+        out: list[PressureRecord] = []
+        for line in self._lines.feed(data):
+            counters["lines"] += 1
+            result = parse_line(line)
+            if isinstance(result, str):
+                self._reject(result, line)
+                continue
+            seq, counts = result
+            gap = 0
+            if self.last_seq is not None:
+                step = (seq - self.last_seq) % SEQ_MODULUS
+                if step == 0:
+                    self._reject("duplicate", line)
+                    continue
+                gap = step - 1
+                if gap > self.max_gap:
+                    counters["sequence_resets"] += 1
+                    gap = 0
+                    self._last_accepted_seq = None
+                elif gap:
+                    counters["sequence_gaps"] += 1
+                    counters["dropped"] += gap
+            self.last_seq = seq
+            p_sensor = cal.sensor_pressure_from_counts(counts)
+            if counts <= cal.adc_min or counts >= cal.adc_max or not (lo <= p_sensor <= hi):
+                self._reject("out_of_range", line)
+                continue
+            p_abs = p_sensor if cal.absolute else p_sensor + cal.atmospheric_pa
+            missing = 0
+            if self._last_accepted_seq is not None:
+                missing = (seq - self._last_accepted_seq) % SEQ_MODULUS - 1
+                if missing > self.max_gap:
+                    missing = 0
+            self._last_accepted_seq = seq
+            counters["accepted"] += 1
+            out.append(
+                PressureRecord(
+                    stamp,
+                    seq,
+                    counts,
+                    p_abs,
+                    var_p,
+                    cal.depth_from_absolute(p_abs),
+                    var_d,
+                    missing,
+                )
+            )
+        counters["overlong"] = self._lines.overlong
+        return out
+
+    def _reject(self, reason: str, line: bytes) -> None:
+        self.counters[reason] += 1
+        self.last_rejection = (reason, line[:40])
+
+    def reset(self) -> None:
+        """Drop any partial line and forget the last sequence number (counters kept)."""
+        self._lines.reset()
+        self.last_seq = self._last_accepted_seq = None
+
+
+class PDCR4010Emulator:
+    """Byte-exact model of the ADC bridge with a PDCR4010 on its input.
+
+    Given the true absolute pressure and time it produces the bytes the bridge sends:
+    ``rate_hz`` numbered lines, counts quantised to one ADC count (0.08 % of full scale by
+    default), seeded Gaussian noise, saturation at the ADC rails, and optionally dropped or
+    corrupted lines to exercise the receiver.
+
+    Parameters
+    ----------
+    calibration : PDCRCalibration, optional
+        The *device's* true calibration (the parser may be given a different one to model
+        calibration error).
+    rate_hz : float, optional
+        Sample rate, Hz.
+    noise_std_counts : float, optional
+        Noise, counts RMS (default: ``calibration.noise_std_counts``).
+    start_time : float, optional
+        Time of sample 0, s.
+    start_seq : int, optional
+        Sequence number of the first sample.
+    drop_probability : float, optional
+        Probability that a sample's line is lost (its sequence number is still used).
+    corrupt_probability : float, optional
+        Probability that one payload byte of a line is altered (checksum error).
+    seed : int, optional
+        Seed of the generator, used when ``rng`` is None.
+    rng : numpy.random.Generator, optional
+        Noise generator.
+    max_burst : int, optional
+        See :class:`~fish_drivers.core.timing.SampleClock`.
+
+    Notes
+    -----
+    A non-finite true pressure produces no line for that sample (its sequence number is
+    consumed, so the receiver counts a dropped sample).
+    """
+
+    def __init__(
+        self,
+        calibration: PDCRCalibration | None = None,
+        *,
+        rate_hz: float = RATE_HZ,
+        noise_std_counts: float | None = None,
+        start_time: float = 0.0,
+        start_seq: int = 0,
+        drop_probability: float = 0.0,
+        corrupt_probability: float = 0.0,
+        seed: int = 0,
+        rng: np.random.Generator | None = None,
+        max_burst: int = 64,
+    ) -> None:
+        self.calibration = calibration if calibration is not None else PDCRCalibration()
+        noise = self.calibration.noise_std_counts if noise_std_counts is None else noise_std_counts
+        if not (math.isfinite(noise) and noise >= 0.0):
+            raise ValueError(f"noise_std_counts must be finite and >= 0, got {noise!r}")
+        for name, p in (
+            ("drop_probability", drop_probability),
+            ("corrupt_probability", corrupt_probability),
+        ):
+            if not 0.0 <= p <= 1.0:
+                raise ValueError(f"{name} must be in [0, 1], got {p!r}")
+        self.noise_std_counts = float(noise)
+        self.drop_probability = float(drop_probability)
+        self.corrupt_probability = float(corrupt_probability)
+        self._rng = rng if rng is not None else np.random.default_rng(seed)
+        self._clock = SampleClock(rate_hz, start_time, max_burst)
+        self.seq = int(start_seq) % SEQ_MODULUS
+        self._pressure = self.calibration.atmospheric_pa
+
+    def set_pressure(self, absolute_pa: float) -> None:
+        """Set the true absolute pressure at the transducer, Pa."""
+        self._pressure = float(absolute_pa)
+
+    def set_depth(self, depth_m: float) -> None:
+        """Set the true depth, m positive down (hydrostatic, device calibration's water)."""
+        self._pressure = self.calibration.absolute_from_depth(float(depth_m))
+
+    @property
+    def pressure(self) -> float:
+        """True absolute pressure, Pa."""
+        return self._pressure
+
+    def sample_counts(self) -> int | None:
+        """One ADC conversion of the current truth: noise, quantisation, saturation.
+
+        Returns None for a non-finite truth.
+        """
+        cal = self.calibration
+        ideal = cal.counts_from_absolute(self._pressure)
+        if not math.isfinite(ideal):
+            return None
+        if self.noise_std_counts > 0.0:
+            ideal += self.noise_std_counts * float(self._rng.standard_normal())
+        return int(min(cal.adc_max, max(cal.adc_min, round(ideal))))
+
+    def _corrupt(self, line: bytes) -> bytes:
+        # Alter one byte of the payload (between '$' and '*') to another printable byte.
+        star = line.index(b"*")
+        i = 1 + int(self._rng.integers(0, star - 1))
+        new = (line[i] - 32 + 1 + int(self._rng.integers(0, 94))) % 95 + 32
+        return line[:i] + bytes([new]) + line[i + 1 :]
+
+    def output(self, t: float) -> bytes:
+        """Bytes the bridge sends up to time ``t``, s: one line per sample in (last, t]."""
+        chunks = []
+        for _ in self._clock.due(t):
+            seq = self.seq
+            self.seq = (seq + 1) % SEQ_MODULUS
+            counts = self.sample_counts()
+            if counts is None:
+                continue
+            if self.drop_probability > 0.0 and self._rng.random() < self.drop_probability:
+                continue
+            line = encode_line(seq, counts)
+            if self.corrupt_probability > 0.0 and self._rng.random() < self.corrupt_probability:
+                line = self._corrupt(line)
+            chunks.append(line)
+        return b"".join(chunks)
+
+    def handle_command(self, data: bytes) -> bytes:
+        """Bytes written to the bridge: it is transmit-only, so nothing is answered."""
+        return b""

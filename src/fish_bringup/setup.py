@@ -20,7 +20,8 @@ setup(
     maintainer="Fish robot maintainers",
     maintainer_email="maintainers@fish-robot.dev",
     description=(
-        "Launch files, configuration, MCAP recorder, scenario runner and plots of the fish robot stack."
+        "Launch files, configuration, MCAP recorder, scenario runner and plots"
+        " of the fish robot stack."
     ),
     license="Apache-2.0",
     tests_require=["pytest"],

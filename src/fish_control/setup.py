@@ -19,7 +19,8 @@ setup(
     maintainer="Fish robot maintainers",
     maintainer_email="maintainers@fish-robot.dev",
     description=(
-        "Gaits, gait synthesis and cycle-averaged heading and depth control (paper sections 5 and 6)."
+        "Gaits, gait synthesis and cycle-averaged heading and depth control"
+        " (paper sections 5 and 6)."
     ),
     license="Apache-2.0",
     tests_require=["pytest"],

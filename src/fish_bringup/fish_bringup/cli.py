@@ -1,0 +1,67 @@
+"""The ``fish`` command: subcommands of the fish robot stack that need no ROS graph.
+
+Usage::
+
+    fish run SCENARIO.yaml [--json] [--csv FILE] [--duration S] [--set KEY=VALUE] [--check]
+             [--ros [--run-dir DIR] [--bag FILE] [--rate X]] [--plot FILE]
+    fish info BAG.mcap [--json]
+    fish plot BAG.mcap [-o FILE.png]
+
+Adding a subcommand
+-------------------
+Each subcommand lives in its own module that defines ``register(subparsers)``. That function
+adds one parser with ``subparsers.add_parser(name, help=...)``, declares its arguments and
+calls ``parser.set_defaults(handler=func)``, where ``func(args)`` returns the exit status
+(0 on success). List the module in :data:`COMMAND_MODULES`; it is imported when the parser is
+built, so keep heavy imports (matplotlib, the dynamics core) inside the handler. A handler
+may raise :class:`fish_bringup.scenario.ScenarioError` for invalid user input: :func:`main`
+prints it to stderr and exits with status 2, as argparse does for bad arguments.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from fish_bringup.scenario import ScenarioError
+
+#: Modules that each contribute one subcommand through ``register(subparsers)``, in the
+#: order of ``fish --help``.
+COMMAND_MODULES = ("fish_bringup.headless", "fish_bringup.recording_cmds")
+
+#: Exit status for invalid input (argparse's own usage-error status).
+EXIT_USAGE = 2
+
+
+def build_parser(modules=COMMAND_MODULES):
+    """Return the ``fish`` argument parser with every subcommand of ``modules`` registered."""
+    parser = argparse.ArgumentParser(
+        prog="fish", description="Fish robot scenarios, missions and recordings.")
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for name in modules:
+        importlib.import_module(name).register(subparsers)
+    return parser
+
+
+def main(argv=None):
+    """Run the ``fish`` command; return the exit status.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Arguments without the program name; default ``sys.argv[1:]``.
+    """
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.handler(args) or 0)
+    except ScenarioError as error:
+        print(f"fish {args.command}: error:\n{error.format()}", file=sys.stderr)
+        return EXIT_USAGE
+    except BrokenPipeError:
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

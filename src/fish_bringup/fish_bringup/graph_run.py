@@ -1,0 +1,388 @@
+"""Run a scenario through the real ROS 2 graph: one OS process per node, recorded to MCAP.
+
+``fish run SCENARIO.yaml --ros`` starts the simulator (owning ``/clock``), both drivers on
+their ``sim`` transports, the gait generator, the controllers the scenario names and the
+recorder, each from its installed executable, on a private ``ROS_DOMAIN_ID`` with
+localhost-only discovery and a ``ROS_HOME`` in the run folder. It waits until every node is
+in the graph and the recorder is subscribed to every topic, releases the simulator, follows
+the scenario on simulated time (heading targets are published on the setpoint topic when
+they change), then stops every node with SIGINT (SIGTERM, then SIGKILL only for a node that
+hangs), the recorder last, and reaps them all. The summary is computed from the recording,
+with the same code as the headless run.
+"""
+
+import json
+import os
+import random
+import signal
+import subprocess
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from types import SimpleNamespace
+
+import yaml
+
+from fish_bringup.scenario import ScenarioError
+
+# Nodes of the graph: name -> (package, executable).
+NODES = {
+    "recorder": ("fish_bringup", "recorder"),
+    "simulator": ("fish_sim", "simulator"),
+    "hmr3300_driver": ("fish_drivers", "hmr3300_driver"),
+    "pdcr4010_driver": ("fish_drivers", "pdcr4010_driver"),
+    "gait_generator": ("fish_control", "gait_generator"),
+    "heading_controller": ("fish_control", "heading_controller"),
+    "depth_controller": ("fish_control", "depth_controller"),
+}
+# Topics the recorder must be subscribed to before the simulator is released.
+REQUIRED_TOPICS = (
+    "/clock", "/sim/odom", "/sim/imu", "/sim/pressure", "/joint_states", "/imu", "/depth",
+    "/pressure", "/servo_command", "/gait_state",
+)
+CONTROLLER_TOPICS = {
+    "depth_controller": ("/depth_controller/command", "/depth_controller/state"),
+    "heading_controller": ("/heading_controller/command", "/heading_controller/state"),
+}
+STARTUP_TIMEOUT = 60.0  # s of wall time for the whole graph to come up
+STOP_TIMEOUT = 5.0  # s a node gets for each of SIGINT and SIGTERM
+
+
+class GraphRunError(RuntimeError):
+    """A node died or the graph did not come up; the message names the node."""
+
+
+@dataclass
+class GraphRun:
+    """Outcome of :func:`run_through_graph`."""
+
+    summary: dict
+    bag: Path
+    trajectory: object
+    exit_codes: dict
+    pids: dict
+    nodes_seen: set
+
+
+def node_parameters(scenario, bag, real_time_factor):
+    """Return the ROS parameters of every node of a scenario's graph.
+
+    Parameters
+    ----------
+    scenario : fish_bringup.scenario.Scenario
+        A validated scenario with a ``gait``.
+    bag : pathlib.Path
+        Recording to write.
+    real_time_factor : float
+        Simulated seconds per wall second.
+
+    Returns
+    -------
+    dict
+        ``{node_name: {parameter: value}}`` for the nodes that run.
+    """
+    if scenario.gait is None:
+        raise ScenarioError([("gait", "a run through the ROS graph needs a `gait`: the gait "
+                              "generator node drives the servos")])
+    if scenario.model == "simplified":
+        raise ScenarioError([("model", "the ROS graph runs the full or planar model (the "
+                              "simplified model has no tail for the gait generator)")])
+    initial = scenario.initial
+    simulator = {
+        "model": scenario.model,
+        "vehicle": str(scenario.vehicle),
+        "publish_clock": True,
+        "real_time_factor": float(real_time_factor),
+        "start_paused": True,
+        "initial_position": [float(v) for v in initial.position],
+        "initial_rpy": [float(v) for v in initial.rpy],
+        "initial_velocity": [float(v) for v in initial.velocity],
+        "initial_angular_velocity": [float(v) for v in initial.angular_velocity],
+        "lift": scenario.forces.lift,
+        "drag": scenario.forces.drag,
+        "buoyancy": scenario.forces.buoyancy,
+        "gravity": scenario.forces.gravity,
+        "added_mass": scenario.forces.added_mass,
+    }
+    if scenario.dt is not None:
+        simulator["step"] = float(scenario.dt)
+    sensors = scenario.sensors
+    params = {
+        "recorder": {"output": str(bag)},
+        "simulator": simulator,
+        "hmr3300_driver": {"transport": "sim", "rate": float(sensors.compass_rate),
+                           "seed": int(sensors.seed)},
+        "pdcr4010_driver": {"transport": "sim", "rate": float(sensors.pressure_rate),
+                            "seed": int(sensors.seed) + 1},
+        "gait_generator": gait_parameters(scenario.gait, sensors.command_rate),
+    }
+    if scenario.depth is not None:
+        d = scenario.depth
+        params["depth_controller"] = {
+            "setpoint": float(d.setpoint), "kp": float(d.kp), "ki": float(d.ki),
+            "kd": float(d.kd), "fin_limit": float(d.fin_limit),
+            "integral_limit": float(d.integral_limit), "output_sign": float(d.output_sign),
+        }
+    if scenario.heading is not None:
+        h = scenario.heading
+        params["heading_controller"] = {
+            "setpoint": float(h.target(0.0)), "kp": float(h.kp), "ki": float(h.ki),
+            "kd": float(h.kd), "output_limit": float(h.output_limit),
+            "output_sign": float(h.output_sign),
+        }
+    for name, values in params.items():
+        if name not in ("simulator", "recorder"):
+            values["use_sim_time"] = True
+    params["recorder"]["use_sim_time"] = True
+    return params
+
+
+def gait_parameters(gait, command_rate):
+    """Return the gait generator's parameters for a scenario's ``gait`` section."""
+    values = {"gait": gait.name, "rate": float(command_rate)}
+    if gait.amplitudes is not None:
+        values["amplitudes"] = [float(a) for a in gait.amplitudes]
+    if gait.frequency is not None:
+        values["frequency"] = float(gait.frequency)
+    return values
+
+
+def write_parameter_file(params, path):
+    """Write ``params`` as a ROS 2 parameter YAML file (``node: {ros__parameters: ...}``)."""
+    path.write_text(yaml.safe_dump(
+        {node: {"ros__parameters": values} for node, values in params.items()},
+        sort_keys=False))
+
+
+def _executable(package, name):
+    from ament_index_python.packages import get_package_prefix
+
+    path = Path(get_package_prefix(package), "lib", package, name)
+    if not path.is_file():
+        raise GraphRunError(f"{package}/{name} is not installed at {path}; run `make build`")
+    return path
+
+
+class _Graph:
+    """The node processes of one run, with their logs."""
+
+    def __init__(self, run_dir, env):
+        self.run_dir = run_dir
+        self.env = env
+        self.processes = {}
+        self.logs = {}
+
+    def start(self, name, parameter_file):
+        package, executable = NODES[name]
+        log_path = self.run_dir / "logs" / f"{name}.log"
+        log_path.parent.mkdir(parents=True, exist_ok=True)
+        with open(log_path, "wb") as log:
+            self.processes[name] = subprocess.Popen(
+                [str(_executable(package, executable)), "--ros-args", "--params-file",
+                 str(parameter_file)],
+                env=self.env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+        self.logs[name] = log_path
+
+    def tail(self, name, lines=25):
+        text = self.logs[name].read_text(errors="replace").splitlines()
+        return "\n".join(text[-lines:])
+
+    def check_alive(self):
+        for name, process in self.processes.items():
+            if process.poll() is not None:
+                raise GraphRunError(
+                    f"node {name} exited with status {process.returncode}; last lines of its "
+                    f"log {self.logs[name]}:\n{self.tail(name)}")
+
+    def stop(self, names):
+        """SIGINT, then SIGTERM, then SIGKILL; return the exit codes."""
+        codes = {}
+        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
+            running = [n for n in names if self.processes[n].poll() is None]
+            if not running:
+                break
+            for name in running:
+                try:
+                    if sig == signal.SIGKILL:
+                        os.killpg(self.processes[name].pid, sig)
+                    else:
+                        self.processes[name].send_signal(sig)
+                except ProcessLookupError:
+                    pass
+            deadline = time.monotonic() + STOP_TIMEOUT
+            for name in running:
+                try:
+                    self.processes[name].wait(timeout=max(0.05, deadline - time.monotonic()))
+                except subprocess.TimeoutExpired:
+                    pass
+        for name in names:
+            codes[name] = self.processes[name].wait()
+        return codes
+
+    def reap_all(self):
+        return self.stop(list(self.processes))
+
+
+def run_through_graph(scenario, run_dir, real_time_factor=1.0, domain_id=None, progress=None):
+    """Run a scenario through the multi-process ROS graph.
+
+    Parameters
+    ----------
+    scenario : fish_bringup.scenario.Scenario
+        Validated scenario with a ``gait``.
+    run_dir : str or pathlib.Path
+        Folder for the recording (``run.mcap``), parameters, node logs and ``ROS_HOME``.
+    real_time_factor : float
+        Simulated seconds per wall second.
+    domain_id : int, optional
+        ROS domain of the run; a random private one in 1..100 by default.
+    progress : callable, optional
+        Called with one line of text at each stage.
+
+    Returns
+    -------
+    GraphRun
+
+    Raises
+    ------
+    GraphRunError
+        A node died (its name and log tail in the message) or the graph did not come up.
+    """
+    import rclpy
+    from rosgraph_msgs.msg import Clock
+    from std_msgs.msg import Float64
+    from std_srvs.srv import SetBool
+
+    from fish_bringup.headless import RunResult, summarize
+    from fish_bringup.mission_bag import trajectory_from_bag
+    from fish_graph import COMMAND_QOS, topics
+
+    say = progress or (lambda text: None)
+    run_dir = Path(run_dir).resolve()
+    run_dir.mkdir(parents=True, exist_ok=True)
+    bag = run_dir / "run.mcap"
+    if bag.exists():
+        bag.unlink()
+    params = node_parameters(scenario, bag, real_time_factor)
+    parameter_file = run_dir / "parameters.yaml"
+    write_parameter_file(params, parameter_file)
+    domain_id = random.SystemRandom().randint(1, 100) if domain_id is None else int(domain_id)
+    env = dict(os.environ)
+    env.update(ROS_DOMAIN_ID=str(domain_id), ROS_HOME=str(run_dir / "ros_home"),
+               PYTHONUNBUFFERED="1")
+    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    (run_dir / "ros_home").mkdir(exist_ok=True)
+
+    graph = _Graph(run_dir, env)
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    node = rclpy.create_node("mission_runner", context=context)
+    executor = rclpy.executors.SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    clock = {"t": 0.0}
+    node.create_subscription(
+        Clock, "/clock", lambda m: clock.update(t=m.clock.sec + 1e-9 * m.clock.nanosec), 10)
+    heading_pub = node.create_publisher(Float64, topics.HEADING_SETPOINT, COMMAND_QOS)
+    exit_codes, nodes_seen, pids = {}, set(), {}
+    try:
+        say(f"starting {len(params)} nodes on ROS_DOMAIN_ID={domain_id}")
+        for name in params:  # the recorder first, so it sees every publisher appear
+            graph.start(name, parameter_file)
+        pids = {name: p.pid for name, p in graph.processes.items()}
+        wanted_topics = list(REQUIRED_TOPICS)
+        for name, names in CONTROLLER_TOPICS.items():
+            if name in params:
+                wanted_topics += names
+        deadline = time.monotonic() + STARTUP_TIMEOUT
+        while True:
+            graph.check_alive()
+            nodes_seen = {n for n, _ in node.get_node_names_and_namespaces()}
+            missing = [n for n in params if n not in nodes_seen]
+            unrecorded = [t for t in wanted_topics if not any(
+                i.node_name == "recorder" for i in node.get_subscriptions_info_by_topic(t))]
+            if not missing and not unrecorded:
+                break
+            if time.monotonic() > deadline:
+                raise GraphRunError(
+                    f"graph not up after {STARTUP_TIMEOUT:.0f} s: nodes missing {missing}, "
+                    f"topics not recorded {unrecorded}")
+            executor.spin_once(timeout_sec=0.1)
+        say("graph is up; releasing the simulator")
+        pause = node.create_client(SetBool, "/simulator/pause")
+        if not pause.wait_for_service(timeout_sec=10.0):
+            raise GraphRunError("simulator/pause service not available")
+        future = pause.call_async(SetBool.Request(data=False))
+        executor.spin_until_future_complete(future, timeout_sec=10.0)
+        if not future.done() or not future.result().success:
+            raise GraphRunError("the simulator did not accept ~/pause(false)")
+
+        schedule = list(scenario.heading.setpoint) if scenario.heading is not None else []
+        next_target = 1 if schedule else 0  # the first target is the node's parameter
+        wall_limit = time.monotonic() + scenario.duration / real_time_factor * 3 + 30
+        reported = 0.0
+        while clock["t"] < scenario.duration:
+            graph.check_alive()
+            if time.monotonic() > wall_limit:
+                raise GraphRunError(
+                    f"simulated time reached only {clock['t']:.2f} s of {scenario.duration} s "
+                    f"in the allowed wall time; the simulator log:\n{graph.tail('simulator')}")
+            while next_target < len(schedule) and clock["t"] >= schedule[next_target][0]:
+                heading_pub.publish(Float64(data=float(schedule[next_target][1])))
+                next_target += 1
+            if clock["t"] - reported >= 5.0:
+                reported = clock["t"]
+                say(f"t = {clock['t']:.0f} s of {scenario.duration:.0f} s")
+            executor.spin_once(timeout_sec=0.05)
+        say("mission complete; stopping the nodes")
+        others = [n for n in graph.processes if n != "recorder"]
+        exit_codes.update(graph.stop(others))
+        exit_codes.update(graph.stop(["recorder"]))
+    finally:
+        exit_codes.update({n: c for n, c in graph.reap_all().items() if n not in exit_codes})
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+    failed = {n: c for n, c in exit_codes.items() if c != 0}
+    if failed:
+        name = next(iter(failed))
+        raise GraphRunError(f"node {name} exited with status {failed[name]} when stopped:\n"
+                            f"{graph.tail(name)}")
+    trajectory, period = trajectory_from_bag(bag)
+    result = RunResult(
+        scenario=scenario, trajectory=trajectory, dt=float(params["simulator"].get("step", 0.0)),
+        steps=len(trajectory.t), wall_time=0.0,
+        loop=SimpleNamespace(period=period) if period else None)
+    summary = summarize(result)
+    summary["bag"] = str(bag)
+    summary["ros_domain_id"] = domain_id
+    (run_dir / "summary.json").write_text(json.dumps(summary, indent=2))
+    return GraphRun(summary, bag, trajectory, exit_codes, pids, nodes_seen)
+
+
+def run_command_through_graph(scenario, args):
+    """Handle ``fish run --ros``; return ``(status, summary, trajectory)``.
+
+    Status 1 (with the failing node's name and log tail on stderr) when the graph fails.
+    """
+    import shutil
+    import sys
+    import tempfile
+
+    run_dir = Path(args.run_dir) if args.run_dir else Path(tempfile.mkdtemp(prefix="fish_run_"))
+    if not args.json:
+        print(f"run folder: {run_dir}")
+
+    def say(text):
+        print(f"[fish run --ros] {text}", file=sys.stderr, flush=True)
+
+    try:
+        run = run_through_graph(scenario, run_dir, real_time_factor=args.rate, progress=say)
+    except GraphRunError as error:
+        print(f"fish run --ros: {error}", file=sys.stderr)
+        return 1, None, None
+    if args.bag:
+        Path(args.bag).parent.mkdir(parents=True, exist_ok=True)
+        if Path(args.bag).resolve() != run.bag.resolve():
+            shutil.copyfile(run.bag, args.bag)
+        run.summary["bag"] = str(args.bag)
+    return 0, run.summary, run.trajectory

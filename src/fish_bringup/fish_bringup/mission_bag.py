@@ -1,0 +1,116 @@
+"""Turn a mission recording back into the time series the headless runner produces.
+
+Ground truth comes from the simulator's topics (``sim/odom`` pose and body twist,
+``joint_states`` actual servo angles), commands from ``servo_command``, targets and
+controller outputs from the controllers' state topics. Every series is sampled on the
+odometry stamps (zero-order hold for the slower topics), with t = 0 at the first odometry
+message.
+"""
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from fish_bringup.bag import read_messages
+from fish_bringup.headless import Trajectory
+
+ODOM, JOINTS, COMMAND = "/sim/odom", "/joint_states", "/servo_command"
+DEPTH_STATE, HEADING_STATE, GAIT_STATE = (
+    "/depth_controller/state",
+    "/heading_controller/state",
+    "/gait_state",
+)
+
+
+def _stamp(message):
+    return message.header.stamp.sec + 1e-9 * message.header.stamp.nanosec
+
+
+def _hold(times, values, at, fill=np.nan):
+    """Zero-order hold of ``values`` (stamped ``times``) at the instants ``at``."""
+    values = np.asarray(values, dtype=float)
+    out = np.full((len(at),) + values.shape[1:], fill, dtype=float)
+    if len(times) == 0:
+        return out
+    index = np.searchsorted(np.asarray(times), at, side="right") - 1
+    valid = index >= 0
+    out[valid] = values[index[valid]]
+    return out
+
+
+def trajectory_from_bag(path):
+    """Read a mission recording into a :class:`~fish_bringup.headless.Trajectory`.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The recording (``.mcap`` file or folder of split files).
+
+    Returns
+    -------
+    trajectory : Trajectory
+        With ``extra`` holding ``depth_setpoint``, ``fin_angle`` and ``depth_measured``
+        and/or ``heading_setpoint``, ``tail_bias`` and ``yaw_measured`` when the controllers
+        ran, and ``cycle_index``.
+    period : float or None
+        Gait period from the gait state, s.
+
+    Raises
+    ------
+    ValueError
+        When the recording holds no ground-truth odometry.
+    """
+    series = {k: ([], []) for k in (ODOM, JOINTS, COMMAND, DEPTH_STATE, HEADING_STATE,
+                                    GAIT_STATE)}
+    for item in read_messages(path, topics=list(series)):
+        m = item.message
+        t = _stamp(m)
+        if item.topic == ODOM:
+            p, q = m.pose.pose.position, m.pose.pose.orientation
+            v, w = m.twist.twist.linear, m.twist.twist.angular
+            row = [p.x, p.y, p.z, q.x, q.y, q.z, q.w, v.x, v.y, v.z, w.x, w.y, w.z]
+        elif item.topic == JOINTS:
+            row = list(m.position)
+        elif item.topic == COMMAND:
+            row = list(m.angle)
+        elif item.topic in (DEPTH_STATE, HEADING_STATE):
+            row = [m.setpoint, m.output, m.measurement]
+        else:
+            row = [m.period, m.cycle_index]
+        series[item.topic][0].append(t)
+        series[item.topic][1].append(row)
+    times, odom = series[ODOM]
+    if not times:
+        raise ValueError(f"{path}: no {ODOM} messages, so no ground truth to analyse")
+    order = np.argsort(times, kind="stable")
+    stamps = np.asarray(times)[order]
+    odom = np.asarray(odom)[order]
+    t0 = stamps[0]
+    t = stamps - t0
+    rotation = Rotation.from_quat(odom[:, 3:7])
+    yaw, pitch, roll = rotation.as_euler("ZYX").T
+    rpy = np.column_stack([roll, pitch, np.unwrap(yaw)])
+    joints = _hold(*series[JOINTS], stamps) if series[JOINTS][0] else np.zeros((len(t), 4))
+    command = _hold(*series[COMMAND], stamps) if series[COMMAND][0] else np.zeros((len(t), 4))
+    extra = {}
+    period = None
+    if series[GAIT_STATE][0]:
+        gait = _hold(*series[GAIT_STATE], stamps)
+        extra["cycle_index"] = gait[:, 1]
+        period = float(np.asarray(series[GAIT_STATE][1])[-1][0])
+    for topic, names in ((DEPTH_STATE, ("depth_setpoint", "fin_angle", "depth_measured")),
+                         (HEADING_STATE, ("heading_setpoint", "tail_bias", "yaw_measured"))):
+        if series[topic][0]:
+            held = _hold(*series[topic], stamps)
+            for i, name in enumerate(names):
+                extra[name] = held[:, i]
+    trajectory = Trajectory(
+        t=t,
+        position=odom[:, 0:3],
+        rpy=rpy,
+        velocity=odom[:, 7:10],
+        angular_velocity=odom[:, 10:13],
+        command=np.nan_to_num(command),
+        joints=np.nan_to_num(joints),
+        extra=extra,
+    )
+    return trajectory, period

@@ -1,0 +1,66 @@
+"""``fish info`` and ``fish plot``: look at any mission recording."""
+
+import json
+
+
+def register(subparsers):
+    """Add the ``info`` and ``plot`` subcommands."""
+    info = subparsers.add_parser("info", help="topics, types, counts, rates and duration of a bag")
+    info.add_argument("bag", help="MCAP file, or a folder of split files")
+    info.add_argument("--json", action="store_true", help="print one JSON object instead")
+    info.set_defaults(handler=info_command)
+    plot = subparsers.add_parser("plot", help="depth, heading and joint angles of a recording")
+    plot.add_argument("bag", help="MCAP file, or a folder of split files")
+    plot.add_argument("-o", "--output", help="PNG to write (default: BAG with .png)")
+    plot.set_defaults(handler=plot_command)
+
+
+def info_command(args):
+    """Print the summary of a recording; exit 1 when it is missing or unreadable."""
+    from fish_bringup.bag import bag_info
+
+    try:
+        info = bag_info(args.bag)
+    except (FileNotFoundError, IsADirectoryError) as error:
+        print(f"fish info: {error}")
+        return 1
+    if args.json:
+        print(json.dumps({
+            "files": info.files,
+            "duration": info.duration,
+            "messages": info.message_count,
+            "truncated": info.truncated,
+            "topics": {
+                name: {"type": t.type_name, "count": t.count, "rate": t.rate}
+                for name, t in sorted(info.topics.items())
+            },
+        }))
+        return 0
+    print(f"files:     {', '.join(info.files)}")
+    print(f"duration:  {info.duration:.3f} s")
+    print(f"messages:  {info.message_count}")
+    if info.truncated:
+        print("state:     cut short (not closed); read up to the last complete chunk")
+    width = max([len(n) for n in info.topics] + [5])
+    print(f"{'topic':<{width}}  {'type':<36} {'count':>7} {'rate Hz':>8}")
+    for name, topic in sorted(info.topics.items()):
+        print(f"{name:<{width}}  {topic.type_name:<36} {topic.count:>7} {topic.rate:>8.2f}")
+    return 0
+
+
+def plot_command(args):
+    """Draw the mission figure of a recording; exit 1 when it has no ground truth."""
+    from pathlib import Path
+
+    from fish_bringup.mission_bag import trajectory_from_bag
+    from fish_bringup.plots import plot_trajectory
+
+    try:
+        trajectory, _ = trajectory_from_bag(args.bag)
+    except (FileNotFoundError, ValueError) as error:
+        print(f"fish plot: {error}")
+        return 1
+    output = Path(args.output) if args.output else Path(args.bag).with_suffix(".png")
+    plot_trajectory(trajectory, output, title=Path(args.bag).name)
+    print(f"wrote {output}")
+    return 0

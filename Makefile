@@ -3,13 +3,14 @@ SHELL := /bin/bash
 .DEFAULT_GOAL := help
 RUN_DIR ?= runs/$(shell date -u +%Y%m%dT%H%M%SZ)
 
-.PHONY: help build run test bench clean
+.PHONY: help build run test bench figures clean
 
 help:
 	@echo "make run    simulated depth-hold mission through the ROS graph, bag + plot in runs/"
 	@echo "make test   the whole test suite"
 	@echo "make build  set-up only: .venv with pinned wheels, colcon build"
 	@echo "make bench  benchmarks (figures printed, one per line)"
+	@echo "make figures  regenerate the README's figures in docs/figures/"
 
 build:
 	tools/setup.sh
@@ -23,6 +24,9 @@ test: build
 
 bench: build
 	tools/with_env.sh bash -c 'for b in bench/bench_*.py; do python "$$b" || exit 1; done'
+
+figures: build
+	tools/with_env.sh python tools/readme_figures.py docs/figures
 
 clean:
 	rm -rf build install log runs

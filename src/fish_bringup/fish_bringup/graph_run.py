@@ -121,15 +121,18 @@ def node_parameters(scenario, bag, real_time_factor):
         params["depth_controller"] = {
             "setpoint": float(d.setpoint), "kp": float(d.kp), "ki": float(d.ki),
             "kd": float(d.kd), "fin_limit": float(d.fin_limit),
-            "integral_limit": float(d.integral_limit), "output_sign": float(d.output_sign),
+            "integral_limit": float(d.integral_limit),
         }
+        if d.output_sign is not None:
+            params["depth_controller"]["output_sign"] = float(d.output_sign)
     if scenario.heading is not None:
         h = scenario.heading
         params["heading_controller"] = {
             "setpoint": float(h.target(0.0)), "kp": float(h.kp), "ki": float(h.ki),
             "kd": float(h.kd), "output_limit": float(h.output_limit),
-            "output_sign": float(h.output_sign),
         }
+        if h.output_sign is not None:
+            params["heading_controller"]["output_sign"] = float(h.output_sign)
     for name, values in params.items():
         if name not in ("simulator", "recorder"):
             values["use_sim_time"] = True

@@ -5,9 +5,9 @@
 #   38 cm, the robot settled within 2 cm. The feedback is updated once per tail cycle from the
 #   cycle-averaged error (section 6.2). Gains are in the depth_controller node's units.
 # output_sign -1 is the paper's printed law u3 = u4 = -kp e - kd de/dt - ki int e with
-#   e = x3d - x3 (= depth - target): it is correct for the paper's and fish_sim's fin
-#   convention (positive angle = leading edge down). fish_control's default (+1) assumes
-#   positive = leading edge up; the two cores disagree, see the fish_bringup report.
+#   e = x3d - x3 (= depth - target): with the stack's joint convention (a positive fin
+#   angle is a right-handed rotation about body +y, leading edge down) it is also
+#   fish_control's default; written out here because the loop diverges with +1.
 model: full
 duration: 40.0
 initial: {position: [0.0, 0.0, 0.0], rpy: [0.0, 0.0, 0.0]}   # at the surface

@@ -1,20 +1,196 @@
-"""Gait generator node (skeleton: parameters only)."""
+"""Gait generator node: the paper's gaits plus the controllers' contributions, to the servos.
+
+A timer on the node clock (so ``use_sim_time`` works) at ``rate`` Hz steps the core
+:class:`fish_control.core.gaits.GaitScheduler` and publishes
+
+* ``servo_command`` (``fish_msgs/ServoCommand``, all four joints, mask all true, rad), and
+* ``gait_state`` (``fish_msgs/GaitState``: gait name, phase, cycle index, period),
+
+both stamped with the tick's node-clock time ``t``; the command is the scheduler's value at
+exactly that stamp (``t = stamp_ns / 1e9``), and the scheduler's time origin (phase 0 of
+cycle 0) is the first tick.
+
+Controller contributions arrive as masked ``ServoCommand`` messages on
+``heading_controller/command`` and ``depth_controller/command``; only the masked joints are
+used (the others count as 0). Each is handed to the scheduler at the next tick as that
+source's offsets, effective at once (the controllers publish just after the boundary of the
+cycle they computed the value for) and ramped in by the scheduler. A source that has been
+silent for ``contribution_timeout`` gait cycles is cleared (ramped to 0 from the next
+boundary), so a dead controller does not leave its bias on.
+
+Gait parameters (``gait``, ``amplitudes``, ``frequency``, ``bias``) can be changed at run
+time; a change is validated by the core (:func:`fish_control.core.validation.
+validate_gait_settings`, rejected with the reason) and starts at the next cycle boundary
+(the scheduler cross-fades over one cycle). Set the gait and its amplitudes in one call
+when the number of amplitudes changes (tail gaits take [a1, a2], pectoral gaits [a]).
+"""
+
+import math
 
 from rclpy.node import Node
 
-from fish_graph import run_node
-from fish_graph.params import declare
+from fish_control.core.gaits import GaitScheduler, make_gait
+from fish_control.core.replay import ns_to_seconds
+from fish_control.core.validation import GAIT_RANGES, gait_keywords, validate_gait_settings
+from fish_graph import COMMAND_QOS, NUM_JOINTS, STATE_QOS, run_node, topics
+from fish_graph.params import accept, declare, reject
+from fish_msgs.msg import GaitState, ServoCommand
+
+GAIT_PARAMETERS = ("gait", "amplitudes", "frequency", "bias")
+CONTRIBUTION_TOPICS = {"heading": topics.HEADING_COMMAND, "depth": topics.DEPTH_COMMAND}
+
+DEFAULT_GAIT = "forward"
+DEFAULT_AMPLITUDES = [math.radians(24.0), math.radians(36.0)]
+DEFAULT_FREQUENCY = 14.0
+"""Defaults: the forward gait of the paper's section 6.2 experiments (24 deg sin 14t,
+36 deg cos 14t), under which the controllers' paper gains were obtained."""
 
 
 class GaitGenerator(Node):
-    """Declares the gait generator's parameters; gaits arrive with issue 5."""
+    """Publish servo commands and gait states at ``rate`` Hz from the core scheduler."""
 
-    def __init__(self):
-        super().__init__("gait_generator")
-        declare(self, "gait", "forward", "Named gait of the paper's section 5")
-        declare(self, "amplitudes", [0.4, 0.4], "Gait amplitudes, rad")
-        declare(self, "frequency", 8.0, "Gait frequency, rad/s", (0.1, 50.0))
-        declare(self, "rate", 50.0, "Servo command publish rate, Hz", (1.0, 1000.0))
+    def __init__(self, **node_kwargs):
+        """Build the node; ``node_kwargs`` go to :class:`rclpy.node.Node` (e.g. ``context``)."""
+        super().__init__("gait_generator", **node_kwargs)
+        declare(self, "gait", DEFAULT_GAIT, "Named gait (fish_control.core.gaits.GAIT_FACTORIES)")
+        declare(self, "amplitudes", DEFAULT_AMPLITUDES,
+                "Gait amplitudes, rad: [a1, a2] for tail gaits, [a] for pectoral fin gaits; "
+                "ignored by pitch, roll and neutral")
+        freq = GAIT_RANGES["frequency"]
+        declare(self, "frequency", DEFAULT_FREQUENCY, "Gait frequency w, rad/s",
+                (freq.low, freq.high))
+        bias = GAIT_RANGES["tail_bias"]
+        declare(self, "bias", 0.0,
+                "Bias, rad: rudder_turn tail bias gamma, pitch/roll fin angle; 0 otherwise",
+                (bias.low, bias.high))
+        declare(self, "rate", 50.0, "Servo command and gait state publish rate, Hz",
+                (1.0, 1000.0))
+        ramp = GAIT_RANGES["offset_ramp_fraction"]
+        self._ramp_fraction = declare(
+            self, "offset_ramp_fraction", 0.25,
+            "Ramp of a controller contribution change, fraction of a cycle",
+            (ramp.low, ramp.high), read_only=True)
+        self._contribution_timeout = declare(
+            self, "contribution_timeout", 3.0,
+            "Clear a controller's contribution after this many silent gait cycles (0: never)",
+            (0.0, 1000.0))
+        settings = {name: self.get_parameter(name).value for name in GAIT_PARAMETERS}
+        reason = validate_gait_settings(
+            settings["gait"], settings["amplitudes"], settings["frequency"], settings["bias"])
+        if reason:
+            raise ValueError(f"gait_generator: {reason}")
+        if not 0.0 < self._ramp_fraction <= 1.0:
+            raise ValueError("gait_generator: offset_ramp_fraction must be in (0, 1]")
+        self._gait = self._build_gait(settings)
+        self._scheduler = None
+        self._pending_gait = None
+        self._incoming = {}
+        self._last_heard = {}
+        self._active = set()
+
+        self._command_pub = self.create_publisher(ServoCommand, topics.SERVO_COMMAND,
+                                                  COMMAND_QOS)
+        self._state_pub = self.create_publisher(GaitState, topics.GAIT_STATE, STATE_QOS)
+        for source, topic in CONTRIBUTION_TOPICS.items():
+            self.create_subscription(
+                ServoCommand, topic,
+                lambda msg, source=source: self._on_contribution(source, msg), COMMAND_QOS)
+        self.add_on_set_parameters_callback(self._validate_parameters)
+        self.add_post_set_parameters_callback(self._apply_parameters)
+        self._timer = None
+        self._start_timer(self.get_parameter("rate").value)
+
+    # ------------------------------------------------------------------ helpers
+    @staticmethod
+    def _build_gait(settings):
+        keywords = gait_keywords(settings["gait"], settings["amplitudes"],
+                                 settings["frequency"], settings["bias"])
+        return make_gait(settings["gait"], **keywords)
+
+    def _start_timer(self, rate):
+        if self._timer is not None:
+            self.destroy_timer(self._timer)
+        self._timer = self.create_timer(1.0 / float(rate), self._tick)
+
+    # ---------------------------------------------------------------- parameters
+    def _validate_parameters(self, parameters):
+        changed = {p.name: p.value for p in parameters}
+        if any(name in changed for name in GAIT_PARAMETERS):
+            settings = {name: changed.get(name, self.get_parameter(name).value)
+                        for name in GAIT_PARAMETERS}
+            reason = validate_gait_settings(
+                settings["gait"], settings["amplitudes"], settings["frequency"],
+                settings["bias"])
+            if reason:
+                return reject(reason)
+        if "rate" in changed and not (math.isfinite(changed["rate"]) and changed["rate"] > 0):
+            return reject(f"rate must be > 0 Hz, got {changed['rate']}")
+        if "contribution_timeout" in changed and not changed["contribution_timeout"] >= 0.0:
+            return reject("contribution_timeout must be >= 0 cycles")
+        return accept()
+
+    def _apply_parameters(self, parameters):
+        names = {p.name for p in parameters}
+        if names & set(GAIT_PARAMETERS):
+            settings = {name: self.get_parameter(name).value for name in GAIT_PARAMETERS}
+            self._pending_gait = self._build_gait(settings)  # latest request wins
+        if "rate" in names:
+            self._start_timer(self.get_parameter("rate").value)
+        if "contribution_timeout" in names:
+            self._contribution_timeout = self.get_parameter("contribution_timeout").value
+
+    # ----------------------------------------------------------------- callbacks
+    def _on_contribution(self, source, msg):
+        offsets = [float(msg.angle[j]) if msg.mask[j] else 0.0 for j in range(NUM_JOINTS)]
+        if not all(math.isfinite(a) for a in offsets):
+            self.get_logger().warning(f"ignoring non-finite {source} command {offsets}",
+                                      throttle_duration_sec=5.0)
+            return
+        self._incoming[source] = offsets
+        self._last_heard[source] = self.get_clock().now().nanoseconds
+
+    def _tick(self):
+        now = self.get_clock().now()
+        ns = now.nanoseconds
+        t = ns_to_seconds(ns)
+        sch = self._scheduler
+        if sch is None or t < sch.time:
+            if sch is not None:
+                self.get_logger().warning("clock went backwards: gait restarted at phase 0")
+            sch = self._scheduler = GaitScheduler(self._gait, t0=t,
+                                                  offset_ramp_fraction=self._ramp_fraction)
+            self._active.clear()
+        if self._pending_gait is not None:
+            sch.request_gait(self._pending_gait, t)
+            self._gait, self._pending_gait = self._pending_gait, None
+        for source, offsets in self._incoming.items():
+            # effective at once: the controller computed it for the cycle that has begun
+            sch.set_contribution(source, offsets, t, effective_cycle=sch.cycle_index)
+            self._active.add(source)
+        self._incoming.clear()
+        if self._contribution_timeout > 0.0:
+            silent_ns = self._contribution_timeout * sch.gait.period * 1e9
+            for source in sorted(self._active):
+                if ns - self._last_heard[source] > silent_ns:
+                    self.get_logger().warning(
+                        f"no {source} command for {self._contribution_timeout:g} cycles: "
+                        "contribution cleared")
+                    sch.clear_contribution(source, t)
+                    self._active.discard(source)
+        command = sch.step(t)
+        stamp = now.to_msg()
+        servo = ServoCommand()
+        servo.header.stamp = stamp
+        servo.angle = [float(a) for a in command.angles]
+        servo.mask = [True] * NUM_JOINTS
+        state = GaitState()
+        state.header.stamp = stamp
+        state.gait_name = command.state.gait_name
+        state.phase = float(command.state.phase)
+        state.cycle_index = int(command.state.cycle_index)
+        state.period = float(command.state.period)
+        self._command_pub.publish(servo)
+        self._state_pub.publish(state)
 
 
 def main(args=None):

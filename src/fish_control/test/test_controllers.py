@@ -97,10 +97,10 @@ def test_depth_pid_values_in_paper_units():
     e = 0.02
     integral = e * PERIOD
     expect_deg = 78.7 * e + 7.87 * integral
-    assert math.degrees(u1.output) == pytest.approx(expect_deg)
     assert u1.integral == pytest.approx(integral)
     assert u1.offsets == (0.0, 0.0, u1.output, u1.output)
-    assert u1.output > 0  # too deep -> leading edge up (documented sign)
+    assert math.degrees(u1.output) == pytest.approx(-expect_deg)
+    assert u1.output < 0  # too deep -> leading edge up = negative right-handed angle
 
 
 def test_heading_pid_values_and_sign():
@@ -133,7 +133,7 @@ def test_anti_windup_clamps_integral():
     assert feed(ctl, lambda t: -5.0, 10)[-1].integral == -0.05
 
 
-@pytest.mark.parametrize("depth,sign", [(2.0, 1.0), (-1.0, -1.0)])
+@pytest.mark.parametrize("depth,sign", [(2.0, -1.0), (-1.0, 1.0)])
 def test_fin_saturation_at_40_deg(depth, sign):
     ctl = C.DepthController()
     outs = feed(ctl, lambda t: depth, 4)
@@ -167,7 +167,7 @@ def test_stale_data_goes_neutral_then_resumes_without_derivative_kick():
     ctl = C.DepthController(timeout=0.3)
     outs = feed(ctl, lambda t: 0.48, 6)
     active = outs[-1]
-    assert active.output > 0 and not active.stale
+    assert active.output < 0 and not active.stale
     integral_before = active.integral
     # no measurements, only gait states: stale after the timeout
     t_last = 5 * PERIOD + (N_PER_CYCLE - 1) / N_PER_CYCLE * PERIOD
@@ -186,8 +186,8 @@ def test_stale_data_goes_neutral_then_resumes_without_derivative_kick():
     assert first.updated and first.status == "active"
     assert first.derivative == 0.0  # not computed across the gap
     assert first.integral == pytest.approx(integral_before - 0.1 * PERIOD)  # integral kept
-    assert first.output == pytest.approx(C.PAPER_DEPTH_KP * -0.1
-                                         + C.PAPER_DEPTH_KI * first.integral)
+    assert first.output == pytest.approx(-(C.PAPER_DEPTH_KP * -0.1
+                                           + C.PAPER_DEPTH_KI * first.integral))
 
 
 def test_nan_and_inf_go_neutral_at_once():
@@ -233,7 +233,7 @@ def test_no_servo_jump_on_fault_and_resume():
             worst = max(worst, float(np.abs(fins - prev).max()))
         prev = fins
     assert {"active", "invalid", "resuming"} <= statuses
-    assert ctl.output == pytest.approx(math.radians(40.0))
+    assert ctl.output == pytest.approx(math.radians(-40.0))
     # 40 deg ramped over a quarter cycle: max slope pi/2 * 0.70 rad / 0.112 s ~ 9.8 rad/s
     assert worst < 0.012
 
@@ -271,3 +271,32 @@ def test_time_backwards_and_bad_period_rejected():
         ctl.update(0.5, 0.4, gs(0))
     with pytest.raises(ValueError):
         ctl.update(1.5, 0.4, gs(0, period=0.0))
+
+
+@pytest.mark.parametrize("yaw", [0.0, 0.3, -2.0, math.pi, 3.0])
+def test_yaw_from_quaternion_enu_with_roll_and_pitch(yaw):
+    roll, pitch = 0.2, -0.3
+    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
+    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
+    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
+    q = (sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy,
+         cr * cp * sy - sr * sp * cy, cr * cp * cy + sr * sp * sy)
+    assert C.wrap_angle(C.yaw_from_quaternion(*q) - yaw) == pytest.approx(0.0, abs=1e-12)
+    assert C.yaw_from_quaternion(*(3.0 * v for v in q)) == pytest.approx(
+        C.yaw_from_quaternion(*q), abs=1e-12)  # scale does not matter
+    assert math.isnan(C.yaw_from_quaternion(0.0, 0.0, 0.0, 0.0))
+    assert math.isnan(C.yaw_from_quaternion(float("nan"), 0.0, 0.0, 1.0))
+
+
+def test_configure_keeps_state_and_validates_first():
+    ctl = C.DepthController()
+    feed(ctl, lambda t: 0.6, 4)
+    integral = ctl.pid.integral
+    with pytest.raises(ValueError):
+        ctl.configure(kp=1.0, output_sign=0.0)
+    assert ctl.pid.kp == C.PAPER_DEPTH_KP  # nothing changed
+    ctl.configure(kp=0.5, integral_limit=0.01, setpoint=0.5)
+    assert ctl.pid.kp == 0.5 and ctl.setpoint == 0.5
+    assert ctl.pid.integral == pytest.approx(min(integral, 0.01))
+    ctl.reset()
+    assert ctl.pid.integral == 0.0 and ctl.output == 0.0 and ctl.pid.kp == 0.5

@@ -5,9 +5,10 @@ real GaitScheduler, so the servo commands include the tail oscillation, the cycl
 updates and the offset ramps.
 
 * Depth: heave double integrator at constant forward speed V = 0.3 m/s,
-  ``d'' = -K fin - c d' + b``, depth d positive down, fin = mean of the two pectoral
-  commands (positive = leading edge up = lift up), K = 2 (1/2 rho A C_l_alpha V^2) / m_eff
-  with the paper's fin (6.9 x 7.8 cm, 0.07/deg) and m_eff = 2 kg + ellipsoid added mass,
+  ``d'' = K fin - c d' + b``, depth d positive down, fin = mean of the two pectoral
+  commands (positive = right-handed about +y = leading edge down = lift down),
+  K = 2 (1/2 rho A C_l_alpha V^2) / m_eff with the paper's fin (6.9 x 7.8 cm, 0.07/deg)
+  and m_eff = 2 kg + ellipsoid added mass,
   c = 1 /s linear heave damping (assumed), b = 0.01 m/s^2 residual weight (assumed). The
   pressure reading carries a 1 cm heave oscillation at the tail frequency.
 * Heading: yaw rate first order from the rudder, ``tau r' = -r - Kb (u1 + u2) / 2``:
@@ -31,7 +32,7 @@ M_EFF = 2.0 + 4.0 / 3.0 * math.pi * RHO * 0.15 * 0.05 * 0.075
 K_FIN = 2 * 0.5 * RHO * FIN_AREA * CL_ALPHA * V**2 / M_EFF  # m/s^2 per rad, ~0.45
 
 
-def depth_loop(output_sign=1.0, t_end=40.0, dt=0.005, weight=0.01, start=0.0, **kw):
+def depth_loop(output_sign=-1.0, t_end=40.0, dt=0.005, weight=0.01, start=0.0, **kw):
     sch = G.GaitScheduler(G.forward_experiment_gait())
     ctl = C.DepthController(output_sign=output_sign, **kw)
     d, v = start, 0.0
@@ -45,7 +46,7 @@ def depth_loop(output_sign=1.0, t_end=40.0, dt=0.005, weight=0.01, start=0.0, **
                 sch.set_contribution("depth", out.offsets, t, effective_cycle=out.cycle_index)
             log.append((t, d, out.output, out.saturated))
         fin = 0.5 * (cmd.angles[2] + cmd.angles[3])
-        v += (-K_FIN * fin - 1.0 * v + weight) * dt
+        v += (K_FIN * fin - 1.0 * v + weight) * dt
         d += v * dt
         if d < 0.0:  # cannot leave the water
             d, v = 0.0, max(v, 0.0)
@@ -79,18 +80,18 @@ def test_depth_loop_converges_with_paper_gains():
     assert err[late].max() < 0.02  # the paper: settled within 2 cm of 38 cm
     assert abs(d[-1] - 0.38) < 0.005
     assert np.abs(log[:, 2]).max() <= math.radians(40.0) + 1e-12
-    assert log[0, 2] == 0.0 and log[-1, 2] > 0.0  # trims with some up-lift against weight
+    assert log[0, 2] == 0.0 and log[-1, 2] < 0.0  # trims leading edge up against weight
 
 
 def test_depth_loop_saturates_and_recovers_from_far():
     log = depth_loop(start=2.0, t_end=40.0)
-    assert log[:, 3].any()  # starts 1.6 m too deep: fins at +40 deg
-    assert math.degrees(log[:, 2].max()) == pytest.approx(40.0)
+    assert log[:, 3].any()  # starts 1.6 m too deep: fins at -40 deg (leading edge up)
+    assert math.degrees(log[:, 2].min()) == pytest.approx(-40.0)
     assert abs(log[-1, 1] - 0.38) < 0.02
 
 
 def test_depth_loop_with_wrong_sign_does_not_converge():
-    log = depth_loop(output_sign=-1.0, t_end=20.0)
+    log = depth_loop(output_sign=1.0, t_end=20.0)
     assert abs(log[-1, 1] - 0.38) > 0.3
 
 

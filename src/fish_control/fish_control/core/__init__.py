@@ -9,8 +9,10 @@ synthesis
     Lie bracket parser, Lemmas 5.1-5.3, averaging conditions, acceleration <-> angle map.
 controllers
     Cycle-averaged PID, heading and depth controllers of section 6.2.
+replay
+    Stamp-ordered front end of the controllers (the nodes' timing rule) and bag replay.
 validation
-    Parameter ranges and validators returning a reason string.
+    Parameter ranges and validators returning a reason string; node-unit conversion.
 
 Nothing here imports rclpy or reads the wall clock; time is always an argument.
 """

@@ -8,25 +8,30 @@ gives the same outputs, so recorded sensor and gait-state streams replay exactly
 Laws (all angles rad, SI units; the paper's degree gains are converted at the edge)::
 
     heading:  e = wrap(yaw_d - yaw),   gamma  = output_sign * PID(e),  output_sign = -1
-    depth:    e = depth - depth_d,     u3=u4  = output_sign * PID(e),  output_sign = +1
+    depth:    e = depth - depth_d,     u3=u4  = output_sign * PID(e),  output_sign = -1
 
 with ``PID(e_k) = kp e_k + ki I_k + kd D_k`` on the cycle means ``e_k``;
 ``I_k = clip(I_{k-1} + e_k T_k, +-integral_limit)`` (anti-windup clamp on the integral of
 the error); ``D_k = (e_k - e_{k-1}) / T_k`` (wrapped for heading), 0 when there is no
 previous valid cycle; the output is clipped to +-output_limit and flagged as saturated.
 
-Signs (REP-103, ENU yaw counter-clockwise, depth positive down):
+Signs (REP-103, ENU yaw counter-clockwise, depth positive down). Every joint angle is a
+right-handed rotation about its joint axis (``fish_msgs/ServoCommand``, fish_sim):
 
-* Heading: a positive tail bias deflects the tail tip to starboard (right-handed rotation
-  about body +z) and, like a boat's rudder, turns the fish clockwise seen from above
-  (negative yaw rate). A positive error (target counter-clockwise of the heading) thus
-  needs a negative bias: ``output_sign = -1``, which is the paper's printed
+* Heading: a positive tail bias is a right-handed rotation about body +z, so it deflects
+  the tail tip to starboard (-y) and, like a boat's rudder, turns the fish clockwise seen
+  from above (negative yaw rate). A positive error (target counter-clockwise of the
+  heading) thus needs a negative bias: ``output_sign = -1``, which is the paper's printed
   ``gamma = -kp e - ...``.
-* Depth: a positive fin angle is leading edge up and lifts the fish (+z) at forward
-  speed; deeper than the target (e > 0) needs a positive angle: ``output_sign = +1``.
-  ``e = depth - depth_d`` equals the paper's ``x3d - x3`` with x3 up; the paper's printed
-  ``u = -kp e - ...`` therefore corresponds to a fin convention of positive = leading edge
-  down (its robot started at the surface and dived with the fins at their maximum).
+* Depth: a positive fin angle is a right-handed rotation about body +y, which pitches the
+  leading edge **down** and gives downward lift at forward speed. Deeper than the target
+  (e > 0) needs up-lift, i.e. leading edge up, a negative angle: ``output_sign = -1``.
+  ``e = depth - depth_d`` equals the paper's ``x3d - x3`` with x3 up, so this is the
+  paper's printed ``u3 = u4 = -kp e - ...`` (its robot started at the surface and dived
+  with the fins at their maximum, positive, leading edge down).
+
+Both defaults were checked on the fish_sim full model (``fish run
+scenarios/depth_hold.yaml`` and ``heading_track.yaml``): -1 converges, +1 runs away.
 
 Data faults: a non-finite measurement or timestamp ("invalid"), or no valid measurement
 for longer than ``timeout`` ("stale"), sets the output at once to the neutral value 0 and
@@ -53,6 +58,30 @@ from .gaits import CAUDAL, LEFT_PECTORAL, N_JOINTS, PEDUNCLE, RIGHT_PECTORAL
 def wrap_angle(angle: float) -> float:
     """Wrap an angle to (-pi, pi], rad."""
     return math.pi - ((math.pi - float(angle)) % (2.0 * math.pi))
+
+
+def yaw_from_quaternion(x: float, y: float, z: float, w: float) -> float:
+    """ENU yaw (rotation about world +z, counter-clockwise from east) of a quaternion.
+
+    Parameters
+    ----------
+    x, y, z, w : float
+        Orientation world <- base_link (``sensor_msgs/Imu`` order); need not be unit.
+
+    Returns
+    -------
+    float
+        Yaw of the ZYX (yaw, pitch, roll) decomposition, rad in (-pi, pi]; NaN when the
+        quaternion is not finite or has zero norm (the controller treats it as invalid).
+    """
+    q = (float(x), float(y), float(z), float(w))
+    if not all(math.isfinite(v) for v in q):
+        return float("nan")
+    n2 = sum(v * v for v in q)
+    if n2 < 1e-12:
+        return float("nan")
+    x, y, z, w = q
+    return wrap_angle(math.atan2(2.0 * (w * z + x * y), n2 - 2.0 * (y * y + z * z)))
 
 
 class CycleInfo(Protocol):
@@ -271,6 +300,9 @@ class CycleAveragedController:
         self.min_samples = int(min_samples)
         self.reset_integral_on_fault = bool(reset_integral_on_fault)
         self.neutral = float(neutral)
+        self._reset_state()
+
+    def _reset_state(self) -> None:
         self._cycle: int | None = None
         self._window_period = float("nan")
         self._window_valid = False
@@ -297,6 +329,60 @@ class CycleAveragedController:
         return float(np.mean(errors))
 
     # --------------------------------------------------------------- public
+    CONFIGURABLE = (
+        "setpoint", "kp", "ki", "kd", "output_limit", "integral_limit", "output_sign",
+        "timeout", "min_samples", "reset_integral_on_fault",
+    )
+    """Names accepted by :meth:`configure`."""
+
+    def configure(self, **params) -> None:
+        """Change parameters in place, keeping the loop's state (integral, window, output).
+
+        Parameters
+        ----------
+        **params
+            Any of :attr:`CONFIGURABLE`, in the core's units (rad, m, s). Gains, limits and
+            the sign take part from the next cycle update (the held output is not
+            recomputed); a lower ``integral_limit`` clamps the integral at once.
+
+        Raises
+        ------
+        ValueError
+            Unknown name or invalid value; nothing is changed then.
+        """
+        unknown = sorted(set(params) - set(self.CONFIGURABLE))
+        if unknown:
+            raise ValueError(f"unknown controller parameters {unknown}")
+        pid = self.pid
+        merged = {"kp": pid.kp, "ki": pid.ki, "kd": pid.kd, "output_limit": pid.output_limit,
+                  "integral_limit": pid.integral_limit, "output_sign": pid.output_sign}
+        merged.update({k: float(v) for k, v in params.items() if k in merged})
+        # validates every law parameter (raises before anything is changed)
+        CycleAveragedPID(**merged)
+        timeout = float(params.get("timeout", self.timeout))
+        if not (math.isfinite(timeout) and timeout > 0.0):
+            raise ValueError(f"timeout must be > 0 s, got {timeout}")
+        min_samples = int(params.get("min_samples", self.min_samples))
+        if min_samples < 1:
+            raise ValueError("min_samples must be >= 1")
+        if "setpoint" in params and not math.isfinite(float(params["setpoint"])):
+            raise ValueError("setpoint must be finite")
+        for name, value in merged.items():
+            setattr(pid, name, value)
+        lim = pid.integral_limit
+        pid.integral = min(max(pid.integral, -lim), lim)
+        self.timeout = timeout
+        self.min_samples = min_samples
+        if "reset_integral_on_fault" in params:
+            self.reset_integral_on_fault = bool(params["reset_integral_on_fault"])
+        if "setpoint" in params:
+            self.set_setpoint(float(params["setpoint"]))
+
+    def reset(self) -> None:
+        """Back to the state after construction (parameters kept): e.g. after a clock reset."""
+        self.pid.reset()
+        self._reset_state()
+
     def set_setpoint(self, setpoint: float) -> None:
         """Change the setpoint (rad or m); takes part in the averages from now on."""
         if not math.isfinite(setpoint):
@@ -454,7 +540,7 @@ class HeadingController(CycleAveragedController):
     output_limit : float
         Bias limit, rad. The paper gives none; 30 deg is our assumption.
     integral_limit : float
-        Clamp of the error integral, rad s (irrelevant while ki = 0).
+        Clamp of the error integral, rad s (60 deg s, assumed; irrelevant while ki = 0).
     output_sign : float
         -1 (default): positive bias turns clockwise, see the module notes.
     timeout : float
@@ -475,7 +561,7 @@ class HeadingController(CycleAveragedController):
         ki: float = PAPER_HEADING_KI,
         kd: float = PAPER_HEADING_KD,
         output_limit: float = math.radians(30.0),
-        integral_limit: float = 1.0,
+        integral_limit: float = math.radians(60.0),
         output_sign: float = -1.0,
         timeout: float = 0.5,
         min_samples: int = 1,
@@ -532,7 +618,9 @@ class DepthController(CycleAveragedController):
     integral_limit : float
         Clamp of the error integral, m s (paper 0.15).
     output_sign : float
-        +1 (default): positive fin angle = leading edge up = upward lift.
+        -1 (default): too deep (e > 0) gives a negative fin angle, i.e. leading edge up
+        (a positive angle is a right-handed rotation about body +y, leading edge down),
+        hence up-lift at forward speed; the paper's printed sign. See the module notes.
     timeout : float
         Stale-data timeout, s.
     min_samples, reset_integral_on_fault
@@ -547,7 +635,7 @@ class DepthController(CycleAveragedController):
         kd: float = PAPER_DEPTH_KD,
         output_limit: float = PAPER_FIN_LIMIT,
         integral_limit: float = PAPER_DEPTH_INTEGRAL_LIMIT,
-        output_sign: float = 1.0,
+        output_sign: float = -1.0,
         timeout: float = 0.5,
         min_samples: int = 1,
         reset_integral_on_fault: bool = False,

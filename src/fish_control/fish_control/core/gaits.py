@@ -18,10 +18,12 @@ Angle sign conventions (REP-103 body frame, x forward, y left, z up):
 
 * tail joints (0, 1): positive angle is a right-handed rotation of the link about body +z,
   i.e. the tail tip moves to starboard (-y);
-* pectoral fins (2, 3): positive angle is leading edge up (nose-up incidence), producing
-  upward lift (+z) at forward speed. Note that for the left fin this is a *negative*
-  right-handed rotation about body +y; a simulator that uses right-handed rotations about
-  +y must flip the sign at its boundary (or use ``output_sign`` of the depth controller).
+* pectoral fins (2, 3): positive angle is a right-handed rotation of the fin about body +y,
+  i.e. leading edge **down** (nose-down incidence), producing downward lift (-z) at
+  forward speed; the same for both fins, so ``u3 = u4`` pitches and ``u3 = -u4`` rolls.
+
+This is the convention of ``fish_msgs/ServoCommand`` and of the simulator (fish_sim): every
+joint angle is a right-handed rotation about its joint axis.
 
 :class:`GaitScheduler` is a pure, stateful generator (time is always an argument): gait
 switches and controller contributions are requested at any time but only take effect at a
@@ -41,7 +43,8 @@ N_JOINTS = 4
 """Number of joints: peduncle, caudal, right pectoral, left pectoral."""
 
 PEDUNCLE, CAUDAL, RIGHT_PECTORAL, LEFT_PECTORAL = range(N_JOINTS)
-JOINT_NAMES = ("peduncle", "caudal", "right_pectoral", "left_pectoral")
+JOINT_NAMES = ("peduncle", "caudal", "pectoral_right", "pectoral_left")
+"""Joint names, as ``fish_graph.JOINT_NAMES`` (the graph contract)."""
 TWO_PI = 2.0 * math.pi
 
 DEFAULT_CYCLE_FREQUENCY = TWO_PI

@@ -9,6 +9,7 @@ rad; :func:`deg_to_rad_parameters` converts the paper's degree-based gains at th
 
 from __future__ import annotations
 
+import inspect
 import math
 from dataclasses import dataclass
 from typing import Mapping
@@ -213,3 +214,228 @@ def deg_to_rad_parameters(params: Mapping[str, float], angular: tuple[str, ...])
         Copy with the angular entries in rad.
     """
     return {k: (math.radians(v) if k in angular else v) for k, v in params.items()}
+
+
+# ----------------------------------------------------------- node parameter edge
+def gait_signature(name: str) -> dict:
+    """Which factory keywords of a named gait the node parameters map to.
+
+    Parameters
+    ----------
+    name : str
+        Gait name of :data:`~fish_control.core.gaits.GAIT_FACTORIES`.
+
+    Returns
+    -------
+    dict
+        ``amplitudes``: tuple of keywords filled from the ``amplitudes`` list in order
+        (``("a1", "a2")`` for tail gaits, ``("a",)`` for pectoral oscillation gaits, empty
+        for pitch, roll and neutral); ``frequency``: ``"w"``, ``"base_frequency"`` or None;
+        ``bias``: ``"gamma"`` (rudder turn), ``"angle"`` (pitch, roll) or None.
+
+    Raises
+    ------
+    ValueError
+        Unknown gait.
+    """
+    if name not in GAIT_FACTORIES:
+        raise ValueError(f"unknown gait {name!r}; known: {sorted(GAIT_FACTORIES)}")
+    keywords = inspect.signature(GAIT_FACTORIES[name]).parameters
+    amplitudes = tuple(k for k in ("a1", "a2", "a") if k in keywords)
+    frequency = next((k for k in ("w", "base_frequency") if k in keywords), None)
+    bias = next((k for k in ("gamma", "angle") if k in keywords), None)
+    return {"amplitudes": amplitudes, "frequency": frequency, "bias": bias}
+
+
+def gait_keywords(name: str, amplitudes, frequency: float, bias: float) -> dict:
+    """Map the gait generator's parameters onto a gait factory's keywords.
+
+    Parameters
+    ----------
+    name : str
+        Gait name.
+    amplitudes : sequence of float
+        Amplitudes, rad, in the order of :func:`gait_signature` (``[a1, a2]`` or ``[a]``);
+        ignored by gaits without oscillation (pitch, roll, neutral).
+    frequency : float
+        ``w`` (or the neutral gait's cycle frequency), rad/s; ignored by pitch and roll.
+    bias : float
+        ``gamma`` of the rudder turn or ``angle`` of pitch and roll, rad; must be 0 for the
+        other gaits.
+
+    Returns
+    -------
+    dict
+        Keywords for :func:`~fish_control.core.gaits.make_gait`.
+
+    Raises
+    ------
+    ValueError
+        With the reason, e.g. a wrong number of amplitudes.
+    """
+    sig = gait_signature(name)
+    keywords = {}
+    amplitudes = [float(a) for a in amplitudes]
+    if sig["amplitudes"]:
+        if len(amplitudes) != len(sig["amplitudes"]):
+            raise ValueError(
+                f"gait {name!r} takes {len(sig['amplitudes'])} amplitude(s) "
+                f"[{', '.join(sig['amplitudes'])}], got {len(amplitudes)} ({amplitudes}); set "
+                "gait and amplitudes in the same call to switch between gait families")
+        keywords.update(zip(sig["amplitudes"], amplitudes, strict=True))
+    if sig["frequency"] is not None:
+        keywords[sig["frequency"]] = float(frequency)
+    if sig["bias"] is not None:
+        keywords[sig["bias"]] = float(bias)
+    elif float(bias) != 0.0:
+        raise ValueError(f"gait {name!r} takes no bias, got bias = {float(bias):g} rad "
+                         "(rudder_turn has a tail bias, pitch and roll a fin angle)")
+    return keywords
+
+
+def validate_gait_settings(name: str, amplitudes, frequency: float, bias: float) -> str | None:
+    """Validate the gait generator's ``gait``, ``amplitudes``, ``frequency``, ``bias``.
+
+    Returns
+    -------
+    str or None
+        Reason of rejection, or ``None``. See :func:`gait_keywords`.
+    """
+    try:
+        keywords = gait_keywords(name, amplitudes, frequency, bias)
+    except ValueError as exc:
+        return str(exc)
+    return validate_gait(name, **keywords)
+
+
+@dataclass(frozen=True)
+class UserParameter:
+    """A controller node parameter in user units and its core counterpart.
+
+    Attributes
+    ----------
+    core : str
+        Keyword of the core controller.
+    scale : float
+        core value = scale * user value (pi/180 for degree-based values, else 1).
+    unit : str
+        User unit, for descriptions and reasons.
+    """
+
+    core: str
+    scale: float
+    unit: str
+
+
+HEADING_USER_PARAMETERS: Mapping[str, UserParameter] = {
+    "setpoint": UserParameter("setpoint", 1.0, "rad"),
+    "kp": UserParameter("kp", 1.0, "deg/deg"),
+    "ki": UserParameter("ki", 1.0, "deg/(deg s)"),
+    "kd": UserParameter("kd", 1.0, "deg/(deg/s)"),
+    "output_limit": UserParameter("output_limit", _DEG, "deg"),
+    "integral_limit": UserParameter("integral_limit", _DEG, "deg s"),
+    "timeout": UserParameter("timeout", 1.0, "s"),
+    "min_samples": UserParameter("min_samples", 1.0, ""),
+}
+"""Heading node parameters: the paper's degree units (gains are ratios, unchanged)."""
+
+DEPTH_USER_PARAMETERS: Mapping[str, UserParameter] = {
+    "setpoint": UserParameter("setpoint", 1.0, "m"),
+    "kp": UserParameter("kp", _DEG, "deg/m"),
+    "ki": UserParameter("ki", _DEG, "deg/(m s)"),
+    "kd": UserParameter("kd", _DEG, "deg/(m/s)"),
+    "fin_limit": UserParameter("output_limit", _DEG, "deg"),
+    "integral_limit": UserParameter("integral_limit", 1.0, "m s"),
+    "timeout": UserParameter("timeout", 1.0, "s"),
+    "min_samples": UserParameter("min_samples", 1.0, ""),
+}
+"""Depth node parameters: the paper's units (deg fin per m, ...)."""
+
+_CORE_RANGES = {"heading": HEADING_RANGES, "depth": DEPTH_RANGES}
+_USER = {"heading": HEADING_USER_PARAMETERS, "depth": DEPTH_USER_PARAMETERS}
+
+
+def user_ranges(loop: str) -> dict:
+    """Ranges of a controller node's parameters in user units.
+
+    Parameters
+    ----------
+    loop : {"heading", "depth"}
+        Controller.
+
+    Returns
+    -------
+    dict
+        Node parameter name -> :class:`ParameterRange` (the core range divided by the
+        scale, with the user unit).
+    """
+    out = {}
+    for name, p in _USER[loop].items():
+        r = _CORE_RANGES[loop][p.core]
+        if p.scale == 1.0:
+            out[name] = ParameterRange(r.low, r.high, p.unit, r.low_open, r.high_open,
+                                       r.integer)
+        else:
+            out[name] = ParameterRange(r.low / p.scale, r.high / p.scale, p.unit, r.low_open,
+                                       r.high_open, r.integer)
+    return out
+
+
+def validate_user_parameters(loop: str, params: Mapping) -> str | None:
+    """Validate controller node parameters given in user units.
+
+    Parameters
+    ----------
+    loop : {"heading", "depth"}
+        Controller.
+    params : mapping
+        Node parameter name -> value; also ``output_sign`` (+1 or -1) and
+        ``reset_integral_on_fault`` (bool).
+
+    Returns
+    -------
+    str or None
+        Reason of rejection in user units, or ``None``.
+    """
+    ranged = {}
+    for name, value in params.items():
+        if name == "reset_integral_on_fault":
+            if not isinstance(value, bool):
+                return f"reset_integral_on_fault must be a bool, got {value!r}"
+        else:
+            ranged[name] = value
+    return validate_parameters(user_ranges(loop), ranged)
+
+
+def to_core_parameters(loop: str, params: Mapping) -> dict:
+    """Convert controller node parameters (user units) to the core's keywords and units.
+
+    Parameters
+    ----------
+    loop : {"heading", "depth"}
+        Controller.
+    params : mapping
+        Validated node parameters (see :func:`validate_user_parameters`).
+
+    Returns
+    -------
+    dict
+        Keywords of :class:`~fish_control.core.controllers.HeadingController` /
+        :class:`~fish_control.core.controllers.DepthController` (rad, m, s).
+    """
+    table = _USER[loop]
+    out = {}
+    for name, value in params.items():
+        if name in table:
+            p = table[name]
+            if p.core == "min_samples":
+                out[p.core] = int(value)
+            else:
+                out[p.core] = float(value) if p.scale == 1.0 else math.radians(float(value))
+        elif name == "output_sign":
+            out[name] = float(value)
+        elif name == "reset_integral_on_fault":
+            out[name] = bool(value)
+        else:
+            raise ValueError(f"unknown {loop} controller parameter {name!r}")
+    return out

@@ -1,0 +1,170 @@
+"""Shared ROS adapter of the cycle-averaged controllers (heading and depth nodes).
+
+The node is thin: every message goes into :class:`fish_control.core.replay.ControllerReplay`
+with its header stamp (never the receive time), and whatever that returns is published, so
+a bag replay through :func:`fish_control.core.replay.replay` reproduces the node's outputs
+exactly. Parameters are in the paper's (user) units and converted at this edge with
+:mod:`fish_control.core.validation`; a change, from ``ros2 param set`` or from the setpoint
+topic, becomes a configuration event stamped with the latest header stamp received.
+"""
+
+import math
+
+from builtin_interfaces.msg import Time
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from std_msgs.msg import Float64
+
+from fish_control.core import validation as V
+from fish_control.core.replay import (
+    DEFAULT_MAX_LAG,
+    NS_PER_S,
+    ControllerReplay,
+    GaitTick,
+    stamp_ns,
+)
+from fish_graph import COMMAND_QOS, NUM_JOINTS, SENSOR_QOS, STATE_QOS, topics
+from fish_graph.params import accept, declare, reject
+from fish_msgs.msg import ControllerState, GaitState, ServoCommand
+
+_NODE_ONLY = ("max_lag",)
+
+
+def time_msg(ns):
+    """Return a ``builtin_interfaces/Time`` of integer nanoseconds ``ns``."""
+    return Time(sec=int(ns // NS_PER_S), nanosec=int(ns % NS_PER_S))
+
+
+class CycleControllerNode(Node):
+    """Base node of a cycle-averaged loop; subclasses say what they measure.
+
+    Parameters
+    ----------
+    node_name : str
+        ROS node name.
+    loop : {"heading", "depth"}
+        Which loop (selects the parameter table of :mod:`fish_control.core.validation`).
+    controller_class : type
+        Core controller class.
+    defaults : dict
+        Node parameter name -> (default in user units, description).
+    measurement : tuple
+        (message type, topic) of the measurement.
+    setpoint_topic, command_topic, state_topic : str
+        Topic names.
+    **node_kwargs
+        Passed to :class:`rclpy.node.Node` (``context``, ``parameter_overrides``, ...).
+    """
+
+    def __init__(self, node_name, loop, controller_class, defaults, measurement,
+                 setpoint_topic, command_topic, state_topic, **node_kwargs):
+        super().__init__(node_name, **node_kwargs)
+        self._loop = loop
+        ranges = V.user_ranges(loop)
+        values = {}
+        for name, (default, description) in defaults.items():
+            rng = ranges.get(name)
+            if rng is None:
+                bounds = None
+            elif rng.integer:
+                bounds = (int(rng.low), int(rng.high))
+            else:
+                bounds = (float(rng.low), float(rng.high))
+            values[name] = declare(self, name, default, description, bounds)
+        values["output_sign"] = declare(
+            self, "output_sign", -1.0, "Sign of the law, +1 or -1 (see CONTROL.md)",
+            (-1.0, 1.0))
+        values["reset_integral_on_fault"] = declare(
+            self, "reset_integral_on_fault", False,
+            "Reset the integral on stale or invalid data (default: keep it)")
+        max_lag = declare(
+            self, "max_lag", DEFAULT_MAX_LAG,
+            "Bound on the arrival lag between the gait-state and sensor streams, s of "
+            "stamp time (the stamp-ordered merge waits at most this long)", (0.0, 10.0))
+        reason = V.validate_user_parameters(loop, values)
+        if reason:
+            raise ValueError(f"{node_name}: {reason}")
+        self.controller = controller_class(**V.to_core_parameters(loop, values))
+        self.front = ControllerReplay(self.controller, max_lag)
+        self.add_on_set_parameters_callback(self._validate_parameters)
+        self.add_post_set_parameters_callback(self._apply_parameters)
+
+        self._command_pub = self.create_publisher(ServoCommand, command_topic, COMMAND_QOS)
+        self._state_pub = self.create_publisher(ControllerState, state_topic, STATE_QOS)
+        msg_type, topic = measurement
+        self.create_subscription(msg_type, topic, self._on_measurement, SENSOR_QOS)
+        self.create_subscription(GaitState, topics.GAIT_STATE, self._on_gait_state, STATE_QOS)
+        self.create_subscription(Float64, setpoint_topic, self._on_setpoint, COMMAND_QOS)
+        self._mask = [j in self.controller.joints for j in range(NUM_JOINTS)]
+
+    # ------------------------------------------------------------- to override
+    def measurement_of(self, msg):
+        """Return the measured value of a measurement message (NaN if unusable)."""
+        raise NotImplementedError
+
+    def setpoint_from_topic(self, value):
+        """Map a setpoint topic value onto the ``setpoint`` parameter (identity)."""
+        return value
+
+    # ---------------------------------------------------------------- callbacks
+    def _on_measurement(self, msg):
+        self._publish(self.front.push("measurement", stamp_ns(msg.header.stamp.sec,
+                                                              msg.header.stamp.nanosec),
+                                      self.measurement_of(msg)))
+
+    def _on_gait_state(self, msg):
+        if not (math.isfinite(msg.period) and msg.period > 0.0):
+            self.get_logger().warning(f"ignoring gait state with period {msg.period}",
+                                      throttle_duration_sec=5.0)
+            return
+        stamp = stamp_ns(msg.header.stamp.sec, msg.header.stamp.nanosec)
+        self._publish(self.front.push("gait", stamp, GaitTick(msg.cycle_index, msg.period)))
+
+    def _on_setpoint(self, msg):
+        value = float(msg.data)
+        if math.isfinite(value):
+            value = float(self.setpoint_from_topic(value))
+        result = self.set_parameters([Parameter("setpoint", Parameter.Type.DOUBLE, value)])[0]
+        if not result.successful:
+            self.get_logger().warning(f"setpoint {msg.data!r} rejected: {result.reason}")
+
+    def _validate_parameters(self, parameters):
+        values = {p.name: p.value for p in parameters if p.name not in _NODE_ONLY}
+        values.pop("use_sim_time", None)
+        for p in parameters:
+            if p.name == "max_lag" and not (math.isfinite(p.value) and p.value >= 0.0):
+                return reject(f"max_lag must be >= 0 s, got {p.value}")
+        reason = V.validate_user_parameters(self._loop, values)
+        return reject(reason) if reason else accept()
+
+    def _apply_parameters(self, parameters):
+        values = {p.name: p.value for p in parameters
+                  if p.name not in _NODE_ONLY and p.name != "use_sim_time"}
+        for p in parameters:
+            if p.name == "max_lag":
+                self.front.max_lag = float(p.value)
+        if values:  # stamped with the streams' watermark (see fish_control.core.replay)
+            self._publish(self.front.push("parameters", None,
+                                          V.to_core_parameters(self._loop, values)))
+
+    # ---------------------------------------------------------------- output
+    def _publish(self, outputs):
+        for emitted in outputs:
+            out = emitted.output
+            stamp = time_msg(emitted.stamp_ns)
+            command = ServoCommand()
+            command.header.stamp = stamp
+            command.angle = [float(a) for a in out.offsets]
+            command.mask = list(self._mask)
+            state = ControllerState()
+            state.header.stamp = stamp
+            state.setpoint = float(emitted.setpoint)
+            state.measurement = float(emitted.measurement)
+            state.error = float(out.error)
+            state.averaged_error = float(out.averaged_error)
+            state.output = float(out.output)
+            state.cycle_index = max(0, int(out.cycle_index))
+            state.saturated = bool(out.saturated)
+            state.stale = bool(out.stale)
+            self._command_pub.publish(command)
+            self._state_pub.publish(state)

@@ -1,0 +1,229 @@
+"""gait_generator node: rate, forward-gait angles, contributions, parameters (private context).
+
+The node runs on the ROS clock (system time here; sim time works the same way); every check
+is made at the header stamps it publishes.
+"""
+
+import math
+import time
+from itertools import pairwise
+
+import pytest
+
+from fish_control.core import replay as R
+
+A1, A2, W = math.radians(24.0), math.radians(36.0), 14.0  # the node's default gait
+PERIOD = 2 * math.pi / W
+
+
+class Harness:
+    """Private context, executor, a probe node; nodes built here are destroyed on close."""
+
+    def __init__(self, domain_id):
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+
+        self.rclpy = rclpy
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.nodes = []
+        self.probe = self.add(rclpy.create_node("probe", context=self.context))
+
+    def add(self, node):
+        self.nodes.append(node)
+        self.executor.add_node(node)
+        return node
+
+    def spin_until(self, predicate, timeout=10.0):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if predicate():
+                return True
+            self.executor.spin_once(timeout_sec=0.01)
+        return predicate()
+
+    def spin_for(self, seconds):
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.01)
+
+    def close(self):
+        for node in self.nodes:
+            self.executor.remove_node(node)
+            node.destroy_node()
+        self.executor.shutdown()
+        self.rclpy.shutdown(context=self.context)
+
+
+@pytest.fixture
+def harness(ros, domain_id):
+    h = Harness(domain_id)
+    try:
+        yield h
+    finally:
+        h.close()
+
+
+
+class Recorder:
+    """Servo commands and gait states of the generator, paired by stamp."""
+
+    def __init__(self, h, node):
+        from fish_graph import COMMAND_QOS, STATE_QOS, topics
+        from fish_msgs.msg import GaitState, ServoCommand
+
+        self.h = h
+        self.servo, self.states = [], []
+        h.probe.create_subscription(ServoCommand, topics.SERVO_COMMAND, self.servo.append,
+                                    COMMAND_QOS)
+        h.probe.create_subscription(GaitState, topics.GAIT_STATE, self.states.append,
+                                    STATE_QOS)
+        self.depth_pub = h.probe.create_publisher(ServoCommand, topics.DEPTH_COMMAND,
+                                                  COMMAND_QOS)
+        assert h.spin_until(lambda: self.servo and self.states
+                            and self.depth_pub.get_subscription_count() > 0)
+
+    def pairs(self):
+        by_stamp = {stamp(s): s for s in self.states}
+        return [(stamp(c), c, by_stamp[stamp(c)]) for c in self.servo if stamp(c) in by_stamp]
+
+
+def stamp(msg):
+    return R.stamp_ns(msg.header.stamp.sec, msg.header.stamp.nanosec)
+
+
+def origin(ns, state):
+    """Time origin (phase 0 of cycle 0) implied by one gait state, s."""
+    return R.ns_to_seconds(ns) - state.cycle_index * state.period - state.phase / W
+
+
+def make_node(h, **overrides):
+    from rclpy.parameter import Parameter
+
+    from fish_control.gait_generator_node import GaitGenerator
+
+    params = [Parameter(k, value=v) for k, v in overrides.items()]
+    return h.add(GaitGenerator(context=h.context, parameter_overrides=params))
+
+
+def forward(tau):
+    return [A1 * math.sin(W * tau), A2 * math.cos(W * tau), 0.0, 0.0]
+
+
+def test_publishes_forward_gait_at_rate_with_angles_at_the_stamps(harness):
+    from rclpy.parameter import Parameter
+
+    node = make_node(harness)
+    rec = Recorder(harness, None)
+    harness.spin_for(1.2)
+    pairs = rec.pairs()
+    assert len(pairs) >= 40
+    stamps = [ns for ns, _, _ in pairs]
+    steps = sorted(b - a for a, b in pairwise(stamps))
+    assert steps[len(steps) // 2] == pytest.approx(0.02 * R.NS_PER_S, abs=2e6)  # 50 Hz
+    span = (stamps[-1] - stamps[0]) / R.NS_PER_S
+    assert len(stamps) - 1 == pytest.approx(50 * span, abs=3)
+    t0 = origin(*pairs[0][::2])
+    assert pairs[-1][2].cycle_index >= 1
+    for ns, cmd, state in pairs:
+        assert list(cmd.mask) == [True] * 4
+        assert state.gait_name == "forward" and state.period == pytest.approx(PERIOD)
+        assert origin(ns, state) == pytest.approx(t0, abs=1e-6)
+        expected = forward(R.ns_to_seconds(ns) - t0)
+        assert list(cmd.angle) == pytest.approx(expected, abs=1e-5)
+    # the rate is a run-time parameter too (the timer is restarted)
+    assert node.set_parameters([Parameter("rate", value=100.0)])[0].successful
+    n = len(rec.servo)
+    harness.spin_for(0.5)
+    stamps = [stamp(c) for c in rec.servo[n + 1:]]
+    steps = sorted(b - a for a, b in pairwise(stamps))
+    assert steps[len(steps) // 2] == pytest.approx(0.01 * R.NS_PER_S, abs=2e6)
+    assert not node.set_parameters([Parameter("rate", value=0.0)])[0].successful
+
+
+def test_applies_masked_contribution_then_clears_a_silent_source(harness):
+    from fish_msgs.msg import ServoCommand
+
+    make_node(harness, contribution_timeout=1.0)  # one silent cycle
+    rec = Recorder(harness, None)
+    t0 = origin(stamp(rec.states[-1]), rec.states[-1])
+    rec.depth_pub.publish(ServoCommand(angle=[5.0, 5.0, -0.2, -0.2],
+                                       mask=[False, False, True, True]))
+    n = len(rec.servo)
+    harness.spin_for(0.4)  # the ramp takes a quarter cycle (0.11 s)
+    late = rec.servo[-5:]
+    assert len(rec.servo) > n
+    for cmd in late:
+        assert cmd.angle[2] == pytest.approx(-0.2, abs=1e-12) == cmd.angle[3]
+        tau = R.ns_to_seconds(stamp(cmd)) - t0
+        assert list(cmd.angle[:2]) == pytest.approx(forward(tau)[:2], abs=1e-5)  # unmasked
+    # silent for a cycle: cleared, ramped back to 0 from the next boundary
+    assert harness.spin_until(lambda: rec.servo[-1].angle[2] == 0.0, timeout=3.0)
+    fins = [c.angle[2] for c in rec.servo]
+    assert max(abs(b - a) for a, b in pairwise(fins)) < 0.1  # ramped, no jump
+
+
+def test_rejects_invalid_gait_parameters_and_switches_at_a_cycle_boundary(harness):
+    from rclpy.parameter import Parameter
+
+    node = make_node(harness)
+    rec = Recorder(harness, None)
+    for params, words in (
+        ([Parameter("amplitudes", value=[0.1])], "2 amplitude"),
+        ([Parameter("gait", value="moonwalk")], "unknown gait"),
+        ([Parameter("frequency", value=0.0)], "outside"),
+        ([Parameter("bias", value=0.2)], "takes no bias"),
+        ([Parameter("gait", value="dolphin")], "same call"),
+    ):
+        result = node.set_parameters_atomically(params)
+        assert not result.successful and words in result.reason, result.reason
+    assert node.get_parameter("gait").value == "forward"
+    harness.spin_for(0.1)
+    result = node.set_parameters_atomically([
+        Parameter("gait", value="dolphin"), Parameter("amplitudes", value=[0.1]),
+        Parameter("frequency", value=10.0)])
+    assert result.successful, result.reason
+    set_at = stamp(rec.states[-1])
+    assert harness.spin_until(lambda: any(s.gait_name == "dolphin" for s in rec.states),
+                              timeout=3.0)
+    harness.spin_for(2 * math.pi / 10.0 + 0.1)  # through the transition cycle
+    states = [s for s in rec.states if stamp(s) >= set_at]
+    k = next(i for i, s in enumerate(states) if s.gait_name == "dolphin")
+    before, first = states[k - 1], states[k]
+    assert before.gait_name == "forward" and before.period == pytest.approx(PERIOD)
+    assert first.cycle_index == before.cycle_index + 1  # at a cycle boundary
+    assert first.period == pytest.approx(2 * math.pi / 10.0)
+    assert first.phase < 10.0 * 0.02 + 1e-9  # the first tick of the new cycle
+    # after the transition cycle: exactly the dolphin gait, tail at rest
+    pairs = [p for p in rec.pairs() if p[2].cycle_index >= first.cycle_index + 1]
+    assert pairs
+    for _, cmd, state in pairs:
+        u = 0.1 * math.sin(state.phase)
+        assert list(cmd.angle) == pytest.approx([0.0, 0.0, u, u], abs=1e-12)
+
+
+@pytest.mark.parametrize("name", ["gait_generator", "heading_controller", "depth_controller"])
+def test_config_yaml_is_the_nodes_defaults_and_loads(harness, name):
+    from pathlib import Path
+
+    import yaml
+    from rclpy.parameter import Parameter
+
+    from fish_control.depth_controller_node import DepthController
+    from fish_control.gait_generator_node import GaitGenerator
+    from fish_control.heading_controller_node import HeadingController
+
+    cls = {"gait_generator": GaitGenerator, "heading_controller": HeadingController,
+           "depth_controller": DepthController}[name]
+    config = Path(__file__).resolve().parents[1] / "config" / "control.yaml"
+    values = yaml.safe_load(config.read_text())[name]["ros__parameters"]
+    defaults = harness.add(cls(context=harness.context))
+    builtin = {"use_sim_time", "start_type_description_service"}
+    declared = {n for n in defaults._parameters if n not in builtin}
+    assert declared == set(values)
+    for key, value in values.items():
+        assert defaults.get_parameter(key).value == pytest.approx(value), key
+    overrides = [Parameter(k, value=v) for k, v in values.items()]
+    loaded = harness.add(cls(context=harness.context, parameter_overrides=overrides))
+    assert loaded.get_parameter("rate" if name == "gait_generator" else "timeout").value > 0

@@ -3,6 +3,7 @@
 import importlib
 import sys
 
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -59,8 +60,11 @@ class Recorder(Node):
         self._recorded = {}
         self.received = 0
         self._discover()
-        self.create_timer(discovery_period, self._discover)
-        self.create_timer(flush_period, self._bag.flush)
+        # Housekeeping runs on the steady clock: with use_sim_time a paused /clock must not
+        # stop discovery or flushing. Message log times still come from the node clock.
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(discovery_period, self._discover, clock=steady)
+        self.create_timer(flush_period, self._bag.flush, clock=steady)
         self.get_logger().info(f"recording to {self._output}")
 
     def _records(self, topic):

@@ -19,9 +19,9 @@ body:
   buoyancy_excess: 0.0         # (B - W)/W. Paper sec 3.2: neutrally buoyant.
   # Quadratic body drag D_j = -1/2 rho C_j A_j |V_j| V_j on projected ellipse areas
   # A = (pi a2 a3, pi a1 a3, pi a1 a2). Paper sec 3.4 gives the form, not C_d.
-  # ASSUMPTION: axial 0.3 for the blunt box-and-fin body at Re ~ 5e4 (streamlined ellipsoid
+  # ASSUMPTION: axial 0.5 for the blunt box-and-fin body at Re ~ 5e4 (streamlined ellipsoid
   # would be ~0.1); 1.0 broadside (bluff body).
-  drag_coefficients: [0.3, 1.0, 1.0]
+  drag_coefficients: [0.5, 1.0, 1.0]
   # Rotational damping tau_j = -(k_lin_j + k_quad_j |Omega_j|) Omega_j, N m s and N m s^2.
   # EXTENSION (paper has none; switch options.rotational_damping). ASSUMPTION: k_quad from
   # strip drag, C_d = 1 over the ellipsoid (yaw 1/2 rho C_d 2 a3 a1^4/2 = 0.019, pitch with
@@ -66,16 +66,19 @@ servos:
   # rate_limit * tanh(error / (time_constant * rate_limit)) (first-order lag for small
   # errors, rate limit for large), followed by a motor velocity lag.
   # Paper sec 2 names Airtronics 94091Z (fins) and 94358Z (tail). ASSUMPTION: speeds from
-  # typical datasheet figures at 6 V no load, time constants of a hobby-servo position loop.
+  # typical datasheet figures at 6 V no load; time constants of a hobby-servo position loop
+  # of natural frequency w_n = 35 rad/s (5.6 Hz) and damping 0.8 (time_constant =
+  # 2 zeta / w_n, motor_time_constant = 1 / (2 zeta w_n)): at the 14 rad/s gait the servo
+  # follows with gain 0.95 and 37 deg lag.
   tail:
     rate_limit_deg_s: 600.0    # 0.10 s/60 deg. ASSUMPTION (94358Z).
-    time_constant: 0.025       # s. ASSUMPTION.
-    motor_time_constant: 0.008 # s. ASSUMPTION.
+    time_constant: 0.0457      # s. ASSUMPTION (see above).
+    motor_time_constant: 0.0179  # s. ASSUMPTION (see above).
     travel_deg: 60.0           # +/- deg. ASSUMPTION: common 120 deg travel.
   fin:
     rate_limit_deg_s: 545.0    # 0.11 s/60 deg. ASSUMPTION (94091Z).
-    time_constant: 0.025       # s. ASSUMPTION.
-    motor_time_constant: 0.008 # s. ASSUMPTION.
+    time_constant: 0.0457      # s. ASSUMPTION (see above).
+    motor_time_constant: 0.0179  # s. ASSUMPTION (see above).
     travel_deg: 60.0           # +/- deg. ASSUMPTION.
 
 simplified:                    # paper sec 3.6 / sec 5 simplified body orientation model
@@ -95,6 +98,10 @@ options:
   # 0.75 is quasi-steady thin-aerofoil theory (pitch-rate term r_f x omega_f of sec 3.3);
   # 0.25 is the velocity at the quarter chord.
   foil_velocity_chord_fraction: 0.75
+  # Lift direction: "paper_vector" is the printed L = 1/2 rho A C_l (V x r_le) x V of sec 3.3
+  # (always has a component toward the leading edge, so any flapping foil thrusts forward);
+  # "reversible" flips it for flow from behind (a symmetric foil's physics). EXTENSION.
+  foil_lift: paper_vector
   angle_of_attack_drag: true   # EXTENSION: cd90 sin^2 alpha term. Paper: false (C_d = cd0).
 
 integration:

@@ -1,0 +1,81 @@
+"""Benchmark of the fish_sim dynamics core: right-hand-side cost and real-time factor.
+
+"RHS" is the body right-hand side (the expensive part: I(r), A(r), forces); a step is 4 of
+them plus 5 cheap servo evaluations. The real-time factor is simulated time over wall time
+(time.perf_counter) and over this process's CPU time (robust to a shared machine).
+
+Run: ``python bench/bench_dynamics.py`` from the workspace root (src/fish_sim on sys.path
+or installed). Prints one line per figure; timings use time.perf_counter on one process.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src" / "fish_sim"))
+
+from fish_sim.core import load_vehicle, make_model  # noqa: E402
+
+
+def _forward_gait(t):
+    return np.array([0.42 * np.sin(14.0 * t), 0.63 * np.cos(14.0 * t), 0.2, 0.2])
+
+
+def _thrust(t):
+    return 1.0, (1.0, 0.0, 0.0)
+
+
+def _best_of(function, repeats: int, number: int, clock=time.perf_counter) -> float:
+    """Smallest mean time per call, s, over ``repeats`` batches of ``number`` calls."""
+    best = np.inf
+    for _ in range(repeats):
+        start = clock()
+        for _ in range(number):
+            function()
+        best = min(best, (clock() - start) / number)
+    return best
+
+
+def _bench_model(kind: str, vehicle, dt: float | None = None) -> str:
+    """One line: RHS cost of a single vehicle and the real-time factor of stepping it."""
+    model = make_model(kind, vehicle)
+    state = model.initial_state(joints=(0.1, -0.2, 0.1, 0.1))
+    flat = state[None]
+    force = model._thrust_vector(_thrust(0.0), ()) if kind == "simplified" else None
+    rhs = _best_of(lambda: model._body_rates(flat, force), 5, 500)
+    thrust = _thrust if kind == "simplified" else None
+    dt, steps = (model.default_dt if dt is None else dt), 500
+
+    def run():
+        s, t = state, 0.0
+        for _ in range(steps):
+            s = model.step(s, t, dt, _forward_gait, thrust)
+            t += dt
+
+    wall = _best_of(run, 3, 1)
+    cpu = _best_of(run, 3, 1, time.process_time)   # robust to other processes on the core
+    return (f"{kind:10s} RHS {rhs * 1e6:7.1f} us/call   real-time factor "
+            f"{steps * dt / wall:6.1f}x wall, {steps * dt / cpu:6.1f}x cpu at dt = "
+            f"{dt * 1e3:.1f} ms (RK4, gait callable)")
+
+
+def main() -> None:
+    """Print RHS cost and real-time factor for each model, then the batch cost."""
+    vehicle = load_vehicle()
+    for kind in ("full", "simplified", "planar"):
+        print(_bench_model(kind, vehicle))
+    # For comparison: twice the default step (converged on the paper's gaits, see DYNAMICS.md).
+    print(_bench_model("full", vehicle, dt=0.02))
+    model = make_model("full", vehicle)
+    batch = np.repeat(model.initial_state()[None], 1000, axis=0)
+    rhs = _best_of(lambda: model._body_rates(batch, None), 3, 5)
+    print(f"full x1000 RHS {rhs * 1e6 / 1000:7.2f} us/vehicle   real-time factor per vehicle "
+          f"{model.default_dt / (4 * rhs / 1000):6.1f}x (1000 vehicles in one batch)")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,30 @@
+"""ROS-free dynamics core of the fish robot (paper sections 2, 3, 5).
+
+Public API::
+
+    vehicle = load_vehicle("default")
+    model = make_model("full", vehicle, ForceSwitches())
+    state = model.initial_state(position=(0, 0, -1.0))
+    state = model.step(state, t, dt, joint_command)
+    result = simulate(model, state, duration, command_fn)
+
+No module here imports rclpy or reads the wall clock: time is always an argument.
+"""
+
+from .models import STATE_SIZE, ForceSwitches, FullModel, SimplifiedModel, make_model
+from .simulate import SimulationResult, simulate
+from .vehicle import Servo, Vehicle, default_vehicle_path, load_vehicle
+
+__all__ = [
+    "STATE_SIZE",
+    "ForceSwitches",
+    "FullModel",
+    "Servo",
+    "SimplifiedModel",
+    "SimulationResult",
+    "Vehicle",
+    "default_vehicle_path",
+    "load_vehicle",
+    "make_model",
+    "simulate",
+]

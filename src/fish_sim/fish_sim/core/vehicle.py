@@ -1,0 +1,316 @@
+"""Vehicle parameters: YAML loading, validation and the frozen :class:`Vehicle` record.
+
+Units are SI except where the YAML uses degrees (named ``*_deg`` or ``*_per_deg``); those are
+converted to radians on load, so every attribute of :class:`Vehicle` is SI.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Mapping
+
+import yaml
+
+__all__ = [
+    "Vehicle",
+    "Servo",
+    "default_vehicle_path",
+    "load_vehicle",
+]
+
+_PACKAGE = "fish_sim"
+_FILE = "vehicle.yaml"
+
+
+@dataclass(frozen=True)
+class Servo:
+    """Position servo model of one joint group (tail or fins).
+
+    Attributes
+    ----------
+    rate_limit : float
+        Maximum joint speed, rad/s.
+    time_constant : float
+        Position-loop time constant for small errors, s.
+    motor_time_constant : float
+        Velocity lag of the motor, s.
+    travel : float
+        Command limit, +/- rad.
+    """
+
+    rate_limit: float
+    time_constant: float
+    motor_time_constant: float
+    travel: float
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """Frozen, validated vehicle parameters (SI units, base_link frame x fwd, y left, z up).
+
+    Field names follow ``vehicle.yaml``; see that file for the source of every value.
+    Vectors are tuples of floats. The right pectoral fin is the mirror image (y -> -y) of the
+    left fin whose shaft position is stored.
+    """
+
+    water_density: float
+    gravity: float
+    total_mass: float
+    semi_axes: tuple
+    buoyancy_center_height: float
+    buoyancy_excess: float
+    drag_coefficients: tuple
+    rotational_damping_quadratic: tuple
+    rotational_damping_linear: tuple
+    peduncle_joint_position: tuple
+    peduncle_length: float
+    peduncle_mass: float
+    caudal_chord: float
+    caudal_span: float
+    caudal_mass: float
+    caudal_lift_slope: float
+    caudal_alpha_limit: float
+    fin_chord: float
+    fin_span: float
+    fin_lift_slope: float
+    fin_alpha_limit: float
+    fin_shaft_position: tuple
+    fin_shaft_chord_fraction: float
+    fin_mass: float
+    fin_drag_zero: float
+    fin_drag_broadside: float
+    tail_servo: Servo
+    fin_servo: Servo
+    simplified_mass: float
+    simplified_semi_axes: tuple
+    simplified_buoyancy_center_height: float
+    thrust_point: tuple
+    buoyancy_torque: str
+    surface_boundary: bool
+    rotational_damping: bool
+    link_added_mass: bool
+    foil_velocity_chord_fraction: float
+    foil_lift: str
+    angle_of_attack_drag: bool
+    default_dt: float
+
+    @property
+    def body_mass(self) -> float:
+        """Mass of the body link of the full model, kg (total minus tail and fins)."""
+        return self.total_mass - self.peduncle_mass - self.caudal_mass - 2.0 * self.fin_mass
+
+
+# (yaml key, attribute, kind, lower, upper, lower_inclusive). kind: "f" float, "v3" 3-vector,
+# "b" bool, "s:<a>|<b>" string choice, "deg" float in degrees, "deg_s" degrees per second.
+_POS = (0.0, math.inf, False)
+_NONNEG = (0.0, math.inf, True)
+_SCHEMA = [
+    ("environment.water_density", "water_density", "f", 100.0, 2000.0, True),
+    ("environment.gravity", "gravity", "f", *_POS),
+    ("body.total_mass", "total_mass", "f", *_POS),
+    ("body.semi_axes", "semi_axes", "v3+", *_POS),
+    ("body.buoyancy_center_height", "buoyancy_center_height", "f", -0.5, 0.5, True),
+    ("body.buoyancy_excess", "buoyancy_excess", "f", -0.5, 0.5, True),
+    ("body.drag_coefficients", "drag_coefficients", "v3+", *_NONNEG),
+    ("body.rotational_damping_quadratic", "rotational_damping_quadratic", "v3+", *_NONNEG),
+    ("body.rotational_damping_linear", "rotational_damping_linear", "v3+", *_NONNEG),
+    ("peduncle.joint_position", "peduncle_joint_position", "v3", -1.0, 1.0, True),
+    ("peduncle.length", "peduncle_length", "f", *_POS),
+    ("peduncle.mass", "peduncle_mass", "f", *_NONNEG),
+    ("caudal_fin.chord", "caudal_chord", "f", *_POS),
+    ("caudal_fin.span", "caudal_span", "f", *_POS),
+    ("caudal_fin.mass", "caudal_mass", "f", *_NONNEG),
+    ("caudal_fin.lift_slope_per_deg", "caudal_lift_slope", "per_deg", 0.0, 0.2, True),
+    ("caudal_fin.alpha_limit_deg", "caudal_alpha_limit", "deg", 0.0, 45.0, False),
+    ("pectoral_fins.chord", "fin_chord", "f", *_POS),
+    ("pectoral_fins.span", "fin_span", "f", *_POS),
+    ("pectoral_fins.lift_slope_per_deg", "fin_lift_slope", "per_deg", 0.0, 0.2, True),
+    ("pectoral_fins.alpha_limit_deg", "fin_alpha_limit", "deg", 0.0, 45.0, False),
+    ("pectoral_fins.shaft_position", "fin_shaft_position", "v3", -1.0, 1.0, True),
+    ("pectoral_fins.shaft_chord_fraction", "fin_shaft_chord_fraction", "f", 0.0, 1.0, True),
+    ("pectoral_fins.mass", "fin_mass", "f", *_NONNEG),
+    ("pectoral_fins.drag_coefficient_zero", "fin_drag_zero", "f", *_NONNEG),
+    ("pectoral_fins.drag_coefficient_broadside", "fin_drag_broadside", "f", *_NONNEG),
+    ("simplified.mass", "simplified_mass", "f", *_POS),
+    ("simplified.semi_axes", "simplified_semi_axes", "v3+", *_POS),
+    ("simplified.buoyancy_center_height", "simplified_buoyancy_center_height", "f",
+     -0.5, 0.5, True),
+    ("simplified.thrust_point", "thrust_point", "v3", -1.0, 1.0, True),
+    ("options.buoyancy_torque", "buoyancy_torque", "s:physical|paper_printed", 0, 0, True),
+    ("options.surface_boundary", "surface_boundary", "b", 0, 0, True),
+    ("options.rotational_damping", "rotational_damping", "b", 0, 0, True),
+    ("options.link_added_mass", "link_added_mass", "b", 0, 0, True),
+    ("options.foil_velocity_chord_fraction", "foil_velocity_chord_fraction", "f",
+     0.0, 1.0, True),
+    ("options.foil_lift", "foil_lift", "s:paper_vector|reversible", 0, 0, True),
+    ("options.angle_of_attack_drag", "angle_of_attack_drag", "b", 0, 0, True),
+    ("integration.default_dt", "default_dt", "f", 1e-5, 0.05, True),
+]
+_SERVO_SCHEMA = [
+    ("rate_limit_deg_s", "rate_limit", "deg_s", 1.0, 5000.0, True),
+    ("time_constant", "time_constant", "f", *_POS),
+    ("motor_time_constant", "motor_time_constant", "f", *_POS),
+    ("travel_deg", "travel", "deg", 1.0, 180.0, True),
+]
+for _group in ("tail", "fin"):
+    for _key, _attr, *_rest in _SERVO_SCHEMA:
+        _SCHEMA.append((f"servos.{_group}.{_key}", f"{_group}_servo.{_attr}", *_rest))
+
+
+def _lookup(tree: Mapping, dotted: str) -> Any:
+    node: Any = tree
+    for part in dotted.split("."):
+        if not isinstance(node, Mapping) or part not in node:
+            raise ValueError(f"vehicle parameter '{dotted}' is missing")
+        node = node[part]
+    return node
+
+
+def _leaf_keys(tree: Mapping, prefix: str = "") -> list[str]:
+    keys = []
+    for key, value in tree.items():
+        dotted = f"{prefix}{key}"
+        if isinstance(value, Mapping):
+            keys.extend(_leaf_keys(value, dotted + "."))
+        else:
+            keys.append(dotted)
+    return keys
+
+
+def _number(dotted: str, value: Any, lower: float, upper: float, inclusive: bool) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f"vehicle parameter '{dotted}' must be a number, got {value!r}")
+    value = float(value)
+    low_ok = value >= lower if inclusive else value > lower
+    if not (math.isfinite(value) and low_ok and value <= upper):
+        bracket = "[" if inclusive else "("
+        raise ValueError(
+            f"vehicle parameter '{dotted}' = {value!r} is out of range {bracket}{lower}, {upper}]"
+        )
+    return value
+
+
+def _convert(dotted: str, raw: Any, kind: str, lower, upper, inclusive) -> Any:
+    if kind == "b":
+        if not isinstance(raw, bool):
+            raise ValueError(f"vehicle parameter '{dotted}' must be true or false, got {raw!r}")
+        return raw
+    if kind.startswith("s:"):
+        choices = kind[2:].split("|")
+        if raw not in choices:
+            raise ValueError(f"vehicle parameter '{dotted}' must be one of {choices}, got {raw!r}")
+        return raw
+    if kind.startswith("v3"):
+        if not isinstance(raw, (list, tuple)) or len(raw) != 3:
+            raise ValueError(f"vehicle parameter '{dotted}' must be a list of 3 numbers")
+        return tuple(_number(dotted, item, lower, upper, inclusive) for item in raw)
+    value = _number(dotted, raw, lower, upper, inclusive)
+    if kind in ("deg", "deg_s", "per_deg"):
+        return math.radians(value) if kind != "per_deg" else value * 180.0 / math.pi
+    return value
+
+
+def _set_dotted(tree: dict, dotted: str, value: Any) -> None:
+    node = tree
+    parts = dotted.split(".")
+    for part in parts[:-1]:
+        if not isinstance(node.get(part), dict):
+            raise ValueError(f"vehicle parameter '{dotted}' is not a known key")
+        node = node[part]
+    if parts[-1] not in node:
+        raise ValueError(f"vehicle parameter '{dotted}' is not a known key")
+    node[parts[-1]] = value
+
+
+def vehicle_from_mapping(tree: Mapping) -> Vehicle:
+    """Validate a parsed vehicle YAML tree and build the :class:`Vehicle`.
+
+    Raises
+    ------
+    ValueError
+        Naming the dotted key (e.g. ``'pectoral_fins.chord'``) of a missing, unknown,
+        mistyped or out-of-range value.
+    """
+    if not isinstance(tree, Mapping):
+        raise ValueError("vehicle YAML must be a mapping of sections")
+    known = {entry[0] for entry in _SCHEMA}
+    for dotted in _leaf_keys(tree):
+        if dotted not in known:
+            raise ValueError(f"vehicle parameter '{dotted}' is not a known key")
+    values: dict[str, Any] = {}
+    servos: dict[str, dict[str, float]] = {"tail_servo": {}, "fin_servo": {}}
+    for dotted, attr, kind, lower, upper, inclusive in _SCHEMA:
+        value = _convert(dotted, _lookup(tree, dotted), kind, lower, upper, inclusive)
+        if "." in attr:
+            group, field = attr.split(".")
+            servos[group][field] = value
+        else:
+            values[attr] = value
+    vehicle = Vehicle(**values, **{name: Servo(**fields) for name, fields in servos.items()})
+    if vehicle.body_mass <= 0.0:
+        raise ValueError(
+            "vehicle parameter 'body.total_mass' must exceed the tail and fin masses"
+        )
+    if vehicle.fin_shaft_position[1] <= 0.0:
+        raise ValueError("vehicle parameter 'pectoral_fins.shaft_position' must have y > 0 "
+                         "(it is the left fin)")
+    return vehicle
+
+
+def default_vehicle_path() -> Path:
+    """Path of the default ``vehicle.yaml``.
+
+    The installed share directory (``share/fish_sim/config``) found through
+    ``ament_index_python`` is preferred when that package is importable and fish_sim is
+    installed; otherwise the file of the source tree next to this module is used.
+    """
+    try:
+        from ament_index_python.packages import (  # lazy: not needed off a ROS machine
+            PackageNotFoundError,
+            get_package_share_directory,
+        )
+    except ImportError:
+        pass
+    else:
+        try:
+            candidate = Path(get_package_share_directory(_PACKAGE)) / "config" / _FILE
+        except (PackageNotFoundError, ValueError, LookupError, OSError):
+            candidate = None
+        if candidate is not None and candidate.is_file():
+            return candidate
+    return Path(__file__).resolve().parents[2] / "config" / _FILE
+
+
+def load_vehicle(source: str | Path | Mapping = "default",
+                 overrides: Mapping[str, Any] | None = None) -> Vehicle:
+    """Load and validate vehicle parameters.
+
+    Parameters
+    ----------
+    source : str, pathlib.Path or mapping
+        ``"default"`` for :func:`default_vehicle_path`, a YAML file path, or an already
+        parsed mapping with the YAML's structure.
+    overrides : mapping, optional
+        Dotted YAML keys to replace before validation, in the YAML's units, e.g.
+        ``{"body.buoyancy_excess": 0.01, "options.buoyancy_torque": "paper_printed"}``.
+
+    Returns
+    -------
+    Vehicle
+
+    Raises
+    ------
+    ValueError
+        Naming the offending key when a value is missing, unknown or out of range.
+    """
+    if isinstance(source, Mapping):
+        tree = yaml.safe_load(yaml.safe_dump(dict(source)))
+    else:
+        path = default_vehicle_path() if source == "default" else Path(source)
+        with open(path, encoding="utf-8") as stream:
+            tree = yaml.safe_load(stream)
+    for dotted, value in (overrides or {}).items():
+        _set_dotted(tree, dotted, value)
+    return vehicle_from_mapping(tree)

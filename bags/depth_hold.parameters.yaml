@@ -1,0 +1,63 @@
+recorder:
+  ros__parameters:
+    output: depth_hold.mcap
+    use_sim_time: true
+simulator:
+  ros__parameters:
+    model: full
+    vehicle: default
+    publish_clock: true
+    real_time_factor: 1.0
+    start_paused: true
+    initial_position:
+    - 0.0
+    - 0.0
+    - 0.0
+    initial_rpy:
+    - 0.0
+    - 0.0
+    - 0.0
+    initial_velocity:
+    - 0.0
+    - 0.0
+    - 0.0
+    initial_angular_velocity:
+    - 0.0
+    - 0.0
+    - 0.0
+    lift: true
+    drag: true
+    buoyancy: true
+    gravity: true
+    added_mass: paper
+hmr3300_driver:
+  ros__parameters:
+    transport: sim
+    rate: 8.0
+    seed: 0
+    use_sim_time: true
+pdcr4010_driver:
+  ros__parameters:
+    transport: sim
+    rate: 20.0
+    seed: 1
+    use_sim_time: true
+gait_generator:
+  ros__parameters:
+    gait: forward
+    rate: 50.0
+    amplitudes:
+    - 0.4188790204786391
+    - 0.6283185307179586
+    frequency: 14.0
+    use_sim_time: true
+depth_controller:
+  ros__parameters:
+    setpoint: 0.38
+    kp: 78.7
+    ki: 7.87
+    kd: 7.87
+    fin_limit: 40.0
+    integral_limit: 0.15
+    output_sign: -1.0
+    use_sim_time: true

@@ -1,0 +1,13 @@
+#!/usr/bin/env bash
+# Re-record bags/depth_hold.mcap (and the node parameters it was made with) through the real
+# graph: `tools/with_env.sh tools/record_reference_bag.sh`. See bags/README.md.
+set -euo pipefail
+root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+fish run "$root/src/fish_bringup/scenarios/depth_hold.yaml" --ros --set duration=20 \
+    --run-dir "$work" --json | tail -n 1 > "$work/summary.line"
+cp "$work/run.mcap" "$root/bags/depth_hold.mcap"
+sed "s#output: .*#output: depth_hold.mcap#" "$work/parameters.yaml" \
+    > "$root/bags/depth_hold.parameters.yaml"
+fish info "$root/bags/depth_hold.mcap"

@@ -1,0 +1,517 @@
+"""Lifecycle machinery shared by the HMR3300 and PDCR4010 driver nodes.
+
+:class:`SensorDriver` is the one place that owns the lifecycle, the transports, the byte
+path, the parameters common to both drivers and the diagnostics. A device node subclasses it
+and supplies only what is specific to its device: its framer and emulator (both from
+:mod:`fish_drivers.core`), how a truth message drives the emulator, and how records become
+messages.
+
+Byte path (identical for both transports)::
+
+    serial port --reader thread--> queue --guard condition--> executor --+
+                                                                          +--> _on_bytes
+    sim truth --> emulator.output(t) on a node-clock timer -------------->+   framer.feed
+                                                                               -> handle_records
+
+Lifecycle
+---------
+- ``configure``: validate the parameters, build the framer, open the transport. If anything
+  fails the transition returns FAILURE, the reason is logged at ERROR level and shown on
+  ``/diagnostics``; the node stays unconfigured and can be configured again (e.g. once the
+  device is plugged in).
+- ``activate`` / ``deactivate``: start / stop publishing (the port stays open and is read, so
+  its counters stay meaningful and no stale backlog builds up).
+- ``cleanup`` / ``shutdown`` (and destroying the node): stop the reader thread, close the
+  port, destroy the data publishers.
+- ``autostart`` (default true): configure and activate from the constructor, so
+  ``ros2 run`` alone brings the driver up.
+
+Parameters are of two kinds. *Configure-time* parameters (transport, port, baud, rate, seed,
+noise, reconnection delays and a few device ones) are read by ``configure``; changing them
+is refused with a reason while the node is configured (clean it up first). The others take
+effect at once and are validated with a reason on rejection.
+
+Time: every stamp comes from the node clock (``use_sim_time`` works); the diagnostics timer
+runs on the steady clock so that reports continue while simulated time is paused, but the
+ages and rates it reports are measured on the node clock.
+"""
+
+from __future__ import annotations
+
+import math
+import traceback
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
+from rclpy.time import Time
+
+from fish_drivers.transports import SerialTransport, SimTransport, TransportError
+from fish_graph import SENSOR_QOS, topics
+from fish_graph.params import accept, declare, reject
+
+__all__ = ["SensorDriver", "stamp_to_msg"]
+
+TRANSPORTS = ("serial", "sim")
+
+COMMON_CONFIGURE_TIME = frozenset(
+    {"transport", "port", "baud", "rate", "seed", "noise", "reconnect_min_delay",
+     "reconnect_max_delay"}
+)
+
+
+def stamp_to_msg(stamp: float):
+    """``builtin_interfaces/Time`` of a node-clock time in s (a framer stamp)."""
+    return Time(nanoseconds=int(round(stamp * 1e9))).to_msg()
+
+
+class SensorDriver(LifecycleNode):
+    """Base class of the sensor driver nodes (see the module docstring).
+
+    Subclasses set the class attributes below and implement :meth:`declare_device_parameters`,
+    :meth:`make_framer`, :meth:`make_emulator`, :meth:`apply_truth`,
+    :meth:`create_outputs` and :meth:`handle_records`; they may extend
+    :meth:`check_parameters`, :meth:`reload_parameters`, :meth:`after_feed`,
+    :meth:`device_status` and :meth:`device_values`.
+
+    Parameters
+    ----------
+    node_name : str
+        Default node name.
+    **kwargs
+        Passed to :class:`rclpy.lifecycle.LifecycleNode` (``context``,
+        ``parameter_overrides``, ...).
+    """
+
+    DEVICE = "sensor"
+    """Short device description for logs and the diagnostic status name."""
+    DEFAULT_PORT = "/dev/ttyUSB0"
+    DEFAULT_BAUD = 9600
+    BAUD_RANGE = (1200, 921600)
+    DEFAULT_RATE = 10.0
+    """Device output rate, Hz (sim: the emulator's rate; serial: the expected rate)."""
+    DEFAULT_FRAME_ID = "base_link"
+    SIM_TRUTH_TYPE = None
+    SIM_TRUTH_TOPIC = ""
+    REJECTION_REASONS: tuple[str, ...] = ()
+    """Framer counter keys that are rejection reasons (reported one by one)."""
+    CONFIGURE_TIME: frozenset[str] = frozenset()
+    """Device parameters read only by ``configure`` (in addition to the common ones)."""
+
+    def __init__(self, node_name: str, **kwargs) -> None:
+        super().__init__(node_name, **kwargs)
+        self._declared: list[str] = []
+        self._declare("transport", "sim", "Byte source: serial (a real port or pty) or sim "
+                      "(simulator truth rendered by the device emulator)")
+        self._declare("port", self.DEFAULT_PORT, "Serial device path (transport serial)")
+        self._declare("baud", self.DEFAULT_BAUD, "Serial baud rate, 8N1", self.BAUD_RANGE)
+        self._declare("rate", self.DEFAULT_RATE, "Device output rate, Hz (sim: emulated "
+                      "rate; serial: expected rate, for diagnostics)", (0.1, 1000.0))
+        self._declare("seed", 0, "Seed of the emulator's noise (transport sim)", (0, 2**31 - 1))
+        self._declare("noise", True, "Emulate the device's noise (transport sim)")
+        self._declare("reconnect_min_delay", 0.5, "First wait before reopening a lost port, s",
+                      (0.01, 60.0))
+        self._declare("reconnect_max_delay", 8.0, "Largest wait between reopen attempts, s "
+                      "(the wait doubles per failure)", (0.01, 600.0))
+        self._declare("frame_id", self.DEFAULT_FRAME_ID, "frame_id of the published messages")
+        self._declare("stale_warn", 0.5, "Diagnostics WARN after this long without a good "
+                      "sample, s", (0.01, 3600.0))
+        self._declare("stale_error", 2.0, "Diagnostics ERROR after this long without a good "
+                      "sample, s (> stale_warn)", (0.01, 3600.0))
+        self.declare_device_parameters()
+        self._autostart = self._declare("autostart", True, "Configure and activate on start",
+                                        read_only=True)
+
+        self._transport = None
+        self._guard = None
+        self.framer = None
+        self._outputs: list = []
+        self._configured = False
+        self._active = False
+        self._configure_error = ""
+        self._reset_statistics()
+        self.reload_parameters()
+
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_post_set_parameters_callback(self._on_parameters_set)
+        self._diagnostics = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
+        self.create_timer(1.0, self._publish_diagnostics,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+        if self._autostart:
+            if self.trigger_configure() == TransitionCallbackReturn.SUCCESS:
+                self.trigger_activate()
+            else:
+                self.get_logger().error(
+                    "autostart: configure failed, the driver stays unconfigured; fix the "
+                    "cause and request the configure transition again")
+
+    # ------------------------------------------------------------------ hooks
+    def declare_device_parameters(self) -> None:
+        """Declare the device's own parameters (use :meth:`_declare`)."""
+
+    def make_framer(self):
+        """Return a new framer; raise ``ValueError`` for an invalid configuration."""
+        raise NotImplementedError
+
+    def make_emulator(self, start_time: float, seed: int, noise: bool):
+        """Return the sim transport's device emulator, its schedule starting at ``start_time``."""
+        raise NotImplementedError
+
+    def apply_truth(self, emulator, message) -> None:
+        """Set the emulator's truth from a message of :attr:`SIM_TRUTH_TYPE`."""
+        raise NotImplementedError
+
+    def create_outputs(self) -> list:
+        """Create the data publishers (lifecycle publishers); return them."""
+        raise NotImplementedError
+
+    def handle_records(self, records, publish: bool) -> int:
+        """Turn records into messages (publish only when ``publish``); return the samples."""
+        raise NotImplementedError
+
+    def after_feed(self, stamp: float) -> None:
+        """Run after every chunk was parsed (e.g. the compass's mode-switch policy)."""
+
+    def check_parameters(self, values: dict) -> list[tuple[tuple[str, ...], str]]:
+        """Return every problem of ``values`` (all parameters, proposed) as (names, reason).
+
+        ``names`` are the parameters the problem involves: a change is refused only for a
+        problem that involves a changed parameter, so one bad value never blocks fixing
+        another; ``configure`` refuses any problem.
+        """
+        problems = []
+        if values["transport"] not in TRANSPORTS:
+            problems.append((("transport",), f"transport must be one of {', '.join(TRANSPORTS)}"
+                             f", got {values['transport']!r}"))
+        if values["transport"] == "serial" and not values["port"]:
+            problems.append((("transport", "port"), "port must name a serial device"))
+        if values["reconnect_min_delay"] > values["reconnect_max_delay"]:
+            problems.append((("reconnect_min_delay", "reconnect_max_delay"),
+                             f"reconnect_min_delay ({values['reconnect_min_delay']} s) must not "
+                             f"exceed reconnect_max_delay ({values['reconnect_max_delay']} s)"))
+        if values["stale_error"] <= values["stale_warn"]:
+            problems.append((("stale_warn", "stale_error"),
+                             f"stale_error ({values['stale_error']} s) must be greater than "
+                             f"stale_warn ({values['stale_warn']} s)"))
+        if not values["frame_id"]:
+            problems.append((("frame_id",), "frame_id must not be empty"))
+        return problems
+
+    def reload_parameters(self) -> None:
+        """Re-read the parameters that take effect at once (after a successful change)."""
+        self.frame_id = self._value("frame_id")
+        self.stale_warn = self._value("stale_warn")
+        self.stale_error = self._value("stale_error")
+
+    def device_status(self) -> tuple[int, str] | None:
+        """Return a device-specific ``(level, message)`` that overrides OK, or None."""
+        return None
+
+    def device_values(self) -> list[tuple[str, object]]:
+        """Return extra ``(key, value)`` pairs for the diagnostics."""
+        return []
+
+    # ------------------------------------------------------------------ parameters
+    def _declare(self, name, default, description, value_range=None, read_only=False):
+        if not read_only:
+            self._declared.append(name)
+        if name in COMMON_CONFIGURE_TIME | self.CONFIGURE_TIME:
+            description += " [read at configure]"
+        try:
+            return declare(self, name, default, description, value_range, read_only)
+        except InvalidParameterTypeException as error:
+            # e.g. ``-p rate:=8`` for a double: say what to write instead of a traceback.
+            raise ValueError(f"parameter {name!r} must be of type {type(default).__name__} "
+                             f"(e.g. {default!r}): {error}") from error
+        except InvalidParameterValueException as error:  # outside the declared range
+            raise ValueError(f"parameter {name!r}: {error}") from error
+
+    def _value(self, name):
+        return self.get_parameter(name).value
+
+    def _values(self) -> dict:
+        return {name: self._value(name) for name in self._declared}
+
+    def _on_set_parameters(self, parameters):
+        configure_time = COMMON_CONFIGURE_TIME | self.CONFIGURE_TIME
+        values = self._values()
+        for parameter in parameters:
+            if parameter.name in configure_time and self._configured:
+                return reject(
+                    f"{parameter.name} is read at configure: deactivate and clean up the "
+                    f"driver first, then configure it again")
+            values[parameter.name] = parameter.value
+        changed = {parameter.name for parameter in parameters}
+        reasons = [reason for names, reason in self.check_parameters(values)
+                   if changed.intersection(names)]
+        return reject("; ".join(reasons)) if reasons else accept()
+
+    def _on_parameters_set(self, parameters):
+        self.reload_parameters()
+
+    # ------------------------------------------------------------------ lifecycle
+    def on_configure(self, state):
+        """Validate the parameters, build the framer and open the transport."""
+        try:
+            problems = self.check_parameters(self._values())
+            if problems:
+                raise ValueError("; ".join(reason for _, reason in problems))
+            self.reload_parameters()
+            self.framer = self.make_framer()
+            self._transport = self._make_transport()
+            self._transport.open()
+        except (TransportError, ValueError) as error:
+            self._close_transport()
+            self.framer = None
+            self._configure_error = str(error)
+            self.get_logger().error(f"configure failed: {error}")
+            return TransitionCallbackReturn.FAILURE
+        except Exception as error:  # noqa: BLE001 - rclpy would swallow it without a word
+            self._close_transport()
+            self.framer = None
+            self._configure_error = f"{type(error).__name__}: {error}"
+            self.get_logger().error(
+                f"configure failed unexpectedly:\n{traceback.format_exc()}")
+            return TransitionCallbackReturn.FAILURE
+        self._configure_error = ""
+        self._reset_statistics()
+        self._outputs = self.create_outputs()
+        self._configured = True
+        self.get_logger().info(f"configured: {self.DEVICE} on {self._transport.description}")
+        return super().on_configure(state)
+
+    def on_activate(self, state):
+        """Start publishing."""
+        self._active = True
+        self.get_logger().info("active: publishing")
+        return super().on_activate(state)
+
+    def on_deactivate(self, state):
+        """Stop publishing (the transport stays open)."""
+        self._active = False
+        self.get_logger().info("inactive: not publishing")
+        return super().on_deactivate(state)
+
+    def on_cleanup(self, state):
+        """Close the transport and destroy the data publishers."""
+        self._teardown()
+        self.get_logger().info("cleaned up: transport closed")
+        return super().on_cleanup(state)
+
+    def on_shutdown(self, state):
+        """Close everything."""
+        self._teardown()
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_error(self, state):
+        """Close everything and go back to unconfigured."""
+        self._teardown()
+        return TransitionCallbackReturn.SUCCESS
+
+    def destroy_node(self):
+        """Stop the reader thread and close the port before the node goes."""
+        self._teardown()
+        return super().destroy_node()
+
+    def _teardown(self) -> None:
+        self._active = False
+        self._configured = False
+        self._close_transport()
+        self.framer = None
+        for publisher in self._outputs:
+            self.destroy_lifecycle_publisher(publisher)
+        self._outputs = []
+
+    # ------------------------------------------------------------------ transport
+    @property
+    def transport(self):
+        """The open transport, or None."""
+        return self._transport
+
+    def now(self) -> float:
+        """Node-clock time, s (ROS time, or simulated time with ``use_sim_time``)."""
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _make_transport(self):
+        v = self._values()
+        if v["transport"] == "serial":
+            self._guard = self.create_guard_condition(self._drain)
+            return SerialTransport(
+                v["port"], v["baud"], clock=self.now, notify=self._guard.trigger,
+                logger=self.get_logger(), reconnect_min_delay=v["reconnect_min_delay"],
+                reconnect_max_delay=v["reconnect_max_delay"])
+        seed, noise = int(v["seed"]), bool(v["noise"])
+        return SimTransport(
+            self, lambda t: self.make_emulator(t, seed, noise), self.SIM_TRUTH_TYPE,
+            self.SIM_TRUTH_TOPIC, self.apply_truth, float(v["rate"]), self._on_bytes,
+            SENSOR_QOS)
+
+    def _close_transport(self) -> None:
+        if self._transport is not None:
+            self._transport.close()
+            self._transport = None
+        if self._guard is not None:
+            self.destroy_guard_condition(self._guard)
+            self._guard = None
+
+    def _drain(self) -> None:
+        if self._transport is not None:
+            self._transport.drain(self._on_bytes, self._on_reconnect)
+
+    def _on_reconnect(self, stamp: float) -> None:
+        # A partial line from before the loss must not be glued to the new bytes, and the
+        # device on the port may have been swapped: forget what the stream showed.
+        if self.framer is not None:
+            self.framer.reset()
+
+    def write(self, data: bytes) -> bool:
+        """Write bytes to the device (serial port or emulator); return success."""
+        return self._transport is not None and self._transport.write(data)
+
+    def _on_bytes(self, data: bytes, stamp: float) -> None:
+        if self.framer is None:
+            return
+        records = self.framer.feed(data, stamp)
+        if records:
+            samples = self.handle_records(records, self._active)
+            if samples:
+                self._samples += samples
+                self._last_sample = stamp
+                if self._first_sample is None:
+                    self._first_sample = stamp
+        self.after_feed(stamp)
+
+    def count_published(self, n: int = 1) -> None:
+        """Record that ``n`` messages were published (for the diagnostics)."""
+        self._published += n
+
+    # ------------------------------------------------------------------ diagnostics
+    def _reset_statistics(self) -> None:
+        self._samples = 0
+        self._published = 0
+        self._last_sample: float | None = None
+        self._first_sample: float | None = None
+        self._window_full = False
+        self._configured_at = self.now()
+        self._window = (self._configured_at, 0, 0)  # (node time, samples, rejected)
+        self._rate = 0.0
+
+    def rejected(self) -> int:
+        """Total rejected lines so far."""
+        return 0 if self.framer is None else int(self.framer.counters.rejected)
+
+    def _status(self, now: float, new_rejections: int) -> tuple[int, str]:
+        t = self._transport
+        if not self._configured:
+            if self._configure_error:
+                return DiagnosticStatus.ERROR, f"configure failed: {self._configure_error}"
+            return DiagnosticStatus.OK, "unconfigured"
+        if not t.connected:
+            if isinstance(t, SerialTransport):
+                return DiagnosticStatus.ERROR, f"disconnected: {t.last_error}; reconnecting"
+            age = now - self._configured_at
+            if self._last_sample is None and age <= self.stale_error:
+                return DiagnosticStatus.WARN, "waiting for the simulator's truth"
+            return DiagnosticStatus.ERROR, f"no truth on {t.truth_topic}"
+        if self._last_sample is None:
+            age = now - self._configured_at
+            if age > self.stale_error:
+                return DiagnosticStatus.ERROR, f"no valid sample in {age:.1f} s"
+            if age > self.stale_warn:
+                return DiagnosticStatus.WARN, "no valid sample yet"
+            return DiagnosticStatus.OK, "waiting for data"
+        age = now - self._last_sample
+        if age > self.stale_error:
+            return DiagnosticStatus.ERROR, f"stale: no valid sample for {age:.1f} s"
+        device = self.device_status()
+        if device is not None:
+            return device
+        if age > self.stale_warn:
+            return DiagnosticStatus.WARN, f"stale: no valid sample for {age:.2f} s"
+        expected = self._value("rate")
+        if self._window_full and self._rate < 0.5 * expected:
+            return (DiagnosticStatus.WARN,
+                    f"low rate: {self._rate:.1f} Hz, {expected:g} Hz expected")
+        if new_rejections:
+            last = self.framer.last_rejection
+            why = f" (last: {last[0]} {last[1]!r})" if last else ""
+            return (DiagnosticStatus.WARN,
+                    f"{new_rejections} lines rejected since the last report{why}")
+        return (DiagnosticStatus.OK,
+                f"{'publishing' if self._active else 'inactive'} at {self._rate:.1f} Hz")
+
+    def _advance_window(self) -> None:
+        """Measure the sample rate over the node-clock time since the previous report."""
+        now = self.now()
+        t0, samples0, _ = self._window
+        if now - t0 > 0.0:
+            self._rate = (self._samples - samples0) / (now - t0)
+            # A window that began before the first sample does not judge the rate.
+            self._window_full = self._first_sample is not None and self._first_sample <= t0
+        self._window = (now, self._samples, self.rejected())
+
+    def diagnostic_status(self, new_rejections: int | None = None) -> DiagnosticStatus:
+        """Build the current status: level, message and every counter.
+
+        Parameters
+        ----------
+        new_rejections : int, optional
+            Lines rejected in the reporting window (default: since the last report).
+        """
+        now = self.now()
+        if new_rejections is None:
+            new_rejections = self.rejected() - self._window[2]
+        level, message = self._status(now, new_rejections)
+        t = self._transport
+        values: list[tuple[str, object]] = [
+            ("state", "active" if self._active else
+             ("inactive" if self._configured else "unconfigured")),
+            ("transport", self._value("transport")),
+            ("endpoint", t.description if t is not None else self._endpoint()),
+            ("connected", bool(t is not None and t.connected)),
+            ("rate", f"{self._rate:.2f}"),
+            ("expected_rate", f"{self._value('rate'):g}"),
+            ("samples", self._samples),
+            ("published", self._published),
+            ("time_since_last_sample",
+             "never" if self._last_sample is None else f"{now - self._last_sample:.3f}"),
+        ]
+        if self.framer is not None:
+            counters = self.framer.counters
+            values += [("lines", counters["lines"]), ("accepted", counters["accepted"]),
+                       ("parse_errors", counters["parse_error"])]
+            if "checksum_error" in counters:
+                values.append(("checksum_errors", counters["checksum_error"]))
+            values.append(("rejected_total", counters.rejected))
+            values += [(f"rejected_{reason}", counters[reason])
+                       for reason in self.REJECTION_REASONS]
+            last = self.framer.last_rejection
+            values.append(("last_rejection", "" if last is None else f"{last[0]}: {last[1]!r}"))
+        values += [(key, getattr(t, key, 0) if t is not None else 0) for key in (
+            "reconnects", "disconnects", "read_errors", "write_errors", "dropped_chunks")]
+        values += self.device_values()
+        status = DiagnosticStatus(
+            level=level, name=f"{self.get_name()}: {self.DEVICE}", message=message,
+            hardware_id=self._endpoint())
+        status.values = [KeyValue(key=k, value=_text(v)) for k, v in values]
+        return status
+
+    def _endpoint(self) -> str:
+        return self._value("port") if self._value("transport") == "serial" else "sim"
+
+    def _publish_diagnostics(self) -> None:
+        new_rejections = self.rejected() - self._window[2]
+        self._advance_window()
+        message = DiagnosticArray(status=[self.diagnostic_status(new_rejections)])
+        message.header.stamp = self.get_clock().now().to_msg()
+        self._diagnostics.publish(message)
+
+
+def _text(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return f"{value:.6g}" if math.isfinite(value) else str(value)
+    return str(value)

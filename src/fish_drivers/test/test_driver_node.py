@@ -1,0 +1,221 @@
+"""Driver nodes in-process on a private context: configuration errors, sim time, stale levels."""
+
+import math
+import time
+
+import numpy as np
+import pytest
+
+from fish_drivers.core.hmr3300 import HMR3300Emulator
+from fish_drivers.core.orientation import quaternion_from_rpy
+from fish_drivers.pty_device import PtyDevice
+
+
+@pytest.fixture
+def context(ros, domain_id):
+    import rclpy
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=domain_id)
+    nodes = []
+    yield ctx, nodes
+    for node in nodes:
+        node.destroy_node()
+    rclpy.shutdown(context=ctx)
+
+
+def _driver(context, cls, **overrides):
+    from rclpy.parameter import Parameter
+
+    ctx, nodes = context
+    node = cls(context=ctx, parameter_overrides=[Parameter(k, value=v)
+                                                 for k, v in overrides.items()])
+    nodes.append(node)
+    return node
+
+
+def _state(node):
+    return node._state_machine.current_state[1]
+
+
+def _spin(ctx, nodes, seconds, until=None):
+    from rclpy.executors import SingleThreadedExecutor
+
+    executor = SingleThreadedExecutor(context=ctx)
+    for node in nodes:
+        executor.add_node(node)
+    deadline = time.monotonic() + seconds
+    try:
+        while time.monotonic() < deadline:
+            if until is not None and until():
+                return True
+            executor.spin_once(timeout_sec=0.02)
+    finally:
+        for node in nodes:
+            executor.remove_node(node)
+        executor.shutdown()
+    return until is None or until()
+
+
+def test_invalid_configuration_fails_with_a_reason_and_can_be_fixed(context):
+    from diagnostic_msgs.msg import DiagnosticStatus
+    from rclpy.lifecycle import TransitionCallbackReturn
+    from rclpy.parameter import Parameter
+
+    from fish_drivers.hmr3300_node import Hmr3300Driver
+    from fish_drivers.pdcr4010_node import Pdcr4010Driver
+
+    node = _driver(context, Hmr3300Driver, transport="usb")
+    assert _state(node) == "unconfigured"
+    status = node.diagnostic_status()
+    assert status.level == DiagnosticStatus.ERROR
+    assert "transport must be one of serial, sim, got 'usb'" in status.message
+    # Unconfigured: configure-time parameters may change; a bad value is refused with why.
+    (result,) = node.set_parameters([Parameter("field_order", value="heading,roll")])
+    assert not result.successful and "field_order" in result.reason
+    (result,) = node.set_parameters([Parameter("transport", value="sim")])
+    assert result.successful
+    assert node.trigger_configure() == TransitionCallbackReturn.SUCCESS
+    assert _state(node) == "inactive"
+    (result,) = node.set_parameters([Parameter("transport", value="serial")])
+    assert not result.successful and "read at configure" in result.reason
+    # Runtime parameters take effect at once.
+    (result,) = node.set_parameters([Parameter("declination", value=-20.5)])
+    assert result.successful and node.declination_deg == -20.5
+
+    # A wrong type (``-p rate:=8`` for a double) is a clear error, not a traceback.
+    with pytest.raises(ValueError, match=r"'rate' must be of type float \(e.g. 20.0\)"):
+        _driver(context, Pdcr4010Driver, rate=8)
+    with pytest.raises(ValueError, match=r"'seed'.*"):
+        _driver(context, Pdcr4010Driver, seed=-1)
+
+    bridge = _driver(context, Pdcr4010Driver, transport="sim", autostart=False)
+    (result,) = bridge.set_parameters([Parameter("full_scale", value=0.0)])
+    assert not result.successful  # below the declared range
+    (result,) = bridge.set_parameters([Parameter("span", value=1000.0)])
+    assert result.successful and bridge.calibration.span_counts == 1000.0
+    assert _state(bridge) == "unconfigured"
+    assert bridge.diagnostic_status().message == "unconfigured"
+
+
+def test_sim_time_drives_stamps_and_the_device_schedule(context):
+    import rclpy
+    from rclpy.time import Time
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import Imu
+
+    from fish_drivers.hmr3300_node import Hmr3300Driver
+    from fish_graph import SENSOR_QOS
+
+    ctx, nodes = context
+    driver = _driver(context, Hmr3300Driver, transport="sim", use_sim_time=True, noise=False)
+    sim = rclpy.create_node("fake_simulator", context=ctx)
+    nodes.append(sim)
+    received = []
+    sim.create_subscription(Imu, "imu", received.append, SENSOR_QOS)
+    clock_pub = sim.create_publisher(Clock, "/clock", 10)
+    truth_pub = sim.create_publisher(Imu, "sim/imu", SENSOR_QOS)
+    sim_time = [100.0]
+
+    def tick():  # simulated time runs at 2x wall time, starting at t = 100 s
+        sim_time[0] += 0.02
+        clock_pub.publish(Clock(clock=Time(seconds=sim_time[0]).to_msg()))
+        truth = Imu()
+        q = quaternion_from_rpy(0.0, 0.0, 1.0)
+        truth.orientation.x, truth.orientation.y = float(q[0]), float(q[1])
+        truth.orientation.z, truth.orientation.w = float(q[2]), float(q[3])
+        truth_pub.publish(truth)
+
+    sim.create_timer(0.01, tick)
+    assert _spin(ctx, nodes, 5.0, lambda: len(received) >= 12)
+    stamps = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in received])
+    assert np.all((stamps > 100.0) & (stamps <= sim_time[0] + 1e-6))  # simulated, not wall
+    assert np.median(np.diff(stamps)) == pytest.approx(0.125, abs=0.021)  # 8 Hz simulated
+    q = received[-1].orientation
+    assert 2 * math.atan2(q.z, q.w) == pytest.approx(1.0, abs=0.002)
+    assert _state(driver) == "active" and driver.now() == pytest.approx(sim_time[0], abs=0.1)
+
+
+def test_stale_device_goes_warn_then_error_and_recovers(context, tmp_path):
+    from diagnostic_msgs.msg import DiagnosticStatus
+
+    from fish_drivers.hmr3300_node import Hmr3300Driver
+
+    ctx, nodes = context
+    with PtyDevice(lambda t: HMR3300Emulator(start_time=t), tmp_path / "compass") as device:
+        device.plug()
+        driver = _driver(context, Hmr3300Driver, transport="serial", port=device.link,
+                         stale_warn=0.3, stale_error=0.8)
+        assert _state(driver) == "active"
+        assert _spin(ctx, nodes, 5.0, lambda: driver._samples >= 4)
+        assert driver.diagnostic_status().level == DiagnosticStatus.OK
+        with device.lock:
+            device.emulator.streaming = False  # e.g. stopped by a stray *S
+        warn = _spin(ctx, nodes, 3.0, lambda: driver.diagnostic_status().level
+                     == DiagnosticStatus.WARN)
+        assert warn and "stale" in driver.diagnostic_status().message
+        assert _spin(ctx, nodes, 3.0, lambda: driver.diagnostic_status().level
+                     == DiagnosticStatus.ERROR)
+        status = driver.diagnostic_status()
+        assert "stale" in status.message
+        assert {kv.key: kv.value for kv in status.values}["connected"] == "true"
+        with device.lock:
+            device.emulator.streaming = True
+        assert _spin(ctx, nodes, 3.0, lambda: driver.diagnostic_status().level
+                     == DiagnosticStatus.OK)
+
+
+def test_config_yaml_holds_every_parameter_at_its_declared_default(context):
+    from pathlib import Path
+
+    import yaml
+    from rclpy.parameter import Parameter
+
+    from fish_drivers.hmr3300_node import Hmr3300Driver
+    from fish_drivers.pdcr4010_node import Pdcr4010Driver
+
+    config = yaml.safe_load(
+        (Path(__file__).resolve().parents[1] / "config" / "drivers.yaml").read_text())
+    for cls in (Hmr3300Driver, Pdcr4010Driver):
+        ctx, nodes = context
+        node = cls(context=ctx, parameter_overrides=[Parameter("autostart", value=False)])
+        nodes.append(node)
+        from_yaml = dict(config[node.get_name()]["ros__parameters"])
+        from_yaml["autostart"] = False
+        declared = {name: p.value for name, p in node._parameters.items()
+                    if name not in ("use_sim_time", "start_type_description_service")}
+        assert from_yaml == declared
+        assert {k: type(v) for k, v in from_yaml.items()} == \
+            {k: type(v) for k, v in declared.items()}
+
+
+def test_nodes_and_transports_never_read_the_wall_clock():
+    from pathlib import Path
+
+    package = Path(__file__).resolve().parents[1] / "fish_drivers"
+    for name in ("driver_node.py", "transports.py", "hmr3300_node.py", "pdcr4010_node.py"):
+        text = (package / name).read_text()
+        for forbidden in ("import time", "from time", "datetime", "monotonic", "perf_counter",
+                          "SYSTEM_TIME"):
+            assert forbidden not in text, (name, forbidden)
+
+
+def test_compass_that_ignores_the_mode_command_is_reported_not_hammered(context, tmp_path):
+    from diagnostic_msgs.msg import DiagnosticStatus
+
+    from fish_drivers.core.hmr3300 import Mode
+    from fish_drivers.hmr3300_node import Hmr3300Driver
+
+    ctx, nodes = context
+    with PtyDevice(lambda t: HMR3300Emulator(start_time=t, mode=Mode.MAGNETOMETER),
+                   tmp_path / "compass") as device:
+        device.emulator.handle_command = lambda data: b""  # its RX line is cut
+        device.plug()
+        driver = _driver(context, Hmr3300Driver, transport="serial", port=device.link,
+                         mode_max_attempts=2, mode_retry_interval=0.5)
+        assert _spin(ctx, nodes, 5.0, lambda: driver.policy.gave_up)
+        _spin(ctx, nodes, 1.0)
+        assert bytes(device.received) == b"*H\r\n" * 2  # max_attempts, retry_interval apart
+        status = driver.diagnostic_status()
+        assert status.level == DiagnosticStatus.ERROR
+        assert "stuck in magnetometer mode" in status.message

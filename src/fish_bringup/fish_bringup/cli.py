@@ -6,6 +6,7 @@ Usage::
              [--ros [--run-dir DIR] [--bag FILE] [--rate X]] [--plot FILE]
     fish info BAG.mcap [--json]
     fish plot BAG.mcap [-o FILE.png]
+    fish sweep SWEEP.yaml [-o DIR] [--workers N] [--check]
 
 Adding a subcommand
 -------------------
@@ -28,7 +29,11 @@ from fish_bringup.scenario import ScenarioError
 
 #: Modules that each contribute one subcommand through ``register(subparsers)``, in the
 #: order of ``fish --help``.
-COMMAND_MODULES = ("fish_bringup.headless", "fish_bringup.recording_cmds")
+COMMAND_MODULES = (
+    "fish_bringup.headless",
+    "fish_bringup.recording_cmds",
+    "fish_bringup.sweep",
+)
 
 #: Exit status for invalid input (argparse's own usage-error status).
 EXIT_USAGE = 2

@@ -37,7 +37,7 @@ NODES = {
 }
 # Topics the recorder must be subscribed to before the simulator is released.
 REQUIRED_TOPICS = (
-    "/clock", "/sim/odom", "/sim/imu", "/sim/pressure", "/joint_states", "/imu", "/depth",
+    "/sim/odom", "/sim/imu", "/sim/pressure", "/joint_states", "/imu", "/depth",
     "/pressure", "/servo_command", "/gait_state",
 )
 CONTROLLER_TOPICS = {
@@ -64,7 +64,7 @@ class GraphRun:
     nodes_seen: set
 
 
-def node_parameters(scenario, bag, real_time_factor):
+def node_parameters(scenario, bag, real_time_factor, sim_time=True):
     """Return the ROS parameters of every node of a scenario's graph.
 
     Parameters
@@ -75,6 +75,9 @@ def node_parameters(scenario, bag, real_time_factor):
         Recording to write.
     real_time_factor : float
         Simulated seconds per wall second.
+    sim_time : bool
+        The simulator owns ``/clock`` and every node runs on it; otherwise everything runs
+        on ROS (wall) time at 1x.
 
     Returns
     -------
@@ -91,7 +94,7 @@ def node_parameters(scenario, bag, real_time_factor):
     simulator = {
         "model": scenario.model,
         "vehicle": str(scenario.vehicle),
-        "publish_clock": True,
+        "publish_clock": bool(sim_time),
         "real_time_factor": float(real_time_factor),
         "start_paused": True,
         "initial_position": [float(v) for v in initial.position],
@@ -134,9 +137,8 @@ def node_parameters(scenario, bag, real_time_factor):
         if h.output_sign is not None:
             params["heading_controller"]["output_sign"] = float(h.output_sign)
     for name, values in params.items():
-        if name not in ("simulator", "recorder"):
-            values["use_sim_time"] = True
-    params["recorder"]["use_sim_time"] = True
+        if name != "simulator":
+            values["use_sim_time"] = bool(sim_time)
     return params
 
 
@@ -226,7 +228,8 @@ class _Graph:
         return self.stop(list(self.processes))
 
 
-def run_through_graph(scenario, run_dir, real_time_factor=1.0, domain_id=None, progress=None):
+def run_through_graph(scenario, run_dir, real_time_factor=1.0, domain_id=None, progress=None,
+                      on_release=None, before_stop=None, sim_time=True):
     """Run a scenario through the multi-process ROS graph.
 
     Parameters
@@ -241,6 +244,11 @@ def run_through_graph(scenario, run_dir, real_time_factor=1.0, domain_id=None, p
         ROS domain of the run; a random private one in 1..100 by default.
     progress : callable, optional
         Called with one line of text at each stage.
+    on_release, before_stop : callable, optional
+        Called with ``{node: pid}`` when the simulator is released and when the mission is
+        complete, before any node is stopped (benchmarks read CPU times there).
+    sim_time : bool
+        Run on the simulator's ``/clock`` (default) or on ROS time at 1x.
 
     Returns
     -------
@@ -266,7 +274,9 @@ def run_through_graph(scenario, run_dir, real_time_factor=1.0, domain_id=None, p
     bag = run_dir / "run.mcap"
     if bag.exists():
         bag.unlink()
-    params = node_parameters(scenario, bag, real_time_factor)
+    if not sim_time:
+        real_time_factor = 1.0
+    params = node_parameters(scenario, bag, real_time_factor, sim_time)
     parameter_file = run_dir / "parameters.yaml"
     write_parameter_file(params, parameter_file)
     domain_id = random.SystemRandom().randint(1, 100) if domain_id is None else int(domain_id)
@@ -292,7 +302,7 @@ def run_through_graph(scenario, run_dir, real_time_factor=1.0, domain_id=None, p
         for name in params:  # the recorder first, so it sees every publisher appear
             graph.start(name, parameter_file)
         pids = {name: p.pid for name, p in graph.processes.items()}
-        wanted_topics = list(REQUIRED_TOPICS)
+        wanted_topics = list(REQUIRED_TOPICS) + (["/clock"] if sim_time else [])
         for name, names in CONTROLLER_TOPICS.items():
             if name in params:
                 wanted_topics += names
@@ -318,12 +328,19 @@ def run_through_graph(scenario, run_dir, real_time_factor=1.0, domain_id=None, p
         executor.spin_until_future_complete(future, timeout_sec=10.0)
         if not future.done() or not future.result().success:
             raise GraphRunError("the simulator did not accept ~/pause(false)")
+        released = time.monotonic()
+        if on_release is not None:
+            on_release(dict(pids))
 
         schedule = list(scenario.heading.setpoint) if scenario.heading is not None else []
         next_target = 1 if schedule else 0  # the first target is the node's parameter
         wall_limit = time.monotonic() + scenario.duration / real_time_factor * 3 + 30
         reported = 0.0
-        while clock["t"] < scenario.duration:
+        while True:
+            if not sim_time:
+                clock["t"] = time.monotonic() - released
+            if clock["t"] >= scenario.duration:
+                break
             graph.check_alive()
             if time.monotonic() > wall_limit:
                 raise GraphRunError(
@@ -336,6 +353,8 @@ def run_through_graph(scenario, run_dir, real_time_factor=1.0, domain_id=None, p
                 reported = clock["t"]
                 say(f"t = {clock['t']:.0f} s of {scenario.duration:.0f} s")
             executor.spin_once(timeout_sec=0.05)
+        if before_stop is not None:
+            before_stop(dict(pids))
         say("mission complete; stopping the nodes")
         others = [n for n in graph.processes if n != "recorder"]
         exit_codes.update(graph.stop(others))

@@ -119,15 +119,26 @@ class Recorder(Node):
 
     def _writer_for(self, topic):
         def write(data, info):
-            self.received += 1
-            self._bag.write(
-                topic,
-                data,
-                self.get_clock().now().nanoseconds,
-                info.get("source_timestamp") if isinstance(info, dict) else None,
-            )
+            self._write(topic, data, info)
+            # Drain what else is queued on this subscription in the same callback: waking
+            # the executor once per message is what limits rclpy, not the file writer.
+            subscription = self._recorded[topic]
+            while subscription is not None:
+                taken = subscription.handle.take_message(subscription.msg_type, True)
+                if taken is None:
+                    break
+                self._write(topic, *taken)
 
         return write
+
+    def _write(self, topic, data, info):
+        self.received += 1
+        self._bag.write(
+            topic,
+            data,
+            self.get_clock().now().nanoseconds,
+            info.get("source_timestamp") if isinstance(info, dict) else None,
+        )
 
     def destroy_node(self):
         """Finalise the recording, then destroy the node."""

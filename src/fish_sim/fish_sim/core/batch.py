@@ -1,0 +1,381 @@
+"""Batch integration: N vehicles with different gaits stepped together, vectorised.
+
+Public API::
+
+    gaits = GaitBatch.from_terms(biases, terms)        # or GaitBatch(bias, amplitude, ...)
+    states0 = initial_states(model, positions=..., joints=gaits(0.0))
+    result = simulate_batch(model, states0, duration, gaits, dt=None, record_every=10)
+    result.positions, result.rpy, result.path_length, result.yaw_change
+
+Every model of :mod:`fish_sim.core.models` takes a leading batch axis on the state
+(``(N, 21)``) and on the joint command (``(N, 4)``); vehicles never interact, so a batch run
+is N independent runs that share every numpy call. There is no per-vehicle Python loop:
+the gait evaluator works on ``(N, 4, K)`` arrays of biases, amplitudes, frequencies and
+phases, and the integrator calls ``model.step`` once per step for the whole batch.
+
+Like the rest of the core this module never imports rclpy or reads the wall clock: time is
+an argument, progress is reported in steps through a callback.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+from .models import STATE_SIZE
+
+__all__ = ["BatchResult", "GaitBatch", "initial_states", "simulate_batch", "step_count"]
+
+_N_JOINTS = 4
+
+
+@dataclass(frozen=True)
+class GaitBatch:
+    """N open-loop joint gaits ``u_i(t) = u_i0 + sum_k a_ik sin(w_ik t + phi_ik)``.
+
+    The joint input form of the paper's section 5.1, one gait per vehicle, joints in the
+    paper's order (0 peduncle, 1 caudal, 2 right pectoral, 3 left pectoral). Gaits with
+    fewer terms than ``K`` are padded with zero-amplitude terms, which add exactly 0.
+
+    Attributes
+    ----------
+    bias : numpy.ndarray, shape (N, 4)
+        u_i0, rad.
+    amplitude : numpy.ndarray, shape (N, 4, K)
+        a_ik, rad.
+    frequency : numpy.ndarray, shape (N, 4, K)
+        w_ik, rad/s.
+    phase : numpy.ndarray, shape (N, 4, K)
+        phi_ik, rad (pi/2 gives a cosine).
+    """
+
+    bias: np.ndarray
+    amplitude: np.ndarray
+    frequency: np.ndarray
+    phase: np.ndarray
+
+    def __post_init__(self):
+        """Convert to float arrays and check the shapes (N, 4) and (N, 4, K)."""
+        bias = np.array(self.bias, dtype=float, ndmin=2)
+        if bias.ndim != 2 or bias.shape[1] != _N_JOINTS:
+            raise ValueError(f"bias must have shape (N, 4), got {bias.shape}")
+        arrays = {}
+        for name in ("amplitude", "frequency", "phase"):
+            value = np.array(getattr(self, name), dtype=float)
+            if value.ndim == 2:
+                value = value[:, :, None]
+            if value.ndim != 3 or value.shape[:2] != bias.shape:
+                raise ValueError(f"{name} must have shape (N, 4, K) with N = {bias.shape[0]}, "
+                                 f"got {value.shape}")
+            arrays[name] = value
+        shapes = {value.shape for value in arrays.values()}
+        if len(shapes) != 1:
+            raise ValueError(f"amplitude, frequency and phase must have one shape, got {shapes}")
+        for name, value in (("bias", bias), *arrays.items()):
+            if not np.all(np.isfinite(value)):
+                raise ValueError(f"{name} must be finite")
+            object.__setattr__(self, name, value)
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_terms(cls, biases, terms) -> GaitBatch:
+        """Build from per-vehicle lists.
+
+        Parameters
+        ----------
+        biases : array_like, shape (N, 4)
+            u_i0 per vehicle and joint, rad.
+        terms : sequence of N sequences of 4 sequences of (a, w, phi)
+            The sine terms of each vehicle's joints, ``(amplitude rad, frequency rad/s,
+            phase rad)``, any number per joint (zero-padded to the longest).
+
+        Returns
+        -------
+        GaitBatch
+        """
+        biases = np.array(biases, dtype=float, ndmin=2)
+        if len(terms) != biases.shape[0]:
+            raise ValueError(f"terms has {len(terms)} vehicles, biases {biases.shape[0]}")
+        count = max([len(joint) for vehicle in terms for joint in vehicle] + [1])
+        table = np.zeros((biases.shape[0], _N_JOINTS, count, 3))
+        for n, vehicle in enumerate(terms):
+            if len(vehicle) != _N_JOINTS:
+                raise ValueError(f"vehicle {n}: terms must list 4 joints, got {len(vehicle)}")
+            for i, joint in enumerate(vehicle):
+                if len(joint):
+                    table[n, i, :len(joint)] = np.asarray(joint, dtype=float).reshape(-1, 3)
+        return cls(biases, table[..., 0], table[..., 1], table[..., 2])
+
+    @classmethod
+    def from_gaits(cls, gaits: Sequence[Any]) -> GaitBatch:
+        """Build from gait objects with ``bias`` (4,) and ``harmonics`` (joint, a, w, phi).
+
+        Accepts fish_control ``Gait`` objects (duck-typed: this core does not import the
+        control package).
+        """
+        terms = []
+        for gait in gaits:
+            joints = [[] for _ in range(_N_JOINTS)]
+            for h in gait.harmonics:
+                joints[h.joint].append((h.amplitude, h.frequency, h.phase))
+            terms.append(joints)
+        return cls.from_terms([tuple(g.bias) for g in gaits], terms)
+
+    @classmethod
+    def concatenate(cls, batches: Sequence[GaitBatch]) -> GaitBatch:
+        """Join batches along the vehicle axis (zero-padding the term axis)."""
+        count = max(b.terms for b in batches)
+
+        def pad(value):
+            return np.pad(value, ((0, 0), (0, 0), (0, count - value.shape[2])))
+
+        return cls(np.concatenate([b.bias for b in batches]),
+                   np.concatenate([pad(b.amplitude) for b in batches]),
+                   np.concatenate([pad(b.frequency) for b in batches]),
+                   np.concatenate([pad(b.phase) for b in batches]))
+
+    # ------------------------------------------------------------------ access
+    def __len__(self) -> int:
+        """Return the number of vehicles N."""
+        return self.bias.shape[0]
+
+    @property
+    def terms(self) -> int:
+        """Number of sine terms per joint K (after padding)."""
+        return self.amplitude.shape[2]
+
+    def __getitem__(self, index) -> GaitBatch:
+        """Gaits of a subset of the vehicles (slice, index array or boolean mask)."""
+        if isinstance(index, (int, np.integer)):
+            index = [int(index)]
+        return GaitBatch(self.bias[index], self.amplitude[index], self.frequency[index],
+                         self.phase[index])
+
+    @property
+    def peak(self) -> np.ndarray:
+        """Upper bound of |u_i(t)|, rad, shape (N, 4): |bias| + sum |a|."""
+        return np.abs(self.bias) + np.abs(self.amplitude).sum(axis=2)
+
+    # ------------------------------------------------------------------ evaluation
+    def __call__(self, t: float) -> np.ndarray:
+        """Joint commands u(t), rad, shape (N, 4), at time ``t`` (s, a scalar).
+
+        The terms are added one after the other to the bias (as
+        ``fish_bringup.scenario.JointInput.value`` does), so a vehicle's command is the same
+        number whatever the batch around it.
+        """
+        out = self.bias.copy()
+        argument = self.frequency * float(t) + self.phase
+        values = self.amplitude * np.sin(argument)
+        for k in range(values.shape[2]):
+            out += values[:, :, k]
+        return out
+
+    angles = __call__
+
+    def rates(self, t: float) -> np.ndarray:
+        """Joint command rates du/dt, rad/s, shape (N, 4), at time ``t`` (s)."""
+        return (self.amplitude * self.frequency
+                * np.cos(self.frequency * float(t) + self.phase)).sum(axis=2)
+
+
+def initial_states(model, count: int | None = None, positions=None, rpy=None, velocity=None,
+                   angular_velocity=None, joints=None) -> np.ndarray:
+    """Return initial states of N vehicles at rest in shape space, shape (N, 21).
+
+    Each argument is one value for all vehicles (shape (3,) or (4,)) or one per vehicle
+    (shape (N, 3) or (N, 4)); the defaults are those of ``model.initial_state``. Units and
+    frames as there: position world ENU m, rpy ZYX rad, body-frame velocities m/s and rad/s,
+    joint angles rad.
+
+    Parameters
+    ----------
+    model : FullModel or SimplifiedModel
+    count : int, optional
+        N; by default the largest leading size of the per-vehicle arguments (1 if none).
+
+    Returns
+    -------
+    numpy.ndarray, shape (N, 21)
+    """
+    given = {"position": positions, "rpy": rpy, "velocity": velocity,
+             "angular_velocity": angular_velocity, "joints": joints}
+    arrays = {k: np.asarray(v, dtype=float) for k, v in given.items() if v is not None}
+    sizes = {a.shape[0] for a in arrays.values() if a.ndim == 2}
+    if count is None:
+        count = max(sizes | {1})
+    if sizes - {count}:
+        raise ValueError(f"per-vehicle arguments must have {count} rows, got {sorted(sizes)}")
+    # A rest state is not linear in its arguments (quaternion, momentum), so build the unique
+    # rows once each: usually a handful of different joint angles or positions.
+    rows = np.column_stack([np.broadcast_to(a if a.ndim == 2 else a[None], (count, a.shape[-1]))
+                            for a in arrays.values()]) if arrays else np.zeros((count, 0))
+    unique, inverse = np.unique(rows, axis=0, return_inverse=True)
+    states = np.empty((len(unique), STATE_SIZE))
+    widths = [a.shape[-1] for a in arrays.values()]
+    for u, row in enumerate(unique):
+        parts = np.split(row, np.cumsum(widths)[:-1]) if widths else []
+        states[u] = model.initial_state(**dict(zip(arrays, parts, strict=True)))
+    return states[np.asarray(inverse).reshape(-1)]
+
+
+def step_count(duration: float, dt: float) -> tuple[int, float]:
+    """Return the steps and step size that end exactly at ``duration``.
+
+    n = ceil(duration / dt) steps of ``duration / n <= dt`` s, the same rule as the headless
+    scenario runner (``fish run``).
+    """
+    if not (duration > 0.0 and dt > 0.0):
+        raise ValueError(f"duration and dt must be > 0 s, got {duration}, {dt}")
+    n = max(1, int(math.ceil(duration / dt - 1e-9)))
+    return n, duration / n
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """Trajectories of a batch run.
+
+    Attributes
+    ----------
+    t : numpy.ndarray, shape (M,)
+        Recorded times, s: every ``record_every``-th step and always the last.
+    states : numpy.ndarray, shape (M, N, 21)
+        States at ``t``.
+    final : numpy.ndarray, shape (N, 21)
+        State at the end of the run (``states[-1]``).
+    path_length : numpy.ndarray, shape (N,)
+        Length of the body-centre path, m, summed over **every** integration step.
+    yaw_change : numpy.ndarray, shape (N,)
+        Net change of the ENU yaw, rad, unwrapped at every integration step (positive
+        counter-clockwise seen from above).
+    finite : numpy.ndarray of bool, shape (N,)
+        False for a vehicle whose state became non-finite (diverged); its rows hold NaN.
+    dt : float
+        Integration step used, s.
+    steps : int
+        Number of integration steps.
+    model : object
+        The model (for its accessors).
+    """
+
+    t: np.ndarray
+    states: np.ndarray
+    final: np.ndarray
+    path_length: np.ndarray
+    yaw_change: np.ndarray
+    finite: np.ndarray
+    dt: float
+    steps: int
+    model: Any
+
+    @property
+    def duration(self) -> float:
+        """Simulated time, s."""
+        return self.steps * self.dt
+
+    @property
+    def positions(self) -> np.ndarray:
+        """Body-centre positions, world ENU, m, shape (M, N, 3)."""
+        return self.model.position(self.states)
+
+    @property
+    def rpy(self) -> np.ndarray:
+        """Roll, pitch, yaw (ZYX), rad, yaw unwrapped along the records, shape (M, N, 3)."""
+        angles = np.array(self.model.rpy(self.states))
+        angles[..., 2] = np.unwrap(angles[..., 2], axis=0)
+        return angles
+
+    @property
+    def depth(self) -> np.ndarray:
+        """Depth below the surface, m (positive down), shape (M, N)."""
+        return -self.positions[..., 2]
+
+    def body_velocity(self) -> tuple[np.ndarray, np.ndarray]:
+        """Body twist (V m/s, Omega rad/s) in base_link at the records, each (M, N, 3)."""
+        return self.model.body_velocity(self.states)
+
+
+def simulate_batch(model, states0, duration: float,
+                   command_fn: Callable[[float], Any], dt: float | None = None,
+                   record_every: int = 1, thrust=None, zero_order_hold: bool = False,
+                   progress: Callable[[int, int], None] | None = None,
+                   progress_every: int = 50) -> BatchResult:
+    """Integrate N vehicles together for ``duration`` seconds with fixed RK4 steps.
+
+    Parameters
+    ----------
+    model : FullModel or SimplifiedModel
+        From :func:`fish_sim.core.make_model`; its ``step`` is called once per step for the
+        whole batch.
+    states0 : array_like, shape (N, 21)
+        Initial states (see :func:`initial_states`).
+    duration : float
+        Simulated time, s. The run takes ``n = ceil(duration / dt)`` steps of
+        ``duration / n`` s (:func:`step_count`), so it ends exactly at ``duration``.
+    command_fn : callable
+        ``command_fn(t) -> (N, 4)`` servo targets, rad, at time t (s), e.g. a
+        :class:`GaitBatch`.
+    dt : float, optional
+        Largest step, s; ``model.default_dt`` by default.
+    record_every : int
+        Keep every ``record_every``-th state (the first and the last are always kept).
+    thrust : tuple or callable, optional
+        Simplified model: ``(magnitude N (N,), direction (N, 3) body frame)`` held, or a
+        callable of time returning it.
+    zero_order_hold : bool
+        False (default): ``command_fn`` is evaluated at the RK4 stage times (continuous
+        input, as ``fish run`` does open loop). True: sampled at the start of each step.
+    progress : callable, optional
+        ``progress(steps_done, steps_total)``, called every ``progress_every`` steps and at
+        the end.
+    progress_every : int
+        Steps between progress calls.
+
+    Returns
+    -------
+    BatchResult
+    """
+    state = np.array(states0, dtype=float, ndmin=2)
+    if state.ndim != 2 or state.shape[1] != STATE_SIZE:
+        raise ValueError(f"states0 must have shape (N, {STATE_SIZE}), got {state.shape}")
+    if record_every < 1:
+        raise ValueError(f"record_every must be >= 1, got {record_every}")
+    steps, dt = step_count(float(duration), float(model.default_dt if dt is None else dt))
+    batch = state.shape[0]
+    recorded = list(range(0, steps + 1, record_every))
+    if recorded[-1] != steps:
+        recorded.append(steps)
+    states = np.empty((len(recorded), batch, STATE_SIZE))
+    states[0] = state
+    slot = 1
+    path = np.zeros(batch)
+    yaw_change = np.zeros(batch)
+    position = model.position(state).copy()
+    yaw = model.rpy(state)[:, 2]
+    for k in range(steps):
+        t = k * dt
+        if zero_order_hold:
+            command = np.asarray(command_fn(t), dtype=float)
+            held_thrust = thrust(t) if callable(thrust) else thrust
+        else:
+            command, held_thrust = command_fn, thrust
+        state = model.step(state, t, dt, command, held_thrust)
+        new_position = model.position(state)
+        step_vector = new_position - position
+        path += np.sqrt((step_vector * step_vector).sum(axis=1))
+        position = new_position.copy()
+        new_yaw = model.rpy(state)[:, 2]
+        yaw_change += (new_yaw - yaw + np.pi) % (2.0 * np.pi) - np.pi
+        yaw = new_yaw
+        if slot < len(recorded) and recorded[slot] == k + 1:
+            states[slot] = state
+            slot += 1
+        if progress is not None and ((k + 1) % progress_every == 0 or k + 1 == steps):
+            progress(k + 1, steps)
+    finite = np.all(np.isfinite(state), axis=1)
+    times = np.asarray(recorded, dtype=float) * dt
+    return BatchResult(t=times, states=states, final=states[-1], path_length=path,
+                       yaw_change=yaw_change, finite=finite, dt=dt, steps=steps, model=model)

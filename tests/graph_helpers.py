@@ -64,7 +64,11 @@ class ProcessGroup:
         self.processes = {}
 
     def start(self, label, argv):
-        """Start ``argv`` in its own session, output to ``<log_dir>/<label>.log``."""
+        """Start ``argv`` in its own session, in ``log_dir``, output to ``<label>.log`` there.
+
+        The working directory is the log folder so that files a node writes by default (a
+        recorder's ``run.mcap``) land in the test's temporary folder.
+        """
         log = open(self.log_dir / f"{label}.log", "wb")
         process = subprocess.Popen(
             [str(a) for a in argv],
@@ -72,6 +76,7 @@ class ProcessGroup:
             stdout=log,
             stderr=subprocess.STDOUT,
             start_new_session=True,
+            cwd=self.log_dir,
         )
         log.close()
         self.processes[label] = process

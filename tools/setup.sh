@@ -16,9 +16,13 @@ if [ ! -x "$venv/bin/python" ]; then
 fi
 want=$(sha256sum "$lock" | cut -d' ' -f1)
 if [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
-    echo "setup: installing pinned dependencies (tools/requirements.txt)"
-    "$venv/bin/python" -m pip install --quiet --disable-pip-version-check \
-        --require-hashes --no-deps -r "$lock"
+    echo "setup: installing pinned dependencies (tools/requirements.txt; log: $venv/pip.log)"
+    if ! "$venv/bin/python" -m pip install --disable-pip-version-check \
+            --require-hashes --no-deps -r "$lock" > "$venv/pip.log" 2>&1; then
+        tail -n 40 "$venv/pip.log" >&2
+        echo "setup: pip install failed; the whole log is $venv/pip.log" >&2
+        exit 1
+    fi
     "$venv/bin/python" "$root/tools/fix_cmake_paths.py" "$venv"
     echo "$want" > "$stamp"
 fi

@@ -229,7 +229,7 @@ class _Graph:
 
 
 def run_through_graph(scenario, run_dir, real_time_factor=1.0, domain_id=None, progress=None,
-                      on_release=None, before_stop=None, sim_time=True):
+                      on_release=None, before_stop=None, sim_time=True, bag=None):
     """Run a scenario through the multi-process ROS graph.
 
     Parameters
@@ -249,6 +249,8 @@ def run_through_graph(scenario, run_dir, real_time_factor=1.0, domain_id=None, p
         complete, before any node is stopped (benchmarks read CPU times there).
     sim_time : bool
         Run on the simulator's ``/clock`` (default) or on ROS time at 1x.
+    bag : str or pathlib.Path, optional
+        Where to write the recording; ``run_dir/run.mcap`` by default.
 
     Returns
     -------
@@ -271,7 +273,8 @@ def run_through_graph(scenario, run_dir, real_time_factor=1.0, domain_id=None, p
     say = progress or (lambda text: None)
     run_dir = Path(run_dir).resolve()
     run_dir.mkdir(parents=True, exist_ok=True)
-    bag = run_dir / "run.mcap"
+    bag = run_dir / "run.mcap" if bag is None else Path(bag).resolve()
+    bag.parent.mkdir(parents=True, exist_ok=True)
     if bag.exists():
         bag.unlink()
     if not sim_time:
@@ -329,6 +332,7 @@ def run_through_graph(scenario, run_dir, real_time_factor=1.0, domain_id=None, p
         if not future.done() or not future.result().success:
             raise GraphRunError("the simulator did not accept ~/pause(false)")
         released = time.monotonic()
+        mission_wall = None
         if on_release is not None:
             on_release(dict(pids))
 
@@ -353,6 +357,7 @@ def run_through_graph(scenario, run_dir, real_time_factor=1.0, domain_id=None, p
                 reported = clock["t"]
                 say(f"t = {clock['t']:.0f} s of {scenario.duration:.0f} s")
             executor.spin_once(timeout_sec=0.05)
+        mission_wall = time.monotonic() - released
         if before_stop is not None:
             before_stop(dict(pids))
         say("mission complete; stopping the nodes")
@@ -370,9 +375,12 @@ def run_through_graph(scenario, run_dir, real_time_factor=1.0, domain_id=None, p
         raise GraphRunError(f"node {name} exited with status {failed[name]} when stopped:\n"
                             f"{graph.tail(name)}")
     trajectory, period = trajectory_from_bag(bag)
+    from fish_sim.core import load_vehicle
+
+    step = scenario.dt if scenario.dt is not None else load_vehicle(scenario.vehicle).default_dt
     result = RunResult(
-        scenario=scenario, trajectory=trajectory, dt=float(params["simulator"].get("step", 0.0)),
-        steps=len(trajectory.t), wall_time=0.0,
+        scenario=scenario, trajectory=trajectory, dt=float(step),
+        steps=int(round(scenario.duration / step)), wall_time=float(mission_wall),
         loop=SimpleNamespace(period=period) if period else None)
     summary = summarize(result)
     summary["bag"] = str(bag)
@@ -386,7 +394,6 @@ def run_command_through_graph(scenario, args):
 
     Status 1 (with the failing node's name and log tail on stderr) when the graph fails.
     """
-    import shutil
     import sys
     import tempfile
 
@@ -398,13 +405,9 @@ def run_command_through_graph(scenario, args):
         print(f"[fish run --ros] {text}", file=sys.stderr, flush=True)
 
     try:
-        run = run_through_graph(scenario, run_dir, real_time_factor=args.rate, progress=say)
+        run = run_through_graph(scenario, run_dir, real_time_factor=args.rate, progress=say,
+                                bag=args.bag)
     except GraphRunError as error:
         print(f"fish run --ros: {error}", file=sys.stderr)
         return 1, None, None
-    if args.bag:
-        Path(args.bag).parent.mkdir(parents=True, exist_ok=True)
-        if Path(args.bag).resolve() != run.bag.resolve():
-            shutil.copyfile(run.bag, args.bag)
-        run.summary["bag"] = str(args.bag)
     return 0, run.summary, run.trajectory

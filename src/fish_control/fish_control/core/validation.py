@@ -376,8 +376,9 @@ def user_ranges(loop: str) -> dict:
             out[name] = ParameterRange(r.low, r.high, p.unit, r.low_open, r.high_open,
                                        r.integer)
         else:
-            out[name] = ParameterRange(r.low / p.scale, r.high / p.scale, p.unit, r.low_open,
-                                       r.high_open, r.integer)
+            # Rounded so that a radian bound reads as the degrees it was (60, not 59.999...).
+            out[name] = ParameterRange(round(r.low / p.scale, 9), round(r.high / p.scale, 9),
+                                       p.unit, r.low_open, r.high_open, r.integer)
     return out
 
 

@@ -4,6 +4,7 @@ import importlib
 import sys
 
 from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -112,8 +113,11 @@ class Recorder(Node):
                             else DurabilityPolicy.VOLATILE),
             )
             self._bag.add_topic(topic, type_name, offered)
+            # No QoS-event handlers: the QoS above matches every publisher, and each handler
+            # is one more waitable the executor rebuilds its wait set with on every wake.
             self._recorded[topic] = self.create_subscription(
-                msg_type, topic, self._writer_for(topic), qos, raw=True
+                msg_type, topic, self._writer_for(topic), qos, raw=True,
+                event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False),
             )
             self.get_logger().info(f"recording {topic} [{type_name}]")
 

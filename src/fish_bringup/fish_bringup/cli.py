@@ -7,6 +7,7 @@ Usage::
     fish info BAG.mcap [--json]
     fish plot BAG.mcap [-o FILE.png]
     fish sweep SWEEP.yaml [-o DIR] [--workers N] [--check]
+    fish brackets [BRACKET ...] [--json]
 
 Adding a subcommand
 -------------------
@@ -33,6 +34,7 @@ COMMAND_MODULES = (
     "fish_bringup.headless",
     "fish_bringup.recording_cmds",
     "fish_bringup.sweep",
+    "fish_bringup.brackets_cmd",
 )
 
 #: Exit status for invalid input (argparse's own usage-error status).

@@ -18,6 +18,12 @@ index  content
 Joint signs: tail joints turn about the body z axis (positive swings the tail to the
 right, -y); fins turn about the body y axis (positive pitches the leading edge down, which
 gives downward lift and a nose-down moment when swimming forward).
+
+Array namespace: the right-hand-side building blocks (:meth:`FullModel.vector_field`,
+:meth:`FullModel.body_rates` and the private helpers they call) take an ``xp`` module,
+``numpy`` by default. With ``xp=jax.numpy`` the same code is traceable by JAX (the geometric
+analysis of ``fish_sim.analysis`` differentiates it exactly); the numpy path is unchanged
+(in-place updates for numpy, ``.at[]`` updates for JAX, see :func:`_put` and :func:`_add`).
 """
 
 from __future__ import annotations
@@ -49,6 +55,30 @@ SERVO_SUBSTEP = 0.01  # s, longest servo substep: servo |lambda| h <= 0.35
 _EPS_SPEED2 = 1e-12  # m^2/s^2, keeps foil coefficients finite at zero speed
 _CLIP_POWER = 8.0    # sharpness of the smooth angle-of-attack limit (see DYNAMICS.md)
 _QUARTER_TURN = np.array([[0.0, -1.0], [1.0, 0.0]])  # (v_c, v_n) -> (v_n, -v_c)
+
+
+def _put(xp, array, index, value):
+    """``array[index] = value``: in place for numpy, a functional update for JAX."""
+    if xp is np:
+        array[index] = value
+        return array
+    return array.at[index].set(value)
+
+
+def _add(xp, array, index, value):
+    """``array[index] += value``: in place for numpy, a functional update for JAX."""
+    if xp is np:
+        array[index] += value
+        return array
+    return array.at[index].add(value)
+
+
+def _sub(xp, array, index, value):
+    """``array[index] -= value``: in place for numpy, a functional update for JAX."""
+    if xp is np:
+        array[index] -= value
+        return array
+    return array.at[index].add(-value)
 
 
 @dataclass(frozen=True)
@@ -185,10 +215,10 @@ class _ModelBase:
         return twist[..., 3:], twist[..., :3]
 
     # ----------------------------------------------------------------- dynamics
-    def _servo_acceleration(self, angles, rates, command):
+    def _servo_acceleration(self, angles, rates, command, xp=np):
         """Servo model: velocity demand saturating at the rate limit, motor velocity lag."""
-        target = np.minimum(np.maximum(command, -self._servo_travel), self._servo_travel)
-        demand = self._servo_rate * np.tanh((target - angles)
+        target = xp.minimum(xp.maximum(command, -self._servo_travel), self._servo_travel)
+        demand = self._servo_rate * xp.tanh((target - angles)
                                             / (self._servo_tau * self._servo_rate))
         return (demand - rates) / self._servo_tau_motor
 
@@ -228,11 +258,12 @@ class _ModelBase:
             return cache[1]
         return self._shape_terms(shape)
 
-    def _servo_rates(self, shape, command):
+    def _servo_rates(self, shape, command, xp=np):
         """d(r, r_dot)/dt of the servos, (B, 8): they do not feel the body (stiff servos)."""
-        rates = np.empty_like(shape)
-        rates[:, :4] = shape[:, 4:]
-        rates[:, 4:] = self._servo_acceleration(shape[:, :4], shape[:, 4:], command)
+        rates = xp.empty_like(shape)
+        rates = _put(xp, rates, (slice(None), slice(0, 4)), shape[:, 4:])
+        rates = _put(xp, rates, (slice(None), slice(4, None)),
+                     self._servo_acceleration(shape[:, :4], shape[:, 4:], command, xp))
         return rates
 
     def step(self, state, t, dt, joint_command, thrust=None) -> np.ndarray:
@@ -342,12 +373,54 @@ class _ModelBase:
         new[:, _QUAT] = quat / np.sqrt((quat * quat).sum(axis=1, keepdims=True))
         return new.reshape(lead + (STATE_SIZE,))
 
-    def _rhs(self, flat, command, thrust):
+    def _rhs(self, flat, command, thrust, xp=np):
         """Full state derivative (B, 21): body rates and servo rates."""
-        derivative = np.empty_like(flat)
-        derivative[:, _BODY] = self._body_rates(flat, thrust)
-        derivative[:, _SHAPE] = self._servo_rates(flat[:, _SHAPE], command)
+        derivative = xp.empty_like(flat)
+        derivative = _put(xp, derivative, (slice(None), _BODY),
+                          self._body_rates(flat, thrust, xp=xp))
+        derivative = _put(xp, derivative, (slice(None), _SHAPE),
+                          self._servo_rates(flat[:, _SHAPE], command, xp))
         return derivative
+
+    def vector_field(self, flat, joint_command, thrust_force=None, xp=np):
+        """State derivative of flat states, generic in the array namespace.
+
+        The right-hand side :meth:`derivative` evaluates (:meth:`step` integrates its body
+        and servo parts); with ``xp=jax.numpy`` it is traceable (jit, jvp, jacfwd) by JAX.
+
+        Parameters
+        ----------
+        flat : array, shape (B, 21)
+            States.
+        joint_command : array, shape (B, 4)
+            Servo targets, rad.
+        thrust_force : array, shape (B, 3), optional
+            Simplified model: body-frame thrust force, N (magnitude times unit direction).
+        xp : module
+            ``numpy`` (default) or ``jax.numpy``.
+
+        Returns
+        -------
+        array, shape (B, 21)
+        """
+        return self._rhs(flat, joint_command, thrust_force, xp)
+
+    def body_rates(self, flat, thrust_force=None, xp=np):
+        """d/dt of (x, quaternion, p), (B, 13), for the shape (r, r_dot) held in ``flat``.
+
+        The body part of :meth:`vector_field`, without the servo model: the shape rows of
+        the control-affine form (shape accelerations as inputs) are added by the caller.
+
+        Parameters
+        ----------
+        flat : array, shape (B, 21)
+            States.
+        thrust_force : array, shape (B, 3), optional
+            Simplified model: body-frame thrust force, N.
+        xp : module
+            ``numpy`` (default) or ``jax.numpy``.
+        """
+        return self._body_rates(flat, thrust_force, xp=xp)
 
     def specific_force(self, state, t, joint_command, thrust=None) -> np.ndarray:
         """Specific force an accelerometer at the base origin reads, base_link, m/s^2.
@@ -550,7 +623,7 @@ class FullModel(_ModelBase):
         adjoint[:, :, 3:, :3] = -rot_t @ origin_hat
         return adjoint
 
-    def _trig_features(self, r):
+    def _trig_features(self, r, xp=np):
         """Trigonometric features of the shape, (B, 4, 1, 9).
 
         Ad_i is bilinear in (1, cos th_c, sin th_c) (x) (1, cos th_i, sin th_i), th_i the
@@ -559,7 +632,7 @@ class FullModel(_ModelBase):
         cos(w . r + phase) and the whole set costs one cosine call. Links other than the
         caudal fin use only the first three.
         """
-        return np.cos(r @ self._feature_weights + self._feature_phases).reshape(-1, 4, 1, 9)
+        return xp.cos(r @ self._feature_weights + self._feature_phases).reshape(-1, 4, 1, 9)
 
     def _fit_adjoint_basis(self):
         """Exact linear map from the trig features to Ad_i (least squares on samples)."""
@@ -592,9 +665,9 @@ class FullModel(_ModelBase):
             raise RuntimeError(f"adjoint basis fit failed (residual {residual:.1e})")
         self._adjoint_basis = basis
 
-    def _link_adjoints(self, r):
+    def _link_adjoints(self, r, xp=np):
         """Ad_{g_bi^-1} of the moving links (B, 4, 6, 6) and the features (B, 4, 1, 9)."""
-        features = self._trig_features(r)
+        features = self._trig_features(r, xp)
         adjoint = (features @ self._adjoint_basis).reshape(-1, 4, 6, 6)
         return adjoint, features
 
@@ -616,24 +689,24 @@ class FullModel(_ModelBase):
         shape_momentum = (eta[:, :, None, :] @ weighted).sum(axis=1)[:, 0, :]
         return adjoint, rot_t, locked, eta, shape_momentum
 
-    def _shape_terms(self, shape):
+    def _shape_terms(self, shape, xp=np):
         """Everything that depends on the shape (r, r_dot) only.
 
         Returns (Ad_i, R_i^T, I(r)^-1, eta_i, h = sum Ad_i^T M_i eta_i); the planar model's
         inverse is that of the (Omega_3, V_1, V_2) block, zero elsewhere.
         """
-        adjoint, features = self._link_adjoints(shape[:, :4])
+        adjoint, features = self._link_adjoints(shape[:, :4], xp)
         weighted = self._link_inertia @ adjoint                    # M_i Ad_i
         locked = self._body_inertia + (adjoint.transpose(0, 1, 3, 2) @ weighted).sum(axis=1)
         eta = self._shape_twists(shape[:, 4:], features)
         shape_momentum = (eta[:, :, None, :] @ weighted).sum(axis=1)[:, 0, :]
         if self.planar:
             plane = self._plane
-            inverse = np.zeros_like(locked)
-            inverse[:, plane[:, None], plane[None, :]] = np.linalg.inv(
-                locked[:, plane[:, None], plane[None, :]])
+            inverse = xp.zeros_like(locked)
+            inverse = _put(xp, inverse, (slice(None), plane[:, None], plane[None, :]),
+                           xp.linalg.inv(locked[:, plane[:, None], plane[None, :]]))
         else:
-            inverse = np.linalg.inv(locked)
+            inverse = xp.linalg.inv(locked)
         return adjoint, adjoint[:, :, :3, :3], inverse, eta, shape_momentum
 
     def _solve_twist(self, locked, rhs):
@@ -686,7 +759,7 @@ class FullModel(_ModelBase):
         return (world[:, None] @ local).reshape(lead + (5, 4, 4))
 
     # ------------------------------------------------------------------ forces
-    def _foil_wrenches(self, foil_twists, foils=slice(0, 3)):
+    def _foil_wrenches(self, foil_twists, foils=slice(0, 3), xp=np):
         """Lift and drag wrenches (B, 3, 6) of caudal, right and left fins in link frames.
 
         v = (v_c, v_n) is the foil-point velocity relative to the water in the chord plane
@@ -707,39 +780,41 @@ class FullModel(_ModelBase):
             # Odd under flow reversal: the lift never pulls toward the trailing edge of a
             # symmetric foil meeting the flow from behind (see DYNAMICS.md).
             chordwise = components[..., 0]
-            lift = lift * chordwise / np.sqrt(chordwise * chordwise + self._reverse_blend
+            lift = lift * chordwise / xp.sqrt(chordwise * chordwise + self._reverse_blend
                                               * speed_sq)
-        drag = (self._foil_drag0[foils] + self._foil_drag90[foils] * sin_sq) * np.sqrt(speed_sq)
+        drag = (self._foil_drag0[foils] + self._foil_drag90[foils] * sin_sq) * xp.sqrt(speed_sq)
         # Lift along (v_n, -v_c) in (chord, normal) components, drag along -(v_c, v_n).
         force = lift[..., None] * (components @ _QUARTER_TURN) - drag[..., None] * components
         return (force[..., None, :] @ self._foil_wrench[foils])[..., 0, :]
 
-    def _body_wrench(self, flat, twist, gravity_dir):
+    def _body_wrench(self, flat, twist, gravity_dir, xp=np):
         """Drag, damping, weight and buoyancy on the body link, base frame, (B, 6)."""
-        wrench = -(self._damping_linear + self._damping_quadratic * np.abs(twist)) * twist
+        wrench = -(self._damping_linear + self._damping_quadratic * xp.abs(twist)) * twist
         buoyancy = self._buoyancy
         if self._surface and buoyancy:
-            # Below one largest semi-axis the fraction is exactly 1: skip the geometry.
-            if not (flat[:, 2] < -self._largest_semi_axis).all():
-                fraction = _submerged_fraction(flat[:, 2], gravity_dir, self._semi_axes_sq)
+            # Below one largest semi-axis the fraction is exactly 1: numpy skips the geometry
+            # (a traced JAX state has no value to test; the clipped formula gives 1 there).
+            if xp is not np or not (flat[:, 2] < -self._largest_semi_axis).all():
+                fraction = _submerged_fraction(flat[:, 2], gravity_dir, self._semi_axes_sq, xp)
                 buoyancy = buoyancy * fraction
         # Weight down, buoyancy up (-Gamma) at r_b: torque r_b x (-B Gamma).
-        wrench[:, 3:] += (self._body_weight - buoyancy) * gravity_dir
-        wrench[:, :3] -= buoyancy * (gravity_dir @ self._buoyancy_point_hat_t)
+        linear, angular = (slice(None), slice(3, None)), (slice(None), slice(0, 3))
+        wrench = _add(xp, wrench, linear, (self._body_weight - buoyancy) * gravity_dir)
+        wrench = _sub(xp, wrench, angular, buoyancy * (gravity_dir @ self._buoyancy_point_hat_t))
         if self._paper_torque and self._buoyancy:
             # Printed couple -1/2 m g Gamma x r_b = +1/2 m g r_b x Gamma.
             scale = self._printed_gain * (buoyancy / self._buoyancy)
-            wrench[:, :3] += scale * (gravity_dir @ self._printed_lever_hat_t)
+            wrench = _add(xp, wrench, angular, scale * (gravity_dir @ self._printed_lever_hat_t))
         return wrench
 
-    def _body_rates(self, flat, thrust, terms=None):
+    def _body_rates(self, flat, thrust, terms=None, xp=np):
         """d/dt of (x, q, p), (B, 13), for the shape r, r_dot held in ``flat``.
 
         ``terms`` are the shape-only quantities of :meth:`_shape_terms` when the caller
         already has them for this shape.
         """
         if terms is None:
-            terms = self._shape_terms(flat[:, _SHAPE])
+            terms = self._shape_terms(flat[:, _SHAPE], xp)
         adjoint, rot_t, inverse, eta, shape_momentum = terms
         momentum = flat[:, _MOM]
         twist = (inverse @ (momentum - shape_momentum)[:, :, None])[:, :, 0]
@@ -749,20 +824,23 @@ class FullModel(_ModelBase):
         link_twists = (adjoint @ twist[:, None, :, None])[..., 0] + eta      # (B, 4, 6)
         link_gravity = (rot_t @ gravity_dir[:, None, :, None])               # (B, 4, 3, 1)
         link_wrench = (self._gravity_map @ link_gravity)[..., 0]             # (B, 4, 6)
-        link_wrench[:, 1:] += self._foil_wrenches(link_twists[:, 1:])
+        link_wrench = _add(xp, link_wrench, (slice(None), slice(1, None)),
+                           self._foil_wrenches(link_twists[:, 1:], xp=xp))
         external = (link_wrench[:, :, None, :] @ adjoint).sum(axis=1)[:, 0, :]
-        external += self._body_wrench(flat, twist, gravity_dir)
+        external += self._body_wrench(flat, twist, gravity_dir, xp)
 
-        derivative = np.empty((flat.shape[0], 13))
+        derivative = xp.empty((flat.shape[0], 13))
         omega, velocity = twist[:, :3], twist[:, 3:]
         coadjoint = ((twist @ COADJOINT).reshape(-1, 6, 6) @ momentum[:, :, None])[:, :, 0]
         mom_rate = coadjoint + external
         if self.planar:
-            mom_rate[:, [0, 1, 5]] = 0.0
-        derivative[:, _MOM] = mom_rate
-        derivative[:, _POS] = (rotation @ velocity[:, :, None])[:, :, 0]
-        derivative[:, _QUAT] = ((flat[:, _QUAT] @ QUAT_RATE).reshape(-1, 4, 3)
-                                @ omega[:, :, None])[:, :, 0]
+            mom_rate = _put(xp, mom_rate, (slice(None), [0, 1, 5]), 0.0)
+        derivative = _put(xp, derivative, (slice(None), _MOM), mom_rate)
+        derivative = _put(xp, derivative, (slice(None), _POS),
+                          (rotation @ velocity[:, :, None])[:, :, 0])
+        derivative = _put(xp, derivative, (slice(None), _QUAT),
+                          ((flat[:, _QUAT] @ QUAT_RATE).reshape(-1, 4, 3)
+                           @ omega[:, :, None])[:, :, 0])
         return derivative
 
 
@@ -771,15 +849,15 @@ def _rotation(quat):
     return (outer.reshape(-1, 16) @ QUAT_TO_ROTATION).reshape(-1, 3, 3)
 
 
-def _submerged_fraction(z_centre, gravity_dir, semi_axes_sq):
+def _submerged_fraction(z_centre, gravity_dir, semi_axes_sq, xp=np):
     """Submerged volume fraction of the ellipsoid below the plane z = 0.
 
     An ellipsoid is an affine sphere, so a plane cut depends only on s = depth / h, with
     h = sqrt(sum a_j^2 Gamma_j^2) the ellipsoid's vertical half-extent; the fraction is the
     sphere's (2 + 3 s - s^3) / 4, C1 at full immersion and at emergence.
     """
-    half_height = np.sqrt((gravity_dir * gravity_dir) @ semi_axes_sq)
-    s = np.minimum(np.maximum(-z_centre / half_height, -1.0), 1.0)
+    half_height = xp.sqrt((gravity_dir * gravity_dir) @ semi_axes_sq)
+    s = xp.minimum(xp.maximum(-z_centre / half_height, -1.0), 1.0)
     return (0.25 * (2.0 + 3.0 * s - s * s * s))[:, None]
 
 
@@ -839,32 +917,35 @@ class SimplifiedModel(FullModel):
         magnitude = np.broadcast_to(np.asarray(magnitude, dtype=float), lead)[..., None]
         return (magnitude * direction / norm).reshape(-1, 3)
 
-    def _shape_terms(self, shape):
+    def _shape_terms(self, shape, xp=np):
         """Adjoints of the two fins, (B, 2, 6, 6): all the simplified model needs of r."""
-        return self._link_adjoints(shape[:, :4])[0][:, 2:]
+        return self._link_adjoints(shape[:, :4], xp)[0][:, 2:]
 
-    def _body_rates(self, flat, thrust, terms=None):
+    def _body_rates(self, flat, thrust, terms=None, xp=np):
         """d/dt of (x, q, p), (B, 13); the fins' angles are read from ``flat``."""
         momentum = flat[:, _MOM]
         twist = momentum @ self._body_inverse.T
         rotation = _rotation(flat[:, _QUAT])
         gravity_dir = -rotation[:, 2, :]
-        fin_adjoint = self._shape_terms(flat[:, _SHAPE]) if terms is None else terms
+        fin_adjoint = self._shape_terms(flat[:, _SHAPE], xp) if terms is None else terms
         fin_twists = (fin_adjoint @ twist[:, None, :, None])[..., 0]        # (B, 2, 6)
-        fin_wrench = self._foil_wrenches(fin_twists, slice(1, 3))
+        fin_wrench = self._foil_wrenches(fin_twists, slice(1, 3), xp)
         external = (fin_wrench[:, :, None, :] @ fin_adjoint).sum(axis=1)[:, 0, :]
-        external += self._body_wrench(flat, twist, gravity_dir)
+        external += self._body_wrench(flat, twist, gravity_dir, xp)
         if thrust is not None:
-            external[:, 3:] += thrust
-            external[:, :3] += thrust @ self._thrust_point_hat_t
+            external = _add(xp, external, (slice(None), slice(3, None)), thrust)
+            external = _add(xp, external, (slice(None), slice(0, 3)),
+                            thrust @ self._thrust_point_hat_t)
 
-        derivative = np.empty((flat.shape[0], 13))
+        derivative = xp.empty((flat.shape[0], 13))
         omega, velocity = twist[:, :3], twist[:, 3:]
         coadjoint = ((twist @ COADJOINT).reshape(-1, 6, 6) @ momentum[:, :, None])[:, :, 0]
-        derivative[:, _MOM] = coadjoint + external
-        derivative[:, _POS] = (rotation @ velocity[:, :, None])[:, :, 0]
-        derivative[:, _QUAT] = ((flat[:, _QUAT] @ QUAT_RATE).reshape(-1, 4, 3)
-                                @ omega[:, :, None])[:, :, 0]
+        derivative = _put(xp, derivative, (slice(None), _MOM), coadjoint + external)
+        derivative = _put(xp, derivative, (slice(None), _POS),
+                          (rotation @ velocity[:, :, None])[:, :, 0])
+        derivative = _put(xp, derivative, (slice(None), _QUAT),
+                          ((flat[:, _QUAT] @ QUAT_RATE).reshape(-1, 4, 3)
+                           @ omega[:, :, None])[:, :, 0])
         return derivative
 
     def link_poses(self, state):

@@ -1,0 +1,55 @@
+"""Geometric analysis of the fish model (paper section 4, issue 7).
+
+The control-affine form ``q_dot = f0(q) + sum_i f_i u_i`` with ``q = [p, r, r_dot]`` and the
+shape accelerations as inputs (:mod:`.fields`), Lie brackets of any nesting evaluated exactly
+by automatic differentiation (:mod:`.brackets`), the rank of their span (:mod:`.rank`) and
+averaged-motion predictions for periodic gaits (:mod:`.averaging`). JAX is used in 64-bit
+mode; importing this package enables ``jax_enable_x64`` (the dynamics core itself does not
+import JAX). See ``ANALYSIS.md`` of the fish_sim package.
+"""
+
+import jax
+
+jax.config.update("jax_enable_x64", True)
+
+from .brackets import (  # noqa: E402
+    BracketTree,
+    bracket_field,
+    evaluate_bracket,
+    evaluate_brackets,
+    finite_difference_bracket,
+    format_tree,
+    parse_tree,
+)
+from .fields import (  # noqa: E402
+    STATE_NAMES,
+    ControlAffineSystem,
+    OperatingPoint,
+    VectorField,
+    heisenberg_system,
+    operating_point,
+    unicycle_system,
+)
+from .rank import SpanRank, span_rank  # noqa: E402
+from .structure import StructureCheck, check_fin_brackets  # noqa: E402
+
+__all__ = [
+    "STATE_NAMES",
+    "BracketTree",
+    "ControlAffineSystem",
+    "OperatingPoint",
+    "SpanRank",
+    "StructureCheck",
+    "VectorField",
+    "bracket_field",
+    "check_fin_brackets",
+    "evaluate_bracket",
+    "evaluate_brackets",
+    "finite_difference_bracket",
+    "format_tree",
+    "heisenberg_system",
+    "operating_point",
+    "parse_tree",
+    "span_rank",
+    "unicycle_system",
+]

@@ -1,0 +1,98 @@
+"""The array-namespace refactor of models.py leaves the numpy right-hand side bit-for-bit.
+
+Two references: the models.py of commit 86d6520 (before the refactor) loaded from git as a
+module, compared exactly on random states (skipped when git or the commit is unavailable),
+and a SHA-256 digest of the same outputs recorded with that code before the edit.
+"""
+
+import hashlib
+import subprocess
+import sys
+import types
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import fish_sim.core.models as models
+from fish_sim.core import ForceSwitches, load_vehicle
+
+REFERENCE_COMMIT = "86d6520c555cc2d968bb455ec391ee5dc8a48107"
+# sha256 of _outputs(make_model) computed with the models.py of REFERENCE_COMMIT
+# (numpy 2.4, x86-64, this repository's machine) before the refactor.
+REFERENCE_DIGEST = "5db10ef1db2fa5571ce4884239ac919d47cc86d8da4697183d2e9a41ac704864"
+REFERENCE_NUMPY = "2.4"
+
+
+def _outputs(make_model):
+    """Compute derivatives and steps (held and callable commands) of every model kind."""
+    v = load_vehicle("default")
+    rng = np.random.default_rng(20261212)
+    out = []
+    for kind in ("full", "planar", "simplified"):
+        for fs in (ForceSwitches(), ForceSwitches(added_mass="lamb", drag=False)):
+            m = make_model(kind, v, fs)
+            states = np.zeros((5, 21))
+            states[:, 0:3] = rng.uniform(-1, 1, (5, 3))
+            states[:, 2] = rng.uniform(-0.15, 0.05, 5)   # near the surface: its branch runs
+            quat = rng.standard_normal((5, 4))
+            states[:, 3:7] = quat / np.linalg.norm(quat, axis=1, keepdims=True)
+            states[:, 7:13] = rng.uniform(-0.5, 0.5, (5, 6))
+            states[:, 13:17] = rng.uniform(-0.7, 0.7, (5, 4))
+            states[:, 17:21] = rng.uniform(-3, 3, (5, 4))
+            cmd = rng.uniform(-1.2, 1.2, (5, 4))
+            th = ((rng.uniform(0, 2, 5), rng.standard_normal((5, 3)))
+                  if kind == "simplified" else None)
+            out.append(m.derivative(states, 0.0, cmd, th))
+            out.append(m.step(states, 0.0, 0.01, cmd, th))
+            out.append(m.step(states, 0.0, 0.02, lambda t, c=cmd: c * np.cos(3 * t), th))
+    return np.concatenate([o.ravel() for o in out])
+
+
+def _reference_module():
+    root = Path(models.__file__).resolve().parents[4]
+    try:
+        source = subprocess.run(
+            ["git", "-C", str(root), "show",
+             f"{REFERENCE_COMMIT}:src/fish_sim/fish_sim/core/models.py"],
+            capture_output=True, text=True, check=True, timeout=30).stdout
+    except (OSError, subprocess.SubprocessError):
+        pytest.skip("git or the reference commit is not available")
+    module = types.ModuleType("fish_sim.core._models_reference")
+    module.__package__ = "fish_sim.core"
+    sys.modules[module.__name__] = module
+    exec(compile(source, "models_reference.py", "exec"), module.__dict__)
+    return module
+
+
+def test_numpy_rhs_identical_to_reference_commit():
+    reference = _reference_module()
+    expected, actual = _outputs(reference.make_model), _outputs(models.make_model)
+    assert np.array_equal(expected, actual)   # exact, not approximate
+
+
+def test_numpy_rhs_matches_recorded_digest():
+    if ".".join(np.__version__.split(".")[:2]) != REFERENCE_NUMPY:
+        pytest.skip("digest recorded with numpy " + REFERENCE_NUMPY)
+    digest = hashlib.sha256(_outputs(models.make_model).tobytes()).hexdigest()
+    assert digest == REFERENCE_DIGEST
+
+
+def test_jax_path_agrees_with_numpy_path():
+    import jax
+    import jax.numpy as jnp
+
+    jax.config.update("jax_enable_x64", True)
+    v = load_vehicle("default")
+    rng = np.random.default_rng(3)
+    for kind in ("full", "planar", "simplified"):
+        m = models.make_model(kind, v)
+        flat = m.initial_state(position=(0.1, 0.2, -0.04), rpy=(0.2, -0.1, 0.5),
+                               velocity=(0.2, 0.05, -0.02), angular_velocity=(0.1, 0.2, -0.3),
+                               joints=(0.3, -0.2, 0.1, -0.1))[None].repeat(3, axis=0)
+        flat[:, 13:21] += rng.uniform(-0.3, 0.3, (3, 8))
+        cmd = rng.uniform(-0.5, 0.5, (3, 4))
+        thrust = np.array([[0.5, 0.0, 0.1]] * 3) if kind == "simplified" else None
+        expected = m.vector_field(flat, cmd, thrust)
+        actual = jax.jit(lambda f, c, m=m, t=thrust: m.vector_field(f, c, t, xp=jnp))(flat, cmd)
+        np.testing.assert_allclose(np.asarray(actual), expected, rtol=1e-12, atol=1e-13)

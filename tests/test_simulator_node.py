@@ -73,7 +73,9 @@ def test_truth_topics_are_consistent_and_clock_advances(graph):
     assert 1.5 < depth < 2.5
     stamps = [m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in odom]
     assert all(b > a for a, b in itertools.pairwise(stamps))
-    assert stamps[1] - stamps[0] == pytest.approx(0.02, abs=1e-6)  # 50 Hz in simulated time
+    # 50 Hz in simulated time, from t = 0 on (the probe may miss the first few messages).
+    assert all(b - a == pytest.approx(0.02, abs=1e-6) for a, b in itertools.pairwise(stamps))
+    assert stamps[0] / 0.02 == pytest.approx(round(stamps[0] / 0.02), abs=1e-6)
     # Absolute pressure from the same truth (within the motion between the two samples).
     assert p.fluid_pressure == pytest.approx(101325.0 + 1000.0 * 9.80665 * depth, abs=50.0)
     q = imu[-1].orientation

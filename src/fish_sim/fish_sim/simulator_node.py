@@ -146,6 +146,7 @@ class Simulator(Node):
         self._t = 0.0  # simulated time since start or reset, s
         self._start_stamp = None
         self._next_publish = dict.fromkeys(self._periods, 0.0)
+        self._initial_published = False
         self._last_world_velocity = None
 
     def _on_command(self, message):
@@ -179,7 +180,9 @@ class Simulator(Node):
             return
         if self._start_stamp is None:
             self._start_stamp = now - self._t
-            self._publish(self._t + self._start_stamp)
+            if not self._initial_published:
+                self._publish(self._t + self._start_stamp)
+                self._initial_published = True
             return
         due = now - self._start_stamp - self._t
         if due > self._max_catch_up:
@@ -192,6 +195,10 @@ class Simulator(Node):
     def _on_tick_sim(self):
         if self._paused:
             return
+        if not self._initial_published:
+            # The state at t = 0 starts every topic's schedule (t = 0, period, 2 period ...).
+            self._publish(self._t)
+            self._initial_published = True
         self._advance(self._tick, lambda t: t)
         self._sim_time = self._t
         self._clock_pub.publish(ClockMsg(clock=Time(seconds=self._t).to_msg()))

@@ -124,6 +124,9 @@ def process_group(env, log_dir):
 class GraphProbe:
     """An rclpy node on a private context, for looking at and talking to a test graph."""
 
+    poll_interval = 0.05
+    """Longest wait of one executor pass in :meth:`spin_for` and :meth:`spin_until`, s."""
+
     def __init__(self, domain_id, name="graph_probe"):
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
@@ -138,15 +141,15 @@ class GraphProbe:
         """Process callbacks for ``seconds`` of wall time."""
         deadline = time.monotonic() + seconds
         while time.monotonic() < deadline:
-            self.executor.spin_once(timeout_sec=0.05)
+            self.executor.spin_once(timeout_sec=self.poll_interval)
 
-    def spin_until(self, predicate, timeout):
+    def spin_until(self, predicate, timeout=10.0):
         """Process callbacks until ``predicate()`` is true; return whether it became true."""
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             if predicate():
                 return True
-            self.executor.spin_once(timeout_sec=0.05)
+            self.executor.spin_once(timeout_sec=self.poll_interval)
         return predicate()
 
     def node_names(self):

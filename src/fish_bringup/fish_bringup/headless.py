@@ -279,13 +279,36 @@ def build_gait(gait):
     return make_gait(gait.name, **params)
 
 
-class _Compass:
+class _SensorInTheLoop:
+    """Common part of the sensors in the loop: an ideal one reads the truth at its rate.
+
+    Parameters
+    ----------
+    sensors : fish_bringup.scenario.Sensors
+        The scenario's sensor section (``model``: ``"ideal"`` or the emulated devices).
+    rate : float
+        Sample rate, Hz.
+    """
+
+    def __init__(self, sensors, rate):
+        self.ideal = sensors.model == "ideal"
+        self.period = 1.0 / rate
+        self._next = 0
+
+    def _ideal_samples(self, t, value):
+        """Return ``value`` once per sample instant ``k * period`` in (previous call, t]."""
+        out = []
+        while self._next * self.period <= t + 1e-9:
+            out.append(float(value))
+            self._next += 1
+        return out
+
+
+class _Compass(_SensorInTheLoop):
     """HMR3300 in the loop: truth -> (device bytes -> driver parser) -> ENU yaw, rad."""
 
     def __init__(self, sensors):
-        self.ideal = sensors.model == "ideal"
-        self.period = 1.0 / sensors.compass_rate
-        self._next = 0
+        super().__init__(sensors, sensors.compass_rate)
         if not self.ideal:
             from fish_drivers.core.hmr3300 import HeadingRecord, HMR3300Emulator, HMR3300Framer
 
@@ -299,23 +322,17 @@ class _Compass:
     def samples(self, t, rpy):
         """Return the yaw readings, rad, that the driver publishes in (previous call, t]."""
         if self.ideal:
-            out = []
-            while self._next * self.period <= t + 1e-9:
-                out.append(float(rpy[2]))
-                self._next += 1
-            return out
+            return self._ideal_samples(t, rpy[2])
         self._device.set_orientation_rpy(*[float(x) for x in rpy])
         records = self._parser.feed(self._device.output(t), t)
         return [r.rpy()[2] for r in records if isinstance(r, self._record_type)]
 
 
-class _DepthSensor:
+class _DepthSensor(_SensorInTheLoop):
     """PDCR4010 in the loop: truth depth -> (bridge bytes -> driver parser) -> depth, m."""
 
     def __init__(self, sensors):
-        self.ideal = sensors.model == "ideal"
-        self.period = 1.0 / sensors.pressure_rate
-        self._next = 0
+        super().__init__(sensors, sensors.pressure_rate)
         if not self.ideal:
             from fish_drivers.core.pdcr4010 import PDCR4010Emulator, PDCR4010Framer
 
@@ -327,11 +344,7 @@ class _DepthSensor:
     def samples(self, t, depth):
         """Return the depth readings, m positive down, published in (previous call, t]."""
         if self.ideal:
-            out = []
-            while self._next * self.period <= t + 1e-9:
-                out.append(float(depth))
-                self._next += 1
-            return out
+            return self._ideal_samples(t, depth)
         self._device.set_depth(float(depth))
         return [r.depth_m for r in self._parser.feed(self._device.output(t), t)]
 

@@ -682,12 +682,19 @@ def _parse_depth(v, node):
     if "setpoint" in node:
         out["setpoint"] = v.number(node["setpoint"], _key(key, "setpoint"), 0.0, MAX_DEPTH)
     out.update(_parse_gains(v, node, key, ("kp", "ki", "kd", "integral_limit")))
-    if "fin_limit" in node:
-        out["fin_limit"] = v.number(node["fin_limit"], _key(key, "fin_limit"), 0.0,
-                                    math.degrees(MAX_JOINT_ANGLE), low_open=True)
+    out.update(_parse_output(v, node, key, "fin_limit"))
+    return None if any(x is None for x in out.values()) else DepthLoop(**out)
+
+
+def _parse_output(v, node, key, limit_name):
+    """Parse a loop's output limit (``limit_name``, deg) and ``output_sign`` if given."""
+    out = {}
+    if limit_name in node:
+        out[limit_name] = v.number(node[limit_name], _key(key, limit_name), 0.0,
+                                   math.degrees(MAX_JOINT_ANGLE), low_open=True)
     if "output_sign" in node:
         out["output_sign"] = _parse_sign(v, node["output_sign"], _key(key, "output_sign"))
-    return None if any(x is None for x in out.values()) else DepthLoop(**out)
+    return out
 
 
 def _parse_sign(v, value, key):
@@ -736,11 +743,7 @@ def _parse_heading(v, node):
         out["interpolation"] = v.choice(node["interpolation"], _key(key, "interpolation"),
                                         ("hold", "linear"))
     out.update(_parse_gains(v, node, key, ("kp", "ki", "kd")))
-    if "output_limit" in node:
-        out["output_limit"] = v.number(node["output_limit"], _key(key, "output_limit"), 0.0,
-                                       math.degrees(MAX_JOINT_ANGLE), low_open=True)
-    if "output_sign" in node:
-        out["output_sign"] = _parse_sign(v, node["output_sign"], _key(key, "output_sign"))
+    out.update(_parse_output(v, node, key, "output_limit"))
     return None if any(x is None for x in out.values()) else HeadingLoop(**out)
 
 

@@ -21,7 +21,7 @@ from fish_control.core.replay import (
     NS_PER_S,
     ControllerReplay,
     GaitTick,
-    stamp_ns,
+    header_stamp_ns,
 )
 from fish_graph import COMMAND_QOS, NUM_JOINTS, SENSOR_QOS, STATE_QOS, topics
 from fish_graph.params import accept, declare, reject
@@ -108,8 +108,7 @@ class CycleControllerNode(Node):
 
     # ---------------------------------------------------------------- callbacks
     def _on_measurement(self, msg):
-        self._publish(self.front.push("measurement", stamp_ns(msg.header.stamp.sec,
-                                                              msg.header.stamp.nanosec),
+        self._publish(self.front.push("measurement", header_stamp_ns(msg),
                                       self.measurement_of(msg)))
 
     def _on_gait_state(self, msg):
@@ -117,8 +116,8 @@ class CycleControllerNode(Node):
             self.get_logger().warning(f"ignoring gait state with period {msg.period}",
                                       throttle_duration_sec=5.0)
             return
-        stamp = stamp_ns(msg.header.stamp.sec, msg.header.stamp.nanosec)
-        self._publish(self.front.push("gait", stamp, GaitTick(msg.cycle_index, msg.period)))
+        self._publish(self.front.push("gait", header_stamp_ns(msg),
+                                      GaitTick(msg.cycle_index, msg.period)))
 
     def _on_setpoint(self, msg):
         value = float(msg.data)

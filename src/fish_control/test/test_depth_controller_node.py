@@ -6,10 +6,10 @@ compared with the core replay of the same stream, which must agree exactly.
 """
 
 import math
-import time
 
 import pytest
 
+from control_helpers import ControllerLink, gait_ticks
 from fish_control.core import controllers as C
 from fish_control.core import gaits as G
 from fish_control.core import replay as R
@@ -20,12 +20,7 @@ T0 = 1000 * NS  # stamp origin of the synthetic streams
 
 def stream(t_end, depth, gait_rate=50, depth_rate=20, start=0.0, stop=None):
     """Events (kind, ns, value) in stamp order: gait ticks of a scheduler, depth samples."""
-    sch = G.GaitScheduler(G.forward_experiment_gait(), t0=T0 / NS)
-    events = []
-    for i in range(int(t_end * gait_rate)):
-        ns = T0 + i * NS // gait_rate
-        s = sch.step(ns / NS).state
-        events.append(("gait", ns, R.GaitTick(s.cycle_index, s.period)))
+    events = gait_ticks(T0, t_end, gait_rate)
     for i in range(int(t_end * depth_rate)):
         ns = T0 + i * NS // depth_rate + 3_000_000
         t = (ns - T0) / NS
@@ -34,112 +29,24 @@ def stream(t_end, depth, gait_rate=50, depth_rate=20, start=0.0, stop=None):
     return sorted(events, key=lambda e: (e[1], e[0] != "gait"))
 
 
-class Harness:
-    """Private context, executor, a probe node; nodes built here are destroyed on close."""
+class Link(ControllerLink):
+    """The depth controller's link: Depth measurements, depth topics."""
 
-    def __init__(self, domain_id):
-        import rclpy
-        from rclpy.executors import SingleThreadedExecutor
+    def __init__(self, harness, node):
+        from fish_graph import topics
+        from fish_msgs.msg import Depth
 
-        self.rclpy = rclpy
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=domain_id)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.nodes = []
-        self.probe = self.add(rclpy.create_node("probe", context=self.context))
+        super().__init__(harness, node, (Depth, topics.DEPTH), topics.DEPTH_SETPOINT,
+                         topics.DEPTH_COMMAND, topics.DEPTH_STATE)
 
-    def add(self, node):
-        self.nodes.append(node)
-        self.executor.add_node(node)
-        return node
-
-    def spin_until(self, predicate, timeout=10.0):
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if predicate():
-                return True
-            self.executor.spin_once(timeout_sec=0.01)
-        return predicate()
-
-    def spin_for(self, seconds):
-        deadline = time.monotonic() + seconds
-        while time.monotonic() < deadline:
-            self.executor.spin_once(timeout_sec=0.01)
-
-    def close(self):
-        for node in self.nodes:
-            self.executor.remove_node(node)
-            node.destroy_node()
-        self.executor.shutdown()
-        self.rclpy.shutdown(context=self.context)
+    def measurement_message(self, ns, value):
+        return self.measurement_type(depth=float(value))
 
 
-@pytest.fixture
-def harness(ros, domain_id):
-    h = Harness(domain_id)
-    try:
-        yield h
-    finally:
-        h.close()
-
-
-class Link:
-    """Publishers of the controller's inputs and recorders of its outputs, on the probe."""
-
-    def __init__(self, h, node):
-        from std_msgs.msg import Float64
-
-        from fish_graph import COMMAND_QOS, SENSOR_QOS, STATE_QOS, topics
-        from fish_msgs.msg import ControllerState, Depth, GaitState, ServoCommand
-
-        self.h, self.node = h, node
-        self.Depth, self.GaitState = Depth, GaitState
-        p = h.probe
-        self.gait_pub = p.create_publisher(GaitState, topics.GAIT_STATE, STATE_QOS)
-        self.depth_pub = p.create_publisher(Depth, topics.DEPTH, SENSOR_QOS)
-        self.setpoint_pub = p.create_publisher(Float64, topics.DEPTH_SETPOINT, COMMAND_QOS)
-        self.commands, self.states = [], []
-        p.create_subscription(ServoCommand, topics.DEPTH_COMMAND, self.commands.append,
-                              COMMAND_QOS)
-        p.create_subscription(ControllerState, topics.DEPTH_STATE, self.states.append,
-                              STATE_QOS)
-        pubs = (self.gait_pub, self.depth_pub, self.setpoint_pub)
-        assert h.spin_until(lambda: all(x.get_subscription_count() > 0 for x in pubs)
-                            and node.count_subscribers(topics.DEPTH_COMMAND) > 0
-                            and node.count_subscribers(topics.DEPTH_STATE) > 0)
-
-    def send(self, events):
-        from fish_control.controller_node import time_msg
-
-        for kind, ns, value in events:
-            if kind == "gait":
-                msg = self.GaitState(gait_name="forward_experiment", phase=0.0,
-                                     cycle_index=value.cycle_index, period=value.period)
-                msg.header.stamp = time_msg(ns)
-                self.gait_pub.publish(msg)
-            else:
-                msg = self.Depth(depth=float(value))
-                msg.header.stamp = time_msg(ns)
-                self.depth_pub.publish(msg)
-            for _ in range(3):
-                self.h.executor.spin_once(timeout_sec=0.002)
-
-    def settle(self, n):
-        assert self.h.spin_until(lambda: len(self.commands) >= n and len(self.states) >= n)
-        self.h.spin_for(0.1)
-
-
-def stamp(msg):
-    return R.stamp_ns(msg.header.stamp.sec, msg.header.stamp.nanosec)
-
-
-def make_node(h, **overrides):
-    from rclpy.parameter import Parameter
-
+def make_node(harness, **parameters):
     from fish_control.depth_controller_node import DepthController
 
-    params = [Parameter(k, value=v) for k, v in overrides.items()]
-    return h.add(DepthController(context=h.context, parameter_overrides=params))
+    return harness.add_node(DepthController, **parameters)
 
 
 def test_fin_commands_at_cycle_boundaries_masked_signed_and_as_the_replay(harness):
@@ -161,7 +68,8 @@ def test_fin_commands_at_cycle_boundaries_masked_signed_and_as_the_replay(harnes
         assert cmd.angle[0] == cmd.angle[1] == 0.0
         assert cmd.angle[2] == cmd.angle[3] == out.output == state.output  # bit for bit
         assert out.output < 0.0  # too deep: leading edge up = negative right-handed angle
-        assert stamp(cmd) == stamp(state) == exp.stamp_ns == first_tick[out.cycle_index]
+        assert (R.header_stamp_ns(cmd) == R.header_stamp_ns(state) == exp.stamp_ns
+                == first_tick[out.cycle_index])
         assert state.cycle_index == out.cycle_index
         assert state.averaged_error == out.averaged_error
         assert state.error == pytest.approx(0.12) and state.setpoint == 0.38
@@ -187,7 +95,7 @@ def test_saturates_at_40_deg_and_goes_neutral_with_stale_flag(harness):
     cmd, state = stale[0]
     assert cmd.angle[2] == cmd.angle[3] == state.output == 0.0 and not state.saturated
     last_depth = max(ns for kind, ns, _ in events if kind == "measurement")
-    assert 0.5 * NS < stamp(state) - last_depth <= 0.5 * NS + NS // 50
+    assert 0.5 * NS < R.header_stamp_ns(state) - last_depth <= 0.5 * NS + NS // 50
 
 
 def test_setpoint_topic_and_parameter_validation(harness):

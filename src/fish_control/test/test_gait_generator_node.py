@@ -5,7 +5,6 @@ is made at the header stamps it publishes.
 """
 
 import math
-import time
 from itertools import pairwise
 
 import pytest
@@ -14,56 +13,6 @@ from fish_control.core import replay as R
 
 A1, A2, W = math.radians(24.0), math.radians(36.0), 14.0  # the node's default gait
 PERIOD = 2 * math.pi / W
-
-
-class Harness:
-    """Private context, executor, a probe node; nodes built here are destroyed on close."""
-
-    def __init__(self, domain_id):
-        import rclpy
-        from rclpy.executors import SingleThreadedExecutor
-
-        self.rclpy = rclpy
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=domain_id)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.nodes = []
-        self.probe = self.add(rclpy.create_node("probe", context=self.context))
-
-    def add(self, node):
-        self.nodes.append(node)
-        self.executor.add_node(node)
-        return node
-
-    def spin_until(self, predicate, timeout=10.0):
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if predicate():
-                return True
-            self.executor.spin_once(timeout_sec=0.01)
-        return predicate()
-
-    def spin_for(self, seconds):
-        deadline = time.monotonic() + seconds
-        while time.monotonic() < deadline:
-            self.executor.spin_once(timeout_sec=0.01)
-
-    def close(self):
-        for node in self.nodes:
-            self.executor.remove_node(node)
-            node.destroy_node()
-        self.executor.shutdown()
-        self.rclpy.shutdown(context=self.context)
-
-
-@pytest.fixture
-def harness(ros, domain_id):
-    h = Harness(domain_id)
-    try:
-        yield h
-    finally:
-        h.close()
-
 
 
 class Recorder:
@@ -85,12 +34,9 @@ class Recorder:
                             and self.depth_pub.get_subscription_count() > 0)
 
     def pairs(self):
-        by_stamp = {stamp(s): s for s in self.states}
-        return [(stamp(c), c, by_stamp[stamp(c)]) for c in self.servo if stamp(c) in by_stamp]
-
-
-def stamp(msg):
-    return R.stamp_ns(msg.header.stamp.sec, msg.header.stamp.nanosec)
+        by_stamp = {R.header_stamp_ns(s): s for s in self.states}
+        stamped = ((R.header_stamp_ns(c), c) for c in self.servo)
+        return [(ns, c, by_stamp[ns]) for ns, c in stamped if ns in by_stamp]
 
 
 def origin(ns, state):
@@ -98,13 +44,10 @@ def origin(ns, state):
     return R.ns_to_seconds(ns) - state.cycle_index * state.period - state.phase / W
 
 
-def make_node(h, **overrides):
-    from rclpy.parameter import Parameter
-
+def make_node(harness, **parameters):
     from fish_control.gait_generator_node import GaitGenerator
 
-    params = [Parameter(k, value=v) for k, v in overrides.items()]
-    return h.add(GaitGenerator(context=h.context, parameter_overrides=params))
+    return harness.add_node(GaitGenerator, **parameters)
 
 
 def forward(tau):
@@ -136,7 +79,7 @@ def test_publishes_forward_gait_at_rate_with_angles_at_the_stamps(harness):
     assert node.set_parameters([Parameter("rate", value=100.0)])[0].successful
     n = len(rec.servo)
     harness.spin_for(0.5)
-    stamps = [stamp(c) for c in rec.servo[n + 1:]]
+    stamps = [R.header_stamp_ns(c) for c in rec.servo[n + 1:]]
     steps = sorted(b - a for a, b in pairwise(stamps))
     assert steps[len(steps) // 2] == pytest.approx(0.01 * R.NS_PER_S, abs=2e6)
     assert not node.set_parameters([Parameter("rate", value=0.0)])[0].successful
@@ -147,7 +90,7 @@ def test_applies_masked_contribution_then_clears_a_silent_source(harness):
 
     make_node(harness, contribution_timeout=1.0)  # one silent cycle
     rec = Recorder(harness, None)
-    t0 = origin(stamp(rec.states[-1]), rec.states[-1])
+    t0 = origin(R.header_stamp_ns(rec.states[-1]), rec.states[-1])
     rec.depth_pub.publish(ServoCommand(angle=[5.0, 5.0, -0.2, -0.2],
                                        mask=[False, False, True, True]))
     n = len(rec.servo)
@@ -156,7 +99,7 @@ def test_applies_masked_contribution_then_clears_a_silent_source(harness):
     assert len(rec.servo) > n
     for cmd in late:
         assert cmd.angle[2] == pytest.approx(-0.2, abs=1e-12) == cmd.angle[3]
-        tau = R.ns_to_seconds(stamp(cmd)) - t0
+        tau = R.ns_to_seconds(R.header_stamp_ns(cmd)) - t0
         assert list(cmd.angle[:2]) == pytest.approx(forward(tau)[:2], abs=1e-5)  # unmasked
     # silent for a cycle: cleared, ramped back to 0 from the next boundary
     assert harness.spin_until(lambda: rec.servo[-1].angle[2] == 0.0, timeout=3.0)
@@ -184,11 +127,11 @@ def test_rejects_invalid_gait_parameters_and_switches_at_a_cycle_boundary(harnes
         Parameter("gait", value="dolphin"), Parameter("amplitudes", value=[0.1]),
         Parameter("frequency", value=10.0)])
     assert result.successful, result.reason
-    set_at = stamp(rec.states[-1])
+    set_at = R.header_stamp_ns(rec.states[-1])
     assert harness.spin_until(lambda: any(s.gait_name == "dolphin" for s in rec.states),
                               timeout=3.0)
     harness.spin_for(2 * math.pi / 10.0 + 0.1)  # through the transition cycle
-    states = [s for s in rec.states if stamp(s) >= set_at]
+    states = [s for s in rec.states if R.header_stamp_ns(s) >= set_at]
     k = next(i for i, s in enumerate(states) if s.gait_name == "dolphin")
     before, first = states[k - 1], states[k]
     assert before.gait_name == "forward" and before.period == pytest.approx(PERIOD)
@@ -208,7 +151,6 @@ def test_config_yaml_is_the_nodes_defaults_and_loads(harness, name):
     from pathlib import Path
 
     import yaml
-    from rclpy.parameter import Parameter
 
     from fish_control.depth_controller_node import DepthController
     from fish_control.gait_generator_node import GaitGenerator
@@ -218,12 +160,11 @@ def test_config_yaml_is_the_nodes_defaults_and_loads(harness, name):
            "depth_controller": DepthController}[name]
     config = Path(__file__).resolve().parents[1] / "config" / "control.yaml"
     values = yaml.safe_load(config.read_text())[name]["ros__parameters"]
-    defaults = harness.add(cls(context=harness.context))
+    defaults = harness.add_node(cls)
     builtin = {"use_sim_time", "start_type_description_service"}
     declared = {n for n in defaults._parameters if n not in builtin}
     assert declared == set(values)
     for key, value in values.items():
         assert defaults.get_parameter(key).value == pytest.approx(value), key
-    overrides = [Parameter(k, value=v) for k, v in values.items()]
-    loaded = harness.add(cls(context=harness.context, parameter_overrides=overrides))
+    loaded = harness.add_node(cls, **values)
     assert loaded.get_parameter("rate" if name == "gait_generator" else "timeout").value > 0

@@ -5,12 +5,11 @@ commands and states are compared with the core replay of the same stream (exactl
 """
 
 import math
-import time
 
 import pytest
 
+from control_helpers import ControllerLink, gait_ticks
 from fish_control.core import controllers as C
-from fish_control.core import gaits as G
 from fish_control.core import replay as R
 
 NS = R.NS_PER_S
@@ -28,12 +27,7 @@ def quaternion(roll, pitch, yaw):
 
 def stream(t_end, yaw, gait_rate=50, imu_rate=8):
     """Events (kind, ns, value) in stamp order; IMU values are (x, y, z, w) quaternions."""
-    sch = G.GaitScheduler(G.forward_experiment_gait(), t0=T0 / NS)
-    events = []
-    for i in range(int(t_end * gait_rate)):
-        ns = T0 + i * NS // gait_rate
-        s = sch.step(ns / NS).state
-        events.append(("gait", ns, R.GaitTick(s.cycle_index, s.period)))
+    events = gait_ticks(T0, t_end, gait_rate)
     for i in range(int(t_end * imu_rate)):
         ns = T0 + i * NS // imu_rate + 1_000_000
         events.append(("measurement", ns, yaw((ns - T0) / NS)))
@@ -46,113 +40,30 @@ def as_core(events):
             for k, ns, v in events]
 
 
-class Harness:
-    """Private context, executor, a probe node; nodes built here are destroyed on close."""
+class Link(ControllerLink):
+    """The heading controller's link: Imu measurements, heading topics."""
 
-    def __init__(self, domain_id):
-        import rclpy
-        from rclpy.executors import SingleThreadedExecutor
-
-        self.rclpy = rclpy
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=domain_id)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.nodes = []
-        self.probe = self.add(rclpy.create_node("probe", context=self.context))
-
-    def add(self, node):
-        self.nodes.append(node)
-        self.executor.add_node(node)
-        return node
-
-    def spin_until(self, predicate, timeout=10.0):
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if predicate():
-                return True
-            self.executor.spin_once(timeout_sec=0.01)
-        return predicate()
-
-    def spin_for(self, seconds):
-        deadline = time.monotonic() + seconds
-        while time.monotonic() < deadline:
-            self.executor.spin_once(timeout_sec=0.01)
-
-    def close(self):
-        for node in self.nodes:
-            self.executor.remove_node(node)
-            node.destroy_node()
-        self.executor.shutdown()
-        self.rclpy.shutdown(context=self.context)
-
-
-@pytest.fixture
-def harness(ros, domain_id):
-    h = Harness(domain_id)
-    try:
-        yield h
-    finally:
-        h.close()
-
-
-
-class Link:
-    """Publishers of the controller's inputs and recorders of its outputs, on the probe."""
-
-    def __init__(self, h, node):
+    def __init__(self, harness, node):
         from sensor_msgs.msg import Imu
-        from std_msgs.msg import Float64
 
-        from fish_graph import COMMAND_QOS, SENSOR_QOS, STATE_QOS, topics
-        from fish_msgs.msg import ControllerState, GaitState, ServoCommand
+        from fish_graph import topics
 
-        self.h, self.node = h, node
-        self.Imu, self.GaitState = Imu, GaitState
-        p = h.probe
-        self.gait_pub = p.create_publisher(GaitState, topics.GAIT_STATE, STATE_QOS)
-        self.imu_pub = p.create_publisher(Imu, topics.IMU, SENSOR_QOS)
-        self.setpoint_pub = p.create_publisher(Float64, topics.HEADING_SETPOINT, COMMAND_QOS)
-        self.commands, self.states = [], []
-        p.create_subscription(ServoCommand, topics.HEADING_COMMAND, self.commands.append,
-                              COMMAND_QOS)
-        p.create_subscription(ControllerState, topics.HEADING_STATE, self.states.append,
-                              STATE_QOS)
-        pubs = (self.gait_pub, self.imu_pub, self.setpoint_pub)
-        assert h.spin_until(lambda: all(x.get_subscription_count() > 0 for x in pubs)
-                            and node.count_subscribers(topics.HEADING_COMMAND) > 0
-                            and node.count_subscribers(topics.HEADING_STATE) > 0)
+        super().__init__(harness, node, (Imu, topics.IMU), topics.HEADING_SETPOINT,
+                         topics.HEADING_COMMAND, topics.HEADING_STATE)
 
-    def send(self, events, no_orientation=()):
-        from fish_control.controller_node import time_msg
-
-        for kind, ns, value in events:
-            if kind == "gait":
-                msg = self.GaitState(gait_name="forward_experiment", phase=0.0,
-                                     cycle_index=value.cycle_index, period=value.period)
-                msg.header.stamp = time_msg(ns)
-                self.gait_pub.publish(msg)
-            else:
-                msg = self.Imu()
-                msg.orientation.x, msg.orientation.y, msg.orientation.z, msg.orientation.w = value
-                if ns in no_orientation:
-                    msg.orientation_covariance[0] = -1.0  # REP-145: not provided
-                msg.header.stamp = time_msg(ns)
-                self.imu_pub.publish(msg)
-            for _ in range(3):
-                self.h.executor.spin_once(timeout_sec=0.002)
-
-    def settle(self, n):
-        assert self.h.spin_until(lambda: len(self.commands) >= n and len(self.states) >= n)
-        self.h.spin_for(0.1)
+    def measurement_message(self, ns, value, no_orientation=()):
+        """Return an Imu of the (x, y, z, w) quaternion; "not provided" at ``no_orientation``."""
+        msg = self.measurement_type()
+        msg.orientation.x, msg.orientation.y, msg.orientation.z, msg.orientation.w = value
+        if ns in no_orientation:
+            msg.orientation_covariance[0] = -1.0  # REP-145: not provided
+        return msg
 
 
-def make_node(h, **overrides):
-    from rclpy.parameter import Parameter
-
+def make_node(harness, **parameters):
     from fish_control.heading_controller_node import HeadingController
 
-    params = [Parameter(k, value=v) for k, v in overrides.items()]
-    return h.add(HeadingController(context=h.context, parameter_overrides=params))
+    return harness.add_node(HeadingController, **parameters)
 
 
 def test_tail_bias_masked_to_joints_0_1_with_the_paper_sign_and_as_the_replay(harness):
@@ -187,7 +98,7 @@ def test_orientation_not_provided_goes_neutral_with_stale_flag(harness):
     assert len(stale) == 1
     cmd, state = stale[0]
     assert cmd.angle[0] == cmd.angle[1] == state.output == 0.0
-    assert R.stamp_ns(state.header.stamp.sec, state.header.stamp.nanosec) == min(bad)
+    assert R.header_stamp_ns(state) == min(bad)
     assert node.controller.output == 0.0
 
 

@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
+from control_helpers import gait_ticks
 from fish_control.core import controllers as C
-from fish_control.core import gaits as G
 from fish_control.core import replay as R
 
 NS = R.NS_PER_S
@@ -15,12 +15,7 @@ NS = R.NS_PER_S
 def streams(t_end=6.0, rate_gait=50, rate_meas=20, depth=lambda t: 0.45 + 0.01 * t,
             t0_ns=1_700_000_000 * NS):
     """Gait ticks from a real scheduler and depth samples, both as (kind, ns, value)."""
-    sch = G.GaitScheduler(G.forward_experiment_gait(), t0=t0_ns / NS)
-    gaits = []
-    for i in range(int(t_end * rate_gait)):
-        ns = t0_ns + i * NS // rate_gait
-        st = sch.step(ns / NS).state
-        gaits.append(("gait", ns, R.GaitTick(st.cycle_index, st.period)))
+    gaits = gait_ticks(t0_ns, t_end, rate_gait)
     meas = []
     for i in range(int(t_end * rate_meas)):
         ns = t0_ns + i * NS // rate_meas + 3_000_000  # 3 ms after the tick grid

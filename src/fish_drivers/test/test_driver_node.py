@@ -6,6 +6,7 @@ import time
 import numpy as np
 import pytest
 
+from driver_helpers import header_stamps
 from fish_drivers.core.hmr3300 import HMR3300Emulator
 from fish_drivers.core.orientation import quaternion_from_rpy
 from fish_drivers.pty_device import PtyDevice
@@ -128,7 +129,7 @@ def test_sim_time_drives_stamps_and_the_device_schedule(context):
 
     sim.create_timer(0.01, tick)
     assert _spin(ctx, nodes, 5.0, lambda: len(received) >= 12)
-    stamps = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in received])
+    stamps = header_stamps(received)
     assert np.all((stamps > 100.0) & (stamps <= sim_time[0] + 1e-6))  # simulated, not wall
     assert np.median(np.diff(stamps)) == pytest.approx(0.125, abs=0.021)  # 8 Hz simulated
     q = received[-1].orientation

@@ -2,33 +2,31 @@
 
 import math
 
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from fish_drivers.core.hmr3300 import (
+    REJECTION_REASONS,
     HeadingRecord,
     HMR3300Emulator,
     HMR3300Framer,
     MagRecord,
     Mode,
 )
-
-# Deterministic in CI: fixed derandomised search, no example database on disk.
-FUZZ = dict(
-    deadline=None,
-    derandomize=True,
-    database=None,
-    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
-)
-REASONS = ("non_ascii", "parse_error", "non_finite", "out_of_range")
-
-garbage = st.binary(max_size=32).map(lambda b: b.replace(b"\r", b"").replace(b"\n", b""))
-_ALPHABET = b"0123456789.,-+ \tnaifNI#*HM"
-# Near-miss text from the device's own alphabet; one byte-string draw keeps generation fast.
-ascii_garbage = st.binary(max_size=30).map(
-    lambda b: bytes(_ALPHABET[x % len(_ALPHABET)] for x in b)
+from parser_helpers import (
+    FUZZ,
+    TERMINATORS,
+    alphabet_text,
+    check_counters,
+    cut_bytes,
+    garbage,
+    in_alphabet,
+    is_subsequence,
+    mutations_of,
+    split,
 )
 
+_ALPHABET = b"0123456789.,-+ \tnaifNI#*HM"  # the device's own (near-miss text)
 
 _SEPARATORS = [", ", ",", " , ", ",\t", ",  "]
 _PADDING = ["", " ", "\t", "  "]
@@ -58,16 +56,6 @@ def _heading_line(n: int):
     return text, (h % 360.0, p, r)
 
 
-# Read boundaries: each byte is one cut, scaled to the stream (one draw for all cuts).
-cut_bytes = st.binary(max_size=6)
-
-
-def split(data: bytes, cuts: bytes):
-    """Split ``data`` at the positions encoded by ``cuts`` (serial reads of any size)."""
-    points = sorted({c * (len(data) + 1) // 256 for c in cuts})
-    return [data[a:b] for a, b in zip([0] + points, points + [len(data)], strict=True)]
-
-
 def summary(records):
     out = []
     for r in records:
@@ -81,9 +69,7 @@ def summary(records):
 
 
 def check_invariants(f: HMR3300Framer, records):
-    c = f.counters
-    assert c["lines"] == c["accepted"] + sum(c[k] for k in REASONS)
-    assert all(v >= 0 for v in c.values())
+    check_counters(f.counters, REJECTION_REASONS)
     for r in records:
         if isinstance(r, HeadingRecord):
             assert 0.0 <= r.heading_deg < 360.0
@@ -93,16 +79,8 @@ def check_invariants(f: HMR3300Framer, records):
             assert max(abs(r.x), abs(r.y), abs(r.z)) <= 32767
 
 
-def is_subsequence(needle, haystack):
-    it = iter(haystack)
-    return all(any(x == y for y in it) for x in needle)
-
-
-_LINE_ALPHABET = _ALPHABET + b"\r\n"
-# Streams of near-miss lines: device alphabet plus terminators, one draw.
-near_miss_streams = st.binary(max_size=300).map(
-    lambda b: bytes(_LINE_ALPHABET[x % len(_LINE_ALPHABET)] for x in b)
-)
+# Streams of near-miss lines: device alphabet plus terminators.
+near_miss_streams = alphabet_text(_ALPHABET + b"\r\n", max_size=300)
 
 
 @settings(max_examples=4000, **FUZZ)
@@ -117,9 +95,6 @@ def test_random_streams_never_raise_and_are_split_invariant(data, cuts):
         got += pieces.feed(chunk, 0.0)
     assert summary(got) == summary(records)
     assert pieces.counters == whole.counters
-
-
-TERMINATORS = [b"\r\n", b"\n", b"\r", b"\r\n\r\n", b"\n\r"]
 
 
 def build_stream(spec: bytes, pool: bytes):
@@ -149,7 +124,7 @@ def build_stream(spec: bytes, pool: bytes):
             if kind == 2:
                 text = text.replace(b"\r", b"").replace(b"\n", b"")
             else:
-                text = bytes(_ALPHABET[x % len(_ALPHABET)] for x in text)
+                text = in_alphabet(text, _ALPHABET)
         stream += text + TERMINATORS[term]
     return stream, expected
 
@@ -184,26 +159,7 @@ def _device_streams():
 
 
 DEVICE_STREAMS = _device_streams()
-
-
-def _mutate(index: int, ops: bytes) -> bytes:
-    """Apply byte flips, insertions and deletions encoded 3 bytes each in ``ops``."""
-    data = bytearray(DEVICE_STREAMS[index])
-    for j in range(0, len(ops) - 2, 3):
-        op, where, value = ops[j], ops[j + 1], ops[j + 2]
-        i = where * len(data) // 256
-        if op % 3 == 0 and data:
-            data[i] = value
-        elif op % 3 == 1:
-            data[i:i] = bytes([value])
-        elif data:
-            del data[i]
-    return bytes(data)
-
-
-mutated_streams = st.builds(
-    _mutate, st.integers(0, len(DEVICE_STREAMS) - 1), st.binary(min_size=3, max_size=24)
-)
+mutated_streams = mutations_of(DEVICE_STREAMS)
 
 
 @settings(max_examples=3000, **FUZZ)

@@ -5,47 +5,20 @@ import math
 import numpy as np
 import pytest
 
+from driver_helpers import (
+    call_service,
+    collect,
+    collect_diagnostics,
+    header_stamps,
+    set_parameters,
+    start_driver,
+    status_values,
+)
 from fish_drivers.core.hmr3300 import HMR3300Emulator, Mode
 from fish_drivers.core.orientation import quaternion_from_rpy, rpy_from_quaternion
 from fish_drivers.pty_device import PtyDevice
-from graph_helpers import executable, graph_probe, process_group
 
 NODE = "hmr3300_driver"
-
-
-@pytest.fixture
-def graph(ros, env, domain_id, tmp_path):
-    with process_group(env, tmp_path / "logs") as group, graph_probe(domain_id) as probe:
-        yield group, probe
-
-
-def _start(group, *params):
-    argv = [executable("fish_drivers", NODE), "--ros-args"]
-    for p in params:
-        argv += ["-p", p]
-    return group.start(NODE, argv)
-
-
-def _collect(probe, msg_type, topic, qos):
-    received = []
-    probe.node.create_subscription(msg_type, topic, received.append, qos)
-    return received
-
-
-def _diagnostics(probe):
-    from diagnostic_msgs.msg import DiagnosticArray
-
-    statuses = []
-
-    def on_message(message):
-        statuses.extend(s for s in message.status if s.name.startswith(NODE + ":"))
-
-    probe.node.create_subscription(DiagnosticArray, "/diagnostics", on_message, 10)
-    return statuses
-
-
-def _values(status):
-    return {kv.key: kv.value for kv in status.values}
 
 
 def _rpy(message):
@@ -53,23 +26,11 @@ def _rpy(message):
     return rpy_from_quaternion((q.x, q.y, q.z, q.w))
 
 
-def _stamps(messages):
-    return np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in messages])
-
-
 def _compass(tmp_path, **kwargs):
     kwargs.setdefault("heading_noise_deg", 0.0)
     kwargs.setdefault("tilt_noise_deg", 0.0)
     return PtyDevice(lambda t: HMR3300Emulator(start_time=t, seed=3, **kwargs),
                      tmp_path / "compass")
-
-
-def _call(probe, srv_type, name, request):
-    client = probe.node.create_client(srv_type, name)
-    assert client.wait_for_service(timeout_sec=10.0), name
-    future = client.call_async(request)
-    assert probe.spin_until(future.done, 10.0), name
-    return future.result()
 
 
 SERIAL = ("transport:=serial", "reconnect_min_delay:=0.1", "reconnect_max_delay:=0.4")
@@ -82,12 +43,12 @@ def test_serial_values_rate_unplug_replug(graph, tmp_path):
     from fish_graph import SENSOR_QOS
 
     group, probe = graph
-    imu = _collect(probe, Imu, "imu", SENSOR_QOS)
-    diags = _diagnostics(probe)
+    imu = collect(probe, Imu, "imu", SENSOR_QOS)
+    diags = collect_diagnostics(probe, NODE)
     with _compass(tmp_path) as device:
         device.emulator.set_orientation(100.0, 5.0, -3.0)  # magnetic heading, nose up, right down
         device.plug()
-        _start(group, *SERIAL, f"port:={device.link}", "declination:=15.0")
+        start_driver(group, NODE, *SERIAL, f"port:={device.link}", "declination:=15.0")
         assert probe.spin_until(lambda: len(imu) >= 12, 15.0), group.log_tail(NODE)
 
         roll, pitch, yaw = _rpy(imu[-1])
@@ -101,7 +62,7 @@ def test_serial_values_rate_unplug_replug(graph, tmp_path):
         assert last.orientation_covariance[8] == pytest.approx(math.radians(1.0) ** 2)
         assert last.angular_velocity_covariance[0] == -1.0
         assert last.linear_acceleration_covariance[0] == -1.0
-        period = np.diff(_stamps(imu[-11:]))
+        period = np.diff(header_stamps(imu[-11:]))
         assert np.mean(period) == pytest.approx(0.125, abs=0.01)  # 8 Hz
         assert np.median(period) == pytest.approx(0.125, abs=0.01)
         assert device.received == b"" and device.emulator.nvm_writes == 0  # mode right: no write
@@ -109,7 +70,7 @@ def test_serial_values_rate_unplug_replug(graph, tmp_path):
         device.unplug()
         assert probe.spin_until(
             lambda: diags and diags[-1].level == DiagnosticStatus.ERROR
-            and _values(diags[-1])["connected"] == "false", 5.0), group.log_tail(NODE)
+            and status_values(diags[-1])["connected"] == "false", 5.0), group.log_tail(NODE)
         assert "disconnected" in diags[-1].message
         probe.spin_for(0.5)
         count = len(imu)
@@ -119,8 +80,8 @@ def test_serial_values_rate_unplug_replug(graph, tmp_path):
         # its window holds the gap).
         assert probe.spin_until(
             lambda: diags[-1].level != DiagnosticStatus.ERROR
-            and _values(diags[-1])["reconnects"] == "1", 5.0), group.log_tail(NODE)
-        values = _values(diags[-1])
+            and status_values(diags[-1])["reconnects"] == "1", 5.0), group.log_tail(NODE)
+        values = status_values(diags[-1])
         assert values["disconnects"] == "1" and values["connected"] == "true"
         assert values["read_errors"] == "1" and values["rejected_total"] == "0"
         assert _rpy(imu[-1])[2] == pytest.approx(math.radians(-25.0), abs=1e-6)
@@ -136,8 +97,8 @@ def test_malformed_lines_are_counted_and_never_published(graph, tmp_path):
     from fish_graph import SENSOR_QOS
 
     group, probe = graph
-    imu = _collect(probe, Imu, "imu", SENSOR_QOS)
-    diags = _diagnostics(probe)
+    imu = collect(probe, Imu, "imu", SENSOR_QOS)
+    diags = collect_diagnostics(probe, NODE)
     garbage = (
         b"12x.4, 1.0, 2.0\r\n"          # parse_error
         b"45.0, 1.0\r\n"                # parse_error (two fields)
@@ -150,15 +111,15 @@ def test_malformed_lines_are_counted_and_never_published(graph, tmp_path):
     with _compass(tmp_path) as device:
         device.emulator.set_orientation(90.0, 0.0, 0.0)
         device.plug()
-        _start(group, *SERIAL, f"port:={device.link}")
+        start_driver(group, NODE, *SERIAL, f"port:={device.link}")
         assert probe.spin_until(lambda: len(imu) >= 3, 15.0), group.log_tail(NODE)
         for _ in range(3):
             device.inject(garbage)
             probe.spin_for(0.3)
         assert probe.spin_until(
-            lambda: diags and _values(diags[-1])["rejected_total"] == "21", 5.0), \
+            lambda: diags and status_values(diags[-1])["rejected_total"] == "21", 5.0), \
             group.log_tail(NODE)
-        values = _values(diags[-1])
+        values = status_values(diags[-1])
         assert values["rejected_parse_error"] == values["parse_errors"] == "6"
         assert values["rejected_non_finite"] == "3"
         assert values["rejected_out_of_range"] == "6"
@@ -172,22 +133,14 @@ def test_malformed_lines_are_counted_and_never_published(graph, tmp_path):
             assert _rpy(message) == pytest.approx((0.0, 0.0, 0.0), abs=1e-9)
 
 
-def _set(probe, **values):
-    from rcl_interfaces.srv import SetParameters
-    from rclpy.parameter import Parameter
-
-    request = SetParameters.Request(
-        parameters=[Parameter(k, value=v).to_parameter_msg() for k, v in values.items()])
-    return _call(probe, SetParameters, f"/{NODE}/set_parameters", request).results
-
-
 def _transition(probe, *transitions):
     from lifecycle_msgs.msg import Transition
     from lifecycle_msgs.srv import ChangeState
 
     for transition in transitions:
         request = ChangeState.Request(transition=Transition(id=transition))
-        assert _call(probe, ChangeState, f"/{NODE}/change_state", request).success, transition
+        response = call_service(probe, ChangeState, f"/{NODE}/change_state", request)
+        assert response.success, transition
 
 
 def test_mode_parameter_magnetometer_then_heading_switches_once(graph, tmp_path):
@@ -197,12 +150,12 @@ def test_mode_parameter_magnetometer_then_heading_switches_once(graph, tmp_path)
     from fish_graph import SENSOR_QOS
 
     group, probe = graph
-    imu = _collect(probe, Imu, "imu", SENSOR_QOS)
-    mag = _collect(probe, MagneticField, "magnetic_field", SENSOR_QOS)
+    imu = collect(probe, Imu, "imu", SENSOR_QOS)
+    mag = collect(probe, MagneticField, "magnetic_field", SENSOR_QOS)
     with _compass(tmp_path, mode=Mode.MAGNETOMETER, mag_noise_counts=0.0) as device:
         device.plug()
         # 1. The compass is in the wanted mode: the field is published, nothing is written.
-        _start(group, *SERIAL, f"port:={device.link}", "mode:=magnetometer")
+        start_driver(group, NODE, *SERIAL, f"port:={device.link}", "mode:=magnetometer")
         assert probe.spin_until(lambda: len(mag) >= 8, 15.0), group.log_tail(NODE)
         assert device.received == b"" and device.emulator.nvm_writes == 0 and not imu
         b = mag[-1].magnetic_field
@@ -213,15 +166,16 @@ def test_mode_parameter_magnetometer_then_heading_switches_once(graph, tmp_path)
         assert b.z < 0 and abs(b.y) < 1e-6
 
         # 2. mode is read at configure: refused while active, with the reason.
-        (result,) = _set(probe, mode="heading")
+        (result,) = set_parameters(probe, NODE, mode="heading")
         assert not result.successful and "clean up" in result.reason
-        (result,) = _set(probe, stale_warn=5.0)  # runtime, but must stay below stale_error
+        # runtime, but must stay below stale_error
+        (result,) = set_parameters(probe, NODE, stale_warn=5.0)
         assert not result.successful and "stale_error" in result.reason
 
         # 3. Reconfigure for heading: the stream shows magnetometer mode, so exactly one *H
         #    (the compass's non-volatile memory is written once), then Imu messages.
         _transition(probe, Transition.TRANSITION_DEACTIVATE, Transition.TRANSITION_CLEANUP)
-        (result,) = _set(probe, mode="heading")
+        (result,) = set_parameters(probe, NODE, mode="heading")
         assert result.successful, result.reason
         _transition(probe, Transition.TRANSITION_CONFIGURE, Transition.TRANSITION_ACTIVATE)
         assert probe.spin_until(lambda: len(imu) >= 8, 15.0), group.log_tail(NODE)
@@ -240,12 +194,12 @@ def test_missing_port_fails_configure_and_the_node_stays_alive(graph, tmp_path):
     from fish_graph import SENSOR_QOS
 
     group, probe = graph
-    imu = _collect(probe, Imu, "imu", SENSOR_QOS)
-    diags = _diagnostics(probe)
+    imu = collect(probe, Imu, "imu", SENSOR_QOS)
+    diags = collect_diagnostics(probe, NODE)
     link = tmp_path / "compass"
-    process = _start(group, *SERIAL, f"port:={link}")
+    process = start_driver(group, NODE, *SERIAL, f"port:={link}")
     assert probe.wait_for_node("/" + NODE), group.log_tail(NODE)
-    state = _call(probe, GetState, f"/{NODE}/get_state", GetState.Request()).current_state
+    state = call_service(probe, GetState, f"/{NODE}/get_state", GetState.Request()).current_state
     assert state.id == State.PRIMARY_STATE_UNCONFIGURED and state.label == "unconfigured"
     assert process.poll() is None
     log = group.log_tail(NODE, 50)
@@ -269,7 +223,7 @@ def test_sim_transport_follows_truth_at_the_device_rate(graph):
     from fish_graph import SENSOR_QOS
 
     group, probe = graph
-    imu = _collect(probe, Imu, "imu", SENSOR_QOS)
+    imu = collect(probe, Imu, "imu", SENSOR_QOS)
     truth = probe.node.create_publisher(Imu, "sim/imu", SENSOR_QOS)
     true_rpy = (-0.05, 0.1, 2.9)
 
@@ -281,13 +235,13 @@ def test_sim_transport_follows_truth_at_the_device_rate(graph):
         truth.publish(message)
 
     probe.node.create_timer(0.02, publish_truth)  # the simulator's 50 Hz
-    _start(group, "transport:=sim", "noise:=false", "declination:=15.0", "seed:=4")
+    start_driver(group, NODE, "transport:=sim", "noise:=false", "declination:=15.0", "seed:=4")
     assert probe.spin_until(lambda: len(imu) >= 2, 15.0), group.log_tail(NODE)
     count = len(imu)
     probe.spin_for(2.0)
     # 8 Hz device rate (the 50 Hz truth is resampled by the emulated compass).
     assert len(imu) - count == pytest.approx(16, abs=2)
-    assert np.median(np.diff(_stamps(imu[count:]))) == pytest.approx(0.125, abs=0.01)
+    assert np.median(np.diff(header_stamps(imu[count:]))) == pytest.approx(0.125, abs=0.01)
     # Yaw 2.9 rad is heading 283.8 deg true = 268.8 deg magnetic with 15 deg east: the
     # emulated device prints the magnetic heading at 0.1 deg and the driver adds the
     # declination back.

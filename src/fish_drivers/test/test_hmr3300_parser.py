@@ -4,6 +4,7 @@ import pytest
 
 from fish_drivers.core.hmr3300 import (
     HEADING_ROLL_PITCH,
+    REJECTION_REASONS,
     HeadingRecord,
     HMR3300Framer,
     MagRecord,
@@ -11,12 +12,9 @@ from fish_drivers.core.hmr3300 import (
     ReplyRecord,
     parse_line,
 )
+from parser_helpers import check_line_rejected, rejection_counts
 
-REASONS = ("non_ascii", "parse_error", "non_finite", "out_of_range", "overlong")
-
-
-def rejected(counters):
-    return {k: v for k, v in counters.items() if k in REASONS and v}
+REASONS = REJECTION_REASONS + ("overlong",)
 
 
 def hpr(rec):
@@ -44,7 +42,7 @@ def test_valid_heading_lines(data, expected):
     assert hpr(records[0]) == pytest.approx(expected)
     assert records[0].stamp == 7.5
     assert f.counters["lines"] == 1 and f.counters["accepted"] == 1
-    assert rejected(f.counters) == {}
+    assert rejection_counts(f.counters, REASONS) == {}
 
 
 def test_minus_zero_is_normalised():
@@ -115,14 +113,7 @@ def test_invalid_command_reply_is_reported():
     ],
 )
 def test_malformed_lines_are_rejected_and_counted(line, reason):
-    for terminator in (b"\r\n", b"\n", b"\r"):
-        f = HMR3300Framer()
-        assert f.feed(line + terminator, 0.0) == []
-        assert rejected(f.counters) == {reason: 1}
-        assert f.counters["lines"] == 1 and f.counters["accepted"] == 0
-        assert f.last_rejection[0] == reason
-        # The parser is usable after every rejection.
-        assert len(f.feed(b"1.0, 2.0, 3.0\r\n", 1.0)) == 1
+    check_line_rejected(HMR3300Framer, line, reason, REASONS, b"1.0, 2.0, 3.0\r\n")
     assert parse_line(line, 0.0) == reason
 
 
@@ -131,7 +122,7 @@ def test_overlong_line_is_rejected_and_the_next_line_recovered():
     data = b"1.0, 2.0, 3.0\r\n" + b"9" * 500 + b"\r\n4.0, 5.0, 6.0\r\n"
     records = f.feed(data, 0.0)
     assert [hpr(r) for r in records] == [(1.0, 2.0, 3.0), (4.0, 5.0, 6.0)]
-    assert rejected(f.counters) == {"overlong": 1}
+    assert rejection_counts(f.counters, REASONS) == {"overlong": 1}
     assert f.counters.rejected == 1
 
 

@@ -2,40 +2,32 @@
 
 import math
 
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from fish_drivers.core.pdcr4010 import (
+    REJECTION_REASONS,
     PDCR4010Emulator,
     PDCR4010Framer,
     PDCRCalibration,
     encode_line,
-    nmea_checksum,
+    encode_sentence,
+)
+from parser_helpers import (
+    FUZZ,
+    TERMINATORS,
+    alphabet_text,
+    check_counters,
+    cut_bytes,
+    garbage,
+    in_alphabet,
+    is_subsequence,
+    mutations_of,
+    split,
 )
 
-# Deterministic in CI: fixed derandomised search, no example database on disk.
-FUZZ = dict(
-    deadline=None,
-    derandomize=True,
-    database=None,
-    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
-)
-REASONS = (
-    "non_ascii",
-    "parse_error",
-    "checksum_error",
-    "non_finite",
-    "out_of_range",
-    "duplicate",
-)
 CAL = PDCRCalibration()
-
-garbage = st.binary(max_size=32).map(lambda b: b.replace(b"\r", b"").replace(b"\n", b""))
-_ALPHABET = b"$PDCR,*0123456789ABCDEFabcdef-+naif "
-# Near-miss text from the protocol's own alphabet; one byte-string draw keeps it fast.
-ascii_garbage = st.binary(max_size=30).map(
-    lambda b: bytes(_ALPHABET[x % len(_ALPHABET)] for x in b)
-)
+_ALPHABET = b"$PDCR,*0123456789ABCDEFabcdef-+naif "  # the protocol's own (near-miss text)
 
 
 def _near_miss(n: int) -> bytes:
@@ -45,33 +37,19 @@ def _near_miss(n: int) -> bytes:
     if kind == 0:  # wrong checksum
         return line[:-2] + b"%02X" % (int(line[-2:], 16) ^ 0x5A)
     if kind == 1:  # field with spaces, checksum recomputed
-        payload = b"PDCR, %d,%d" % (seq, counts)
-        return b"$%s*%02X" % (payload, nmea_checksum(payload))
+        return encode_sentence(b"PDCR, %d,%d" % (seq, counts))
     if kind == 2:  # missing checksum
         return line[:-3]
     if kind == 3:  # non-finite counts with a valid checksum
-        payload = b"PDCR,%d,nan" % seq
-        return b"$%s*%02X" % (payload, nmea_checksum(payload))
+        return encode_sentence(b"PDCR,%d,nan" % seq)
     if kind == 4:  # truncated
         return line[: 1 + n % (len(line) - 1)]
     return line + line  # two sentences glued together
 
 
-# Read boundaries: each byte is one cut, scaled to the stream (one draw for all cuts).
-cut_bytes = st.binary(max_size=6)
-
-
-def split(data: bytes, cuts: bytes):
-    """Split ``data`` at the positions encoded by ``cuts`` (serial reads of any size)."""
-    points = sorted({c * (len(data) + 1) // 256 for c in cuts})
-    return [data[a:b] for a, b in zip([0] + points, points + [len(data)], strict=True)]
-
-
 def check_invariants(f: PDCR4010Framer, records):
-    c = f.counters
-    assert c["lines"] == c["accepted"] + sum(c[k] for k in REASONS)
-    assert all(v >= 0 for v in c.values())
-    assert c["accepted"] == len(records)
+    check_counters(f.counters, REJECTION_REASONS)
+    assert f.counters["accepted"] == len(records)
     fs = CAL.full_scale_pa
     for r in records:
         assert 0 <= r.seq < 65536 and r.dropped_before >= 0
@@ -84,16 +62,8 @@ def summary(records):
     return [(r.seq, r.counts, r.dropped_before) for r in records]
 
 
-def is_subsequence(needle, haystack):
-    it = iter(haystack)
-    return all(any(x == y for y in it) for x in needle)
-
-
-_LINE_ALPHABET = _ALPHABET + b"\r\n"
-# Streams of near-miss text: protocol alphabet plus terminators, one draw.
-alphabet_streams = st.binary(max_size=300).map(
-    lambda b: bytes(_LINE_ALPHABET[x % len(_LINE_ALPHABET)] for x in b)
-)
+# Streams of near-miss text: protocol alphabet plus terminators.
+alphabet_streams = alphabet_text(_ALPHABET + b"\r\n", max_size=300)
 # Streams of broken sentences: 4 bytes per line select the way each one is broken.
 near_miss_streams = st.binary(max_size=40).map(
     lambda b: b"\n".join(
@@ -117,9 +87,6 @@ def test_random_streams_never_raise_and_are_split_invariant(data, cuts):
         got += pieces.feed(chunk, 0.0)
     assert summary(got) == summary(records)
     assert pieces.counters == whole.counters
-
-
-TERMINATORS = [b"\r\n", b"\n", b"\r", b"\r\n\r\n", b"\n\r"]
 
 
 def build_stream(spec: bytes, pool: bytes, first_seq: int):
@@ -154,7 +121,7 @@ def build_stream(spec: bytes, pool: bytes, first_seq: int):
             if kind == 2:
                 text = text.replace(b"\r", b"").replace(b"\n", b"")
             else:
-                text = bytes(_ALPHABET[x % len(_ALPHABET)] for x in text)
+                text = in_alphabet(text, _ALPHABET)
         stream += text + TERMINATORS[term]
     return stream, expected
 
@@ -193,26 +160,7 @@ def _device_streams():
 
 
 DEVICE_STREAMS = _device_streams()
-
-
-def _mutate(index: int, ops: bytes) -> bytes:
-    """Apply byte flips, insertions and deletions encoded 3 bytes each in ``ops``."""
-    data = bytearray(DEVICE_STREAMS[index])
-    for j in range(0, len(ops) - 2, 3):
-        op, where, value = ops[j], ops[j + 1], ops[j + 2]
-        i = where * len(data) // 256
-        if op % 3 == 0 and data:
-            data[i] = value
-        elif op % 3 == 1:
-            data[i:i] = bytes([value])
-        elif data:
-            del data[i]
-    return bytes(data)
-
-
-mutated_streams = st.builds(
-    _mutate, st.integers(0, len(DEVICE_STREAMS) - 1), st.binary(min_size=3, max_size=24)
-)
+mutated_streams = mutations_of(DEVICE_STREAMS)
 
 
 @settings(max_examples=3000, **FUZZ)

@@ -3,6 +3,14 @@
 import numpy as np
 import pytest
 
+from driver_helpers import (
+    collect,
+    collect_diagnostics,
+    header_stamps,
+    set_parameters,
+    start_driver,
+    status_values,
+)
 from fish_drivers.core.pdcr4010 import (
     ATM_PA,
     PDCR4010Emulator,
@@ -10,49 +18,9 @@ from fish_drivers.core.pdcr4010 import (
     encode_line,
 )
 from fish_drivers.pty_device import PtyDevice
-from graph_helpers import executable, graph_probe, process_group
 
 NODE = "pdcr4010_driver"
 RHO_G = 1000.0 * 9.80665
-
-
-@pytest.fixture
-def graph(ros, env, domain_id, tmp_path):
-    with process_group(env, tmp_path / "logs") as group, graph_probe(domain_id) as probe:
-        yield group, probe
-
-
-def _start(group, *params):
-    argv = [executable("fish_drivers", NODE), "--ros-args"]
-    for p in params:
-        argv += ["-p", p]
-    return group.start(NODE, argv)
-
-
-def _collect(probe, msg_type, topic, qos):
-    received = []
-    probe.node.create_subscription(msg_type, topic, received.append, qos)
-    return received
-
-
-def _diagnostics(probe):
-    from diagnostic_msgs.msg import DiagnosticArray
-
-    statuses = []
-
-    def on_message(message):
-        statuses.extend(s for s in message.status if s.name.startswith(NODE + ":"))
-
-    probe.node.create_subscription(DiagnosticArray, "/diagnostics", on_message, 10)
-    return statuses
-
-
-def _values(status):
-    return {kv.key: kv.value for kv in status.values}
-
-
-def _stamps(messages):
-    return np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in messages])
 
 
 def _quantised(cal, absolute_pa):
@@ -69,9 +37,9 @@ def test_serial_bridge_with_line_faults(graph, tmp_path):
     from fish_msgs.msg import Depth
 
     group, probe = graph
-    pressure = _collect(probe, FluidPressure, "pressure", SENSOR_QOS)
-    depth = _collect(probe, Depth, "depth", SENSOR_QOS)
-    diags = _diagnostics(probe)
+    pressure = collect(probe, FluidPressure, "pressure", SENSOR_QOS)
+    depth = collect(probe, Depth, "depth", SENSOR_QOS)
+    diags = collect_diagnostics(probe, NODE)
     cal = PDCRCalibration()
     true_pa = cal.absolute_from_depth(0.5)
     expected_pa, expected_depth = _quantised(cal, true_pa)
@@ -84,7 +52,7 @@ def test_serial_bridge_with_line_faults(graph, tmp_path):
 
     with PtyDevice(bridge, tmp_path / "bridge") as device:
         device.plug()
-        _start(group, "transport:=serial", f"port:={device.link}")
+        start_driver(group, NODE, "transport:=serial", f"port:={device.link}")
         assert probe.spin_until(lambda: len(depth) >= 5, 15.0), group.log_tail(NODE)
         # Hand-made faults whose values would stand out if they were ever published:
         # bad checksum, no checksum, garbage and a duplicate-free far sequence jump.
@@ -105,9 +73,10 @@ def test_serial_bridge_with_line_faults(graph, tmp_path):
             assert message.variance == pytest.approx(cal.pressure_variance_pa2 / RHO_G**2)
         assert abs(expected_depth - 0.5) <= 0.5 * cal.pa_per_count / RHO_G  # resolution
 
-        assert probe.spin_until(lambda: diags and int(_values(diags[-1])["dropped_samples"]) > 0,
-                                3.0), group.log_tail(NODE)
-        values = _values(diags[-1])
+        assert probe.spin_until(
+            lambda: diags and int(status_values(diags[-1])["dropped_samples"]) > 0, 3.0), \
+            group.log_tail(NODE)
+        values = status_values(diags[-1])
         assert int(values["checksum_errors"]) >= 3  # the 3 injected + random corruption
         assert int(values["parse_errors"]) >= 3  # the unchecksummed and the garbage lines
         assert int(values["rejected_non_ascii"]) == 3
@@ -119,21 +88,19 @@ def test_serial_bridge_with_line_faults(graph, tmp_path):
 
 
 def test_sim_transport_gauge_calibration_rate_and_runtime_change(graph):
-    from rcl_interfaces.srv import SetParameters
-    from rclpy.parameter import Parameter
     from sensor_msgs.msg import FluidPressure
 
     from fish_graph import SENSOR_QOS
     from fish_msgs.msg import Depth
 
     group, probe = graph
-    pressure = _collect(probe, FluidPressure, "pressure", SENSOR_QOS)
-    depth = _collect(probe, Depth, "depth", SENSOR_QOS)
+    pressure = collect(probe, FluidPressure, "pressure", SENSOR_QOS)
+    depth = collect(probe, Depth, "depth", SENSOR_QOS)
     truth = probe.node.create_publisher(FluidPressure, "sim/pressure", SENSOR_QOS)
     true_depth = 0.75
     true_pa = ATM_PA + RHO_G * true_depth  # what the simulator publishes
     probe.node.create_timer(0.02, lambda: truth.publish(FluidPressure(fluid_pressure=true_pa)))
-    _start(group, "transport:=sim", "noise:=false", "seed:=5", "absolute:=false",
+    start_driver(group, NODE, "transport:=sim", "noise:=false", "seed:=5", "absolute:=false",
            "zero_offset:=12.0", "span:=1300.0", "full_scale:=1.5")
     cal = PDCRCalibration(zero_offset_counts=12.0, span_counts=1300.0,
                           full_scale_pa=1.5 * ATM_PA, absolute=False)
@@ -142,7 +109,7 @@ def test_sim_transport_gauge_calibration_rate_and_runtime_change(graph):
     count = len(depth)
     probe.spin_for(2.0)
     assert len(depth) - count == pytest.approx(40, abs=4)  # 20 Hz
-    assert np.median(np.diff(_stamps(depth[count:]))) == pytest.approx(0.05, abs=0.005)
+    assert np.median(np.diff(header_stamps(depth[count:]))) == pytest.approx(0.05, abs=0.005)
     resolution = cal.pa_per_count
     for p, d in zip(pressure[count:], depth[count:], strict=False):
         assert p.fluid_pressure == pytest.approx(expected_pa, abs=1e-6)
@@ -152,14 +119,9 @@ def test_sim_transport_gauge_calibration_rate_and_runtime_change(graph):
 
     # A calibration change takes effect at once, in the parser and the emulated bridge alike:
     # 1 kPa less atmosphere at the surface reads 10.2 cm deeper.
-    client = probe.node.create_client(SetParameters, f"/{NODE}/set_parameters")
-    assert client.wait_for_service(timeout_sec=10.0)
-    request = SetParameters.Request(parameters=[
-        Parameter("atmospheric_pressure", value=ATM_PA - 1000.0).to_parameter_msg(),
-        Parameter("water_density", value=2000.0).to_parameter_msg()])
-    future = client.call_async(request)
-    assert probe.spin_until(future.done, 10.0)
-    assert [r.successful for r in future.result().results] == [True, False]  # range 900-1100
+    results = set_parameters(probe, NODE, atmospheric_pressure=ATM_PA - 1000.0,
+                             water_density=2000.0)
+    assert [r.successful for r in results] == [True, False]  # range 900-1100
     count = len(depth)
     probe.spin_for(0.5)
     deeper = true_depth + 1000.0 / RHO_G

@@ -4,31 +4,17 @@ import pytest
 
 from fish_drivers.core.pdcr4010 import (
     ATM_PA,
+    REJECTION_REASONS,
     PDCR4010Framer,
     PDCRCalibration,
     encode_line,
+    encode_sentence,
     nmea_checksum,
     parse_line,
 )
+from parser_helpers import check_line_rejected, rejection_counts
 
-REASONS = (
-    "non_ascii",
-    "parse_error",
-    "checksum_error",
-    "non_finite",
-    "out_of_range",
-    "duplicate",
-    "overlong",
-)
-
-
-def rejected(counters):
-    return {k: v for k, v in counters.items() if k in REASONS and v}
-
-
-def sentence(payload: bytes) -> bytes:
-    """Wrap any payload in a correct checksum (to reach the field checks)."""
-    return b"$%s*%02X" % (payload, nmea_checksum(payload))
+REASONS = REJECTION_REASONS + ("overlong",)
 
 
 def test_encode_line_and_checksum():
@@ -53,7 +39,7 @@ def test_valid_line_gives_pressure_depth_and_variance():
     assert rec.pressure_variance_pa2**0.5 == pytest.approx(67.5, abs=0.1)  # README figure
     assert rec.depth_variance_m2 == pytest.approx(rec.pressure_variance_pa2 / 9806.65**2)
     assert rec.dropped_before == 0
-    assert f.counters["accepted"] == 1 and rejected(f.counters) == {}
+    assert f.counters["accepted"] == 1 and rejection_counts(f.counters, REASONS) == {}
 
 
 @pytest.mark.parametrize(
@@ -93,36 +79,30 @@ def test_lowercase_checksum_accepted():
         (b"$PDCR,0,625*04 ", "parse_error"),
         (b"$PDCR,0,625*04*04", "parse_error"),
         (b"$$PDCR,0,625*04", "parse_error"),
-        (sentence(b"PDCR, 0, 625"), "parse_error"),  # spaces are not in the protocol
-        (sentence(b"PDCR,0"), "parse_error"),
-        (sentence(b"PDCR,0,625,1"), "parse_error"),
-        (sentence(b"PDCX,0,625"), "parse_error"),
-        (sentence(b"PDCR,-1,625"), "parse_error"),
-        (sentence(b"PDCR,0,62.5"), "parse_error"),
-        (sentence(b"PDCR,0,abc"), "parse_error"),
-        (sentence(b"PDCR,0,1_000"), "parse_error"),
-        (sentence(b"PDCR,0,nan"), "non_finite"),
-        (sentence(b"PDCR,0,-inf"), "non_finite"),
-        (sentence(b"PDCR,0,Infinity"), "non_finite"),
+        (encode_sentence(b"PDCR, 0, 625"), "parse_error"),  # spaces are not in the protocol
+        (encode_sentence(b"PDCR,0"), "parse_error"),
+        (encode_sentence(b"PDCR,0,625,1"), "parse_error"),
+        (encode_sentence(b"PDCX,0,625"), "parse_error"),
+        (encode_sentence(b"PDCR,-1,625"), "parse_error"),
+        (encode_sentence(b"PDCR,0,62.5"), "parse_error"),
+        (encode_sentence(b"PDCR,0,abc"), "parse_error"),
+        (encode_sentence(b"PDCR,0,1_000"), "parse_error"),
+        (encode_sentence(b"PDCR,0,nan"), "non_finite"),
+        (encode_sentence(b"PDCR,0,-inf"), "non_finite"),
+        (encode_sentence(b"PDCR,0,Infinity"), "non_finite"),
         (b"$PDCR,0,NaN", "non_finite"),
-        (sentence(b"PDCR,65536,625"), "out_of_range"),  # sequence beyond 16 bits
-        (sentence(b"PDCR,0,2047"), "out_of_range"),  # ADC rail: saturated
-        (sentence(b"PDCR,0,-2048"), "out_of_range"),
-        (sentence(b"PDCR,0,999999"), "out_of_range"),
-        (sentence(b"PDCR,0,1400"), "out_of_range"),  # 1.12 full scale > 1.1 limit
-        (sentence(b"PDCR,0,-130"), "out_of_range"),  # -0.104 full scale
+        (encode_sentence(b"PDCR,65536,625"), "out_of_range"),  # sequence beyond 16 bits
+        (encode_sentence(b"PDCR,0,2047"), "out_of_range"),  # ADC rail: saturated
+        (encode_sentence(b"PDCR,0,-2048"), "out_of_range"),
+        (encode_sentence(b"PDCR,0,999999"), "out_of_range"),
+        (encode_sentence(b"PDCR,0,1400"), "out_of_range"),  # 1.12 full scale > 1.1 limit
+        (encode_sentence(b"PDCR,0,-130"), "out_of_range"),  # -0.104 full scale
         (b"$PDCR,0,625*04\xff", "non_ascii"),
         (b"\x80$PDCR,0,625*04", "non_ascii"),
     ],
 )
 def test_malformed_lines_are_rejected_and_counted(line, reason):
-    for terminator in (b"\r\n", b"\n", b"\r"):
-        f = PDCR4010Framer()
-        assert f.feed(line + terminator, 0.0) == []
-        assert rejected(f.counters) == {reason: 1}
-        assert f.counters["lines"] == 1 and f.counters["accepted"] == 0
-        assert f.last_rejection[0] == reason
-        assert len(f.feed(encode_line(100, 600), 0.0)) == 1
+    check_line_rejected(PDCR4010Framer, line, reason, REASONS, encode_line(100, 600))
     if reason in ("non_ascii", "parse_error", "checksum_error", "non_finite"):
         assert parse_line(line) == reason
 
@@ -171,7 +151,7 @@ def test_duplicate_is_rejected():
     f = PDCR4010Framer()
     recs = feed_seqs(f, [7, 7, 8])
     assert [r.seq for r in recs] == [7, 8]
-    assert rejected(f.counters) == {"duplicate": 1} and f.counters["dropped"] == 0
+    assert rejection_counts(f.counters, REASONS) == {"duplicate": 1} and f.counters["dropped"] == 0
 
 
 def test_large_jump_is_a_reset_not_drops():
@@ -189,7 +169,7 @@ def test_checksum_error_shows_up_as_a_drop_and_saturation_does_not():
     data = encode_line(0, 600) + b"$PDCR,1,600*00\r\n" + encode_line(2, 2047) + encode_line(3, 600)
     recs = f.feed(data, 0.0)
     assert [r.seq for r in recs] == [0, 3]
-    assert rejected(f.counters) == {"checksum_error": 1, "out_of_range": 1}
+    assert rejection_counts(f.counters, REASONS) == {"checksum_error": 1, "out_of_range": 1}
     assert f.counters["dropped"] == 1  # sample 1 never arrived intact; 2 did arrive
     assert recs[1].dropped_before == 2  # but neither became a record
 
@@ -198,7 +178,7 @@ def test_overlong_line_rejected_next_recovered():
     f = PDCR4010Framer()
     recs = f.feed(b"$PDCR," + b"1" * 200 + b"\r\n" + encode_line(4, 600), 0.0)
     assert [r.seq for r in recs] == [4]
-    assert rejected(f.counters) == {"overlong": 1}
+    assert rejection_counts(f.counters, REASONS) == {"overlong": 1}
 
 
 def test_partial_reads_split_at_every_position():
@@ -214,7 +194,7 @@ def test_partial_reads_split_at_every_position():
             f = PDCR4010Framer()
             recs = f.feed(stream[:i], 0.0) + f.feed(stream[i:j], 0.1) + f.feed(stream[j:], 0.2)
             assert [(r.seq, r.counts) for r in recs] == [(1, 600), (2, 601), (4, 603)], (i, j)
-            assert rejected(f.counters) == {"parse_error": 1, "checksum_error": 1}
+            assert rejection_counts(f.counters, REASONS) == {"parse_error": 1, "checksum_error": 1}
             assert f.counters["dropped"] == 1
 
 

@@ -77,6 +77,11 @@ def stamp_ns(sec: int, nanosec: int) -> int:
     return int(sec) * NS_PER_S + int(nanosec)
 
 
+def header_stamp_ns(msg) -> int:
+    """Return the integer nanoseconds of a stamped message's ``header.stamp``."""
+    return stamp_ns(msg.header.stamp.sec, msg.header.stamp.nanosec)
+
+
 def ns_to_seconds(ns: int) -> float:
     """Seconds of an integer nanosecond stamp, correctly rounded (``ns / 10**9``)."""
     return int(ns) / NS_PER_S

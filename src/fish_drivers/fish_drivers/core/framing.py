@@ -16,13 +16,16 @@ Framing rules
   ``max_line_length`` whatever arrives.
 - Bytes are passed through unchanged otherwise (non-ASCII bytes included): deciding that a
   line is garbage is the device parser's job, which counts it by reason.
+
+:class:`DeviceFramer` is the common part of the two device parsers: it frames the stream,
+asks the device's line parser for a record or a rejection reason, and keeps the counts.
 """
 
 from __future__ import annotations
 
 import re
 
-__all__ = ["LineFramer", "RejectionCounters"]
+__all__ = ["DeviceFramer", "LineFramer", "RejectionCounters"]
 
 _TERMINATOR = re.compile(rb"\r|\n")
 
@@ -135,3 +138,70 @@ class RejectionCounters(dict):
     def rejected(self) -> int:
         """Total number of rejected lines (every reason whose name is a rejection)."""
         return self["lines"] - self["accepted"] + self["overlong"]
+
+
+class DeviceFramer:
+    """Base of the device stream parsers: bytes in any split -> records, counted rejections.
+
+    A subclass turns one complete line into a record or into the reason it is rejected
+    (:meth:`_record_of`); this class frames the stream and keeps the counts of
+    :class:`RejectionCounters` and the last rejection.
+
+    Parameters
+    ----------
+    counter_names : iterable of str
+        The parser's rejection reasons and other statistics, in display order (the keys of
+        :attr:`counters` besides ``lines``, ``accepted`` and ``overlong``).
+    max_line_length : int, optional
+        Longer lines are discarded and counted as ``overlong``.
+
+    Attributes
+    ----------
+    counters : RejectionCounters
+        Line counts by outcome.
+    last_rejection : tuple of (str, bytes) or None
+        Reason and (first 40 bytes of) the last rejected line, for diagnostics.
+    """
+
+    def __init__(self, counter_names, max_line_length: int = 82) -> None:
+        self._lines = LineFramer(max_line_length)
+        self.counters = RejectionCounters(counter_names)
+        self.last_rejection = None
+
+    def feed(self, data: bytes, stamp: float) -> list:
+        """Parse received bytes.
+
+        Parameters
+        ----------
+        data : bytes
+            Any chunk of the serial stream.
+        stamp : float
+            Receive time of the chunk, s; every line completed by this chunk gets it.
+
+        Returns
+        -------
+        list
+            The records of the accepted lines, in stream order. Rejected lines are only
+            counted.
+        """
+        counters = self.counters
+        out = []
+        for line in self._lines.feed(data):
+            counters["lines"] += 1
+            result = self._record_of(line, stamp)
+            if isinstance(result, str):
+                counters[result] += 1
+                self.last_rejection = (result, line[:40])
+                continue
+            counters["accepted"] += 1
+            out.append(result)
+        counters["overlong"] = self._lines.overlong
+        return out
+
+    def _record_of(self, line: bytes, stamp: float):
+        """Return the record of one complete line, or the reason (str) it is rejected."""
+        raise NotImplementedError
+
+    def reset(self) -> None:
+        """Drop any partial line (e.g. after reopening the port); counters are kept."""
+        self._lines.reset()

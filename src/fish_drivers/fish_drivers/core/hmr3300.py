@@ -40,7 +40,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fish_drivers.core.framing import LineFramer, RejectionCounters
+from fish_drivers.core.framing import DeviceFramer, LineFramer
 from fish_drivers.core.orientation import (
     compass_to_quaternion,
     compass_to_rep103,
@@ -332,8 +332,11 @@ class ModeDetector:
         self._run = 0
 
 
-class HMR3300Framer:
+class HMR3300Framer(DeviceFramer):
     """Incremental HMR3300 stream parser: bytes in any split -> records, counted rejections.
+
+    :meth:`feed` returns :class:`HeadingRecord`, :class:`MagRecord` and
+    :class:`ReplyRecord` objects in stream order.
 
     Parameters
     ----------
@@ -371,57 +374,28 @@ class HMR3300Framer:
         self.field_order = tuple(field_order)
         self.tilt_limit_deg = float(tilt_limit_deg)
         self.mag_limit_counts = int(mag_limit_counts)
-        self._lines = LineFramer(max_line_length)
+        super().__init__(REJECTION_REASONS + ("replies", "invalid_command_replies"),
+                         max_line_length)
         self._detector = ModeDetector(mode_confirm_lines)
-        self.counters = RejectionCounters(
-            REJECTION_REASONS + ("replies", "invalid_command_replies")
-        )
-        self.last_rejection = None
 
     @property
     def mode(self) -> Mode:
         """Output mode the stream currently shows (:class:`Mode`)."""
         return self._detector.mode
 
-    def feed(self, data: bytes, stamp: float) -> list:
-        """Parse received bytes.
-
-        Parameters
-        ----------
-        data : bytes
-            Any chunk of the serial stream.
-        stamp : float
-            Receive time of the chunk, s; every line completed by this chunk gets it.
-
-        Returns
-        -------
-        list
-            :class:`HeadingRecord`, :class:`MagRecord` and :class:`ReplyRecord` objects in
-            stream order. Rejected lines are only counted.
-        """
-        counters = self.counters
-        out = []
-        for line in self._lines.feed(data):
-            counters["lines"] += 1
-            result = _parse(line, stamp, self._indices, self.tilt_limit_deg, self.mag_limit_counts)
-            if isinstance(result, str):
-                counters[result] += 1
-                self.last_rejection = (result, line[:40])
-                continue
-            counters["accepted"] += 1
-            if isinstance(result, ReplyRecord):
-                counters["replies"] += 1
-                if result.text == "#I":
-                    counters["invalid_command_replies"] += 1
-            else:
-                self._detector.update(result)
-            out.append(result)
-        counters["overlong"] = self._lines.overlong
-        return out
+    def _record_of(self, line: bytes, stamp: float):
+        result = _parse(line, stamp, self._indices, self.tilt_limit_deg, self.mag_limit_counts)
+        if isinstance(result, ReplyRecord):
+            self.counters["replies"] += 1
+            if result.text == "#I":
+                self.counters["invalid_command_replies"] += 1
+        elif not isinstance(result, str):
+            self._detector.update(result)
+        return result
 
     def reset(self) -> None:
         """Drop any partial line and forget the mode (counters are kept)."""
-        self._lines.reset()
+        super().reset()
         self._detector.reset()
 
 

@@ -115,6 +115,32 @@ def enu_yaw_to_heading(yaw_rad: float, declination_deg: float = 0.0) -> float:
     return wrap_360(90.0 - math.degrees(float(yaw_rad)) - float(declination_deg))
 
 
+def _device_tilt_signs(
+    pitch_deg: float, roll_deg: float, pitch_nose_up_positive: bool, roll_right_down_positive: bool
+) -> tuple[float, float]:
+    """Map pitch and roll between the device's tilt signs and the assumed ones.
+
+    The assumed signs are nose up and right side down positive (the module docstring); the
+    map changes the sign of each angle whose device convention differs, so it is its own
+    inverse and serves both directions of the conversion.
+
+    Parameters
+    ----------
+    pitch_deg, roll_deg : float
+        Tilt angles, deg, in one convention.
+    pitch_nose_up_positive, roll_right_down_positive : bool
+        The device's tilt sign conventions.
+
+    Returns
+    -------
+    tuple of float
+        ``(pitch_deg, roll_deg)`` in the other convention.
+    """
+    pitch = float(pitch_deg) if pitch_nose_up_positive else -float(pitch_deg)
+    roll = float(roll_deg) if roll_right_down_positive else -float(roll_deg)
+    return pitch, roll
+
+
 def compass_to_rep103(
     heading_deg: float,
     pitch_deg: float,
@@ -140,8 +166,9 @@ def compass_to_rep103(
     tuple of float
         ``(roll, pitch, yaw)`` in rad: REP-103 body FLU in world ENU, ZYX Euler angles.
     """
-    theta = float(pitch_deg) if pitch_nose_up_positive else -float(pitch_deg)
-    phi = float(roll_deg) if roll_right_down_positive else -float(roll_deg)
+    theta, phi = _device_tilt_signs(
+        pitch_deg, roll_deg, pitch_nose_up_positive, roll_right_down_positive
+    )
     return (
         math.radians(phi),
         -math.radians(theta),
@@ -174,13 +201,13 @@ def rep103_to_compass(
     tuple of float
         ``(heading_deg, pitch_deg, roll_deg)``: heading in [0, 360) from magnetic north.
     """
-    theta = -math.degrees(float(pitch_rad))
-    phi = math.degrees(float(roll_rad))
-    return (
-        enu_yaw_to_heading(yaw_rad, declination_deg),
-        theta if pitch_nose_up_positive else -theta,
-        phi if roll_right_down_positive else -phi,
+    pitch_deg, roll_deg = _device_tilt_signs(
+        -math.degrees(float(pitch_rad)),
+        math.degrees(float(roll_rad)),
+        pitch_nose_up_positive,
+        roll_right_down_positive,
     )
+    return enu_yaw_to_heading(yaw_rad, declination_deg), pitch_deg, roll_deg
 
 
 def quaternion_from_rpy(roll_rad: float, pitch_rad: float, yaw_rad: float) -> np.ndarray:

@@ -38,7 +38,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from fish_drivers.core.framing import LineFramer, RejectionCounters
+from fish_drivers.core.framing import DeviceFramer
 from fish_drivers.core.timing import SampleClock
 
 __all__ = [
@@ -51,6 +51,7 @@ __all__ = [
     "RATE_HZ",
     "SEQ_MODULUS",
     "encode_line",
+    "encode_sentence",
     "nmea_checksum",
     "parse_line",
 ]
@@ -223,6 +224,17 @@ def nmea_checksum(payload: bytes) -> int:
     return c
 
 
+def encode_sentence(payload: bytes) -> bytes:
+    """Frame a payload as ``$<payload>*HH``, ``HH`` its checksum (no line terminator).
+
+    Examples
+    --------
+    >>> encode_sentence(b"PDCR,0,625")
+    b'$PDCR,0,625*04'
+    """
+    return b"$%s*%02X" % (payload, nmea_checksum(payload))
+
+
 def encode_line(seq: int, counts: int) -> bytes:
     r"""Encode one bridge line.
 
@@ -239,7 +251,7 @@ def encode_line(seq: int, counts: int) -> bytes:
         ``$PDCR,<seq>,<counts>*HH\r\n``.
     """
     payload = b"PDCR,%d,%d" % (int(seq) % SEQ_MODULUS, int(counts))
-    return b"$%s*%02X\r\n" % (payload, nmea_checksum(payload))
+    return encode_sentence(payload) + b"\r\n"
 
 
 _SENTENCE_RE = re.compile(rb"\$([^*$]*)\*([0-9A-Fa-f]{2})")
@@ -291,8 +303,10 @@ def parse_line(line: bytes):
     return seq, int(f.group(2))
 
 
-class PDCR4010Framer:
+class PDCR4010Framer(DeviceFramer):
     """Incremental bridge stream parser: bytes -> :class:`PressureRecord`, counted rejections.
+
+    :meth:`feed` returns the accepted samples in stream order.
 
     Parameters
     ----------
@@ -339,91 +353,57 @@ class PDCR4010Framer:
             raise ValueError(f"max_gap must be >= 0, got {max_gap!r}")
         self.over_range_fraction = float(over_range_fraction)
         self.max_gap = int(max_gap)
-        self._lines = LineFramer(max_line_length)
-        self.counters = RejectionCounters(REJECTION_REASONS + SEQUENCE_COUNTERS)
-        self.last_rejection = None
+        super().__init__(REJECTION_REASONS + SEQUENCE_COUNTERS, max_line_length)
         self.last_seq: int | None = None
         self._last_accepted_seq: int | None = None
 
-    def feed(self, data: bytes, stamp: float) -> list[PressureRecord]:
-        """Parse received bytes.
-
-        Parameters
-        ----------
-        data : bytes
-            Any chunk of the serial stream.
-        stamp : float
-            Receive time of the chunk, s; every line completed by this chunk gets it.
-
-        Returns
-        -------
-        list of PressureRecord
-            Accepted samples in stream order.
-        """
+    def _record_of(self, line: bytes, stamp: float):
+        result = parse_line(line)
+        if isinstance(result, str):
+            return result
+        seq, counts = result
         counters = self.counters
+        if self.last_seq is not None:
+            step = (seq - self.last_seq) % SEQ_MODULUS
+            if step == 0:
+                return "duplicate"
+            gap = step - 1
+            if gap > self.max_gap:
+                counters["sequence_resets"] += 1
+                self._last_accepted_seq = None
+            elif gap:
+                counters["sequence_gaps"] += 1
+                counters["dropped"] += gap
+        self.last_seq = seq
         cal = self.calibration
         fs = cal.full_scale_pa
         lo = -self.over_range_fraction * fs
         hi = (1.0 + self.over_range_fraction) * fs
+        p_sensor = cal.sensor_pressure_from_counts(counts)
+        if counts <= cal.adc_min or counts >= cal.adc_max or not (lo <= p_sensor <= hi):
+            return "out_of_range"
+        p_abs = p_sensor if cal.absolute else p_sensor + cal.atmospheric_pa
+        missing = 0
+        if self._last_accepted_seq is not None:
+            missing = (seq - self._last_accepted_seq) % SEQ_MODULUS - 1
+            if missing > self.max_gap:
+                missing = 0
+        self._last_accepted_seq = seq
         var_p = cal.pressure_variance_pa2
-        var_d = var_p / cal.rho_g**2
-        out: list[PressureRecord] = []
-        for line in self._lines.feed(data):
-            counters["lines"] += 1
-            result = parse_line(line)
-            if isinstance(result, str):
-                self._reject(result, line)
-                continue
-            seq, counts = result
-            gap = 0
-            if self.last_seq is not None:
-                step = (seq - self.last_seq) % SEQ_MODULUS
-                if step == 0:
-                    self._reject("duplicate", line)
-                    continue
-                gap = step - 1
-                if gap > self.max_gap:
-                    counters["sequence_resets"] += 1
-                    gap = 0
-                    self._last_accepted_seq = None
-                elif gap:
-                    counters["sequence_gaps"] += 1
-                    counters["dropped"] += gap
-            self.last_seq = seq
-            p_sensor = cal.sensor_pressure_from_counts(counts)
-            if counts <= cal.adc_min or counts >= cal.adc_max or not (lo <= p_sensor <= hi):
-                self._reject("out_of_range", line)
-                continue
-            p_abs = p_sensor if cal.absolute else p_sensor + cal.atmospheric_pa
-            missing = 0
-            if self._last_accepted_seq is not None:
-                missing = (seq - self._last_accepted_seq) % SEQ_MODULUS - 1
-                if missing > self.max_gap:
-                    missing = 0
-            self._last_accepted_seq = seq
-            counters["accepted"] += 1
-            out.append(
-                PressureRecord(
-                    stamp,
-                    seq,
-                    counts,
-                    p_abs,
-                    var_p,
-                    cal.depth_from_absolute(p_abs),
-                    var_d,
-                    missing,
-                )
-            )
-        counters["overlong"] = self._lines.overlong
-        return out
-
-    def _reject(self, reason: str, line: bytes) -> None:
-        self.counters[reason] += 1
-        self.last_rejection = (reason, line[:40])
+        return PressureRecord(
+            stamp,
+            seq,
+            counts,
+            p_abs,
+            var_p,
+            cal.depth_from_absolute(p_abs),
+            var_p / cal.rho_g**2,
+            missing,
+        )
 
     def reset(self) -> None:
         """Drop any partial line and forget the last sequence number (counters kept)."""
-        self._lines.reset()
+        super().reset()
         self.last_seq = self._last_accepted_seq = None
 
 

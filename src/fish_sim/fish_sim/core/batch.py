@@ -26,6 +26,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from .models import STATE_SIZE
+from .simulate import TrajectoryAccessors
 
 __all__ = ["BatchResult", "GaitBatch", "initial_states", "simulate_batch", "step_count"]
 
@@ -235,8 +236,11 @@ def step_count(duration: float, dt: float) -> tuple[int, float]:
 
 
 @dataclass(frozen=True)
-class BatchResult:
+class BatchResult(TrajectoryAccessors):
     """Trajectories of a batch run.
+
+    The accessors of :class:`~fish_sim.core.simulate.TrajectoryAccessors` (``positions``,
+    ``rpy``, ``joint_angles``, ``depth``, ``body_velocity()``) have shape (M, N, ...).
 
     Attributes
     ----------
@@ -275,27 +279,6 @@ class BatchResult:
     def duration(self) -> float:
         """Simulated time, s."""
         return self.steps * self.dt
-
-    @property
-    def positions(self) -> np.ndarray:
-        """Body-centre positions, world ENU, m, shape (M, N, 3)."""
-        return self.model.position(self.states)
-
-    @property
-    def rpy(self) -> np.ndarray:
-        """Roll, pitch, yaw (ZYX), rad, yaw unwrapped along the records, shape (M, N, 3)."""
-        angles = np.array(self.model.rpy(self.states))
-        angles[..., 2] = np.unwrap(angles[..., 2], axis=0)
-        return angles
-
-    @property
-    def depth(self) -> np.ndarray:
-        """Depth below the surface, m (positive down), shape (M, N)."""
-        return -self.positions[..., 2]
-
-    def body_velocity(self) -> tuple[np.ndarray, np.ndarray]:
-        """Body twist (V m/s, Omega rad/s) in base_link at the records, each (M, N, 3)."""
-        return self.model.body_velocity(self.states)
 
 
 def simulate_batch(model, states0, duration: float,

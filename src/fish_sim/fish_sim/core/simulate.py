@@ -7,12 +7,50 @@ from typing import Any, Callable
 
 import numpy as np
 
-__all__ = ["SimulationResult", "simulate"]
+__all__ = ["SimulationResult", "TrajectoryAccessors", "simulate"]
+
+
+class TrajectoryAccessors:
+    """Quantities of a run's recorded states, through the model's accessors.
+
+    Shared by the run results (:class:`SimulationResult`,
+    :class:`fish_sim.core.batch.BatchResult`): the class has ``states``, shape
+    ``(T, ..., 21)`` with the T recorded times first, and the ``model`` that produced them.
+    """
+
+    @property
+    def positions(self) -> np.ndarray:
+        """Body-centre positions, world ENU, m, shape (T, ..., 3)."""
+        return self.model.position(self.states)
+
+    @property
+    def rpy(self) -> np.ndarray:
+        """Roll, pitch, yaw (ZYX), rad, with yaw unwrapped along time, shape (T, ..., 3)."""
+        angles = np.array(self.model.rpy(self.states))
+        angles[..., 2] = np.unwrap(angles[..., 2], axis=0)
+        return angles
+
+    @property
+    def joint_angles(self) -> np.ndarray:
+        """Actual servo angles, rad, shape (T, ..., 4)."""
+        return self.model.joint_angles(self.states)
+
+    @property
+    def depth(self) -> np.ndarray:
+        """Depth of the body centre below the surface, m (positive down, = -z), shape (T, ...)."""
+        return -self.positions[..., 2]
+
+    def body_velocity(self) -> tuple[np.ndarray, np.ndarray]:
+        """Body twist (V m/s, Omega rad/s) in base_link at the records, each (T, ..., 3)."""
+        return self.model.body_velocity(self.states)
 
 
 @dataclass(frozen=True)
-class SimulationResult:
+class SimulationResult(TrajectoryAccessors):
     """Trajectory of a run.
+
+    The accessors of :class:`TrajectoryAccessors` (``positions``, ``rpy``,
+    ``joint_angles``, ``depth``, ``body_velocity()``) have T = N + 1.
 
     Attributes
     ----------
@@ -27,32 +65,6 @@ class SimulationResult:
     t: np.ndarray
     states: np.ndarray
     model: Any
-
-    @property
-    def positions(self) -> np.ndarray:
-        """Body-centre positions, world ENU, m, shape (N + 1, ..., 3)."""
-        return self.model.position(self.states)
-
-    @property
-    def rpy(self) -> np.ndarray:
-        """Roll, pitch, yaw (ZYX), rad, with yaw unwrapped along time, shape (N + 1, ..., 3)."""
-        angles = np.array(self.model.rpy(self.states))
-        angles[..., 2] = np.unwrap(angles[..., 2], axis=0)
-        return angles
-
-    @property
-    def joint_angles(self) -> np.ndarray:
-        """Actual servo angles, rad, shape (N + 1, ..., 4)."""
-        return self.model.joint_angles(self.states)
-
-    @property
-    def depth(self) -> np.ndarray:
-        """Depth of the body centre below the surface, m (= -z)."""
-        return -self.positions[..., 2]
-
-    def body_velocity(self) -> tuple[np.ndarray, np.ndarray]:
-        """Body twist (V m/s, Omega rad/s) in base_link along the run."""
-        return self.model.body_velocity(self.states)
 
 
 def simulate(model, state0, duration: float, command_fn: Callable[[float], Any],

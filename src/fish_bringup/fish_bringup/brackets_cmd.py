@@ -68,7 +68,7 @@ def brackets_command(args):
         ControlAffineSystem,
         evaluate_brackets,
         operating_point,
-        parse_tree,
+        parse_bracket,
         span_rank,
     )
     from fish_sim.analysis.structure import check_fin_brackets
@@ -76,7 +76,7 @@ def brackets_command(args):
     texts = list(args.brackets) or list(DEFAULT_BRACKETS)
     try:
         for text in texts:
-            tree = parse_tree(text)
+            tree = parse_bracket(text)
             if max(_leaves(tree)) > 4:
                 raise ValueError(f"bad bracket {text!r}: fields are f0..f4")
     except ValueError as error:

@@ -12,7 +12,7 @@ from fish_sim.analysis import (
     finite_difference_bracket,
     heisenberg_system,
     operating_point,
-    parse_tree,
+    parse_bracket,
     span_rank,
     unicycle_system,
 )
@@ -47,10 +47,10 @@ def test_heisenberg_brackets_are_the_known_ones():
 
 
 def test_parse_rejects_bad_text():
-    assert parse_tree(" [ f1 , [f0,f2] ] ") == (1, (0, 2))
+    assert parse_bracket(" [ f1 , [f0,f2] ] ") == (1, (0, 2))
     for bad in ("[f1,f2", "f", "[f1;f2]", "[f1,f2]]"):
         with pytest.raises(ValueError):
-            parse_tree(bad)
+            parse_bracket(bad)
 
 
 # ------------------------------------------------------------------ the fish model

@@ -13,13 +13,13 @@ import jax
 jax.config.update("jax_enable_x64", True)
 
 from .brackets import (  # noqa: E402
-    BracketTree,
+    Bracket,
     bracket_field,
     evaluate_bracket,
     evaluate_brackets,
     finite_difference_bracket,
-    format_tree,
-    parse_tree,
+    format_bracket,
+    parse_bracket,
 )
 from .fields import (  # noqa: E402
     STATE_NAMES,
@@ -35,7 +35,7 @@ from .structure import StructureCheck, check_fin_brackets  # noqa: E402
 
 __all__ = [
     "STATE_NAMES",
-    "BracketTree",
+    "Bracket",
     "ControlAffineSystem",
     "OperatingPoint",
     "SpanRank",
@@ -46,10 +46,10 @@ __all__ = [
     "evaluate_bracket",
     "evaluate_brackets",
     "finite_difference_bracket",
-    "format_tree",
+    "format_bracket",
     "heisenberg_system",
     "operating_point",
-    "parse_tree",
+    "parse_bracket",
     "span_rank",
     "unicycle_system",
 ]

@@ -12,77 +12,25 @@ Bracket text is the grammar of ``fish_control.core.synthesis.parse_bracket``:
 
 from __future__ import annotations
 
-from typing import Sequence, Union
+from typing import Sequence
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
+from fish_control.core.synthesis import Bracket, format_bracket, parse_bracket
+
 from .fields import VectorField
 
 __all__ = [
-    "BracketTree",
+    "Bracket",
     "bracket_field",
     "evaluate_bracket",
     "evaluate_brackets",
     "finite_difference_bracket",
-    "format_tree",
-    "parse_tree",
+    "format_bracket",
+    "parse_bracket",
 ]
-
-BracketTree = Union[int, tuple["BracketTree", "BracketTree"]]
-"""Parsed bracket: an int (field index) or a pair ``(a, b)`` meaning [a, b]."""
-
-
-def parse_tree(text: str) -> BracketTree:
-    """Parse ``"[f1,[f0,f2]]"`` into ``(1, (0, 2))``.
-
-    Raises
-    ------
-    ValueError
-        Syntax error, with the position.
-    """
-    s = "".join(text.split())
-    pos = 0
-
-    def fail(msg):
-        return ValueError(f"bad bracket {text!r}: {msg} at position {pos}")
-
-    def node():
-        nonlocal pos
-        if pos < len(s) and s[pos] == "[":
-            pos += 1
-            left = node()
-            if pos >= len(s) or s[pos] != ",":
-                raise fail("expected ','")
-            pos += 1
-            right = node()
-            if pos >= len(s) or s[pos] != "]":
-                raise fail("expected ']'")
-            pos += 1
-            return (left, right)
-        if pos < len(s) and s[pos] in "fF":
-            pos += 1
-            start = pos
-            while pos < len(s) and s[pos].isdigit():
-                pos += 1
-            if start == pos:
-                raise fail("expected a field index after 'f'")
-            return int(s[start:pos])
-        raise fail("expected '[' or 'f<k>'")
-
-    tree = node()
-    if pos != len(s):
-        raise fail("trailing characters")
-    return tree
-
-
-def format_tree(tree: BracketTree) -> str:
-    """Inverse of :func:`parse_tree`: ``(1, (0, 2))`` -> ``"[f1,[f0,f2]]"``."""
-    if isinstance(tree, int):
-        return f"f{tree}"
-    return f"[{format_tree(tree[0])},{format_tree(tree[1])}]"
-
 
 def lie_bracket(x: VectorField, y: VectorField, name: str = "") -> VectorField:
     """Return the field [x, y] = Dy x - Dx y (forward-mode derivatives of x and y)."""
@@ -101,13 +49,13 @@ def lie_bracket(x: VectorField, y: VectorField, name: str = "") -> VectorField:
     return VectorField(fn, False, name)
 
 
-def bracket_field(tree: BracketTree | str, fields: Sequence[VectorField],
+def bracket_field(tree: Bracket | str, fields: Sequence[VectorField],
                   _cache: dict | None = None) -> VectorField:
     """Vector field of a bracket expression over ``fields`` (index k -> ``fields[k]``).
 
     Parameters
     ----------
-    tree : BracketTree or str
+    tree : Bracket or str
         Parsed tree or bracket text.
     fields : sequence of VectorField
         (f0, f1, ...).
@@ -116,7 +64,7 @@ def bracket_field(tree: BracketTree | str, fields: Sequence[VectorField],
     -------
     VectorField
     """
-    tree = parse_tree(tree) if isinstance(tree, str) else tree
+    tree = parse_bracket(tree) if isinstance(tree, str) else tree
     cache = {} if _cache is None else _cache
     if tree in cache:
         return cache[tree]
@@ -126,7 +74,7 @@ def bracket_field(tree: BracketTree | str, fields: Sequence[VectorField],
         result = fields[tree]
     else:
         result = lie_bracket(bracket_field(tree[0], fields, cache),
-                             bracket_field(tree[1], fields, cache), format_tree(tree))
+                             bracket_field(tree[1], fields, cache), format_bracket(tree))
     cache[tree] = result
     return result
 
@@ -160,13 +108,13 @@ def evaluate_bracket(text: str, fields: Sequence[VectorField], q) -> np.ndarray:
     return evaluate_brackets([text], fields, q)[0]
 
 
-def finite_difference_bracket(tree: BracketTree | str, numpy_fields: Sequence, q,
+def finite_difference_bracket(tree: Bracket | str, numpy_fields: Sequence, q,
                               step: float = 1e-4) -> np.ndarray:
     """Bracket by nested central differences, for verification only (not exact).
 
     Parameters
     ----------
-    tree : BracketTree or str
+    tree : Bracket or str
     numpy_fields : sequence of callable
         ``f(q) -> numpy array``, e.g. the numpy path of the same model.
     q : array_like
@@ -174,7 +122,7 @@ def finite_difference_bracket(tree: BracketTree | str, numpy_fields: Sequence, q
         Difference step along the field directions; the error is O(step^2) per level and
         round-off grows as eps / step^depth.
     """
-    tree = parse_tree(tree) if isinstance(tree, str) else tree
+    tree = parse_bracket(tree) if isinstance(tree, str) else tree
 
     def field(node):
         if isinstance(node, int):

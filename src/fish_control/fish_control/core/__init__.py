@@ -14,5 +14,5 @@ replay
 validation
     Parameter ranges and validators returning a reason string; node-unit conversion.
 
-Nothing here imports rclpy or reads the wall clock; time is always an argument.
+Nothing here imports the ROS client library or reads the wall clock; time is an argument.
 """

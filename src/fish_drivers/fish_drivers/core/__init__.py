@@ -1,4 +1,4 @@
-"""Pure protocol layer of the fish robot's sensor drivers (no rclpy, no wall clock).
+"""Pure protocol layer of the fish robot's sensor drivers (no ROS client library, no wall clock).
 
 Modules
 -------

@@ -8,7 +8,7 @@ Public API::
     state = model.step(state, t, dt, joint_command)
     result = simulate(model, state, duration, command_fn)
 
-No module here imports rclpy or reads the wall clock: time is always an argument.
+No module here imports the ROS client library or reads the wall clock: time is an argument.
 """
 
 from .models import STATE_SIZE, ForceSwitches, FullModel, SimplifiedModel, make_model

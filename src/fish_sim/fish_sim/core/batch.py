@@ -13,8 +13,8 @@ is N independent runs that share every numpy call. There is no per-vehicle Pytho
 the gait evaluator works on ``(N, 4, K)`` arrays of biases, amplitudes, frequencies and
 phases, and the integrator calls ``model.step`` once per step for the whole batch.
 
-Like the rest of the core this module never imports rclpy or reads the wall clock: time is
-an argument, progress is reported in steps through a callback.
+Like the rest of the core this module never imports the ROS client library or reads the
+wall clock: time is an argument, progress is reported in steps through a callback.
 """
 
 from __future__ import annotations

@@ -104,3 +104,29 @@ def test_fish_info_and_plot_read_the_mission_bag(mission, tmp_path):
                           timeout=120)
     assert plot.returncode == 0, plot.stderr
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_a_node_that_dies_fails_the_run_with_its_name_and_log(ros, tmp_path):
+    import dataclasses
+
+    from fish_bringup.graph_run import GraphRunError, run_through_graph
+    from fish_bringup.scenario import load_scenario
+
+    scenario = load_scenario(SCENARIO, overrides=["duration=5.0"])
+    # A gain outside the node's declared range: the depth controller refuses to start.
+    broken = dataclasses.replace(scenario, depth=dataclasses.replace(scenario.depth, kp=1e9))
+    with pytest.raises(GraphRunError) as failure:
+        run_through_graph(broken, tmp_path / "run")
+    message = str(failure.value)
+    assert "node depth_controller exited with status 1" in message
+    assert "kp" in message  # the node's own reason, from its log tail
+    # Every process of the failed run was reaped: none runs with its parameter file.
+    parameter_file = str((tmp_path / "run" / "parameters.yaml").resolve()).encode()
+    survivors = []
+    for cmdline in Path("/proc").glob("[0-9]*/cmdline"):
+        try:
+            if parameter_file in cmdline.read_bytes():
+                survivors.append(cmdline.parent.name)
+        except OSError:
+            pass  # the process ended while we looked
+    assert not survivors, f"processes of the failed run still alive: {survivors}"

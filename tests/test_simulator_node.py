@@ -81,6 +81,10 @@ def test_truth_topics_are_consistent_and_clock_advances(graph):
     q = imu[-1].orientation
     yaw = math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z))
     assert yaw == pytest.approx(0.5, abs=0.05)
+    # Level, neutrally buoyant and nearly at rest: the accelerometer reads +g up (base_link).
+    a = imu[-1].linear_acceleration
+    assert a.z == pytest.approx(9.80665, abs=0.3)
+    assert math.hypot(a.x, a.y) < 0.3
     assert clock and clock[-1].clock.sec + 1e-9 * clock[-1].clock.nanosec >= stamps[-1] - 0.05
 
 

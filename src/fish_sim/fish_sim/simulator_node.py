@@ -29,18 +29,6 @@ from fish_graph.params import declare
 from fish_msgs.msg import ServoCommand
 from fish_sim.core import ForceSwitches, load_vehicle, make_model
 
-_GRAVITY_WORLD_UP = 1.0  # the specific force at rest points up (+z), magnitude g
-
-
-def _rotation_matrix(q):
-    """World <- body rotation of a unit quaternion (x, y, z, w)."""
-    x, y, z, w = q
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ])
-
 
 class Simulator(Node):
     """Integrate the dynamics model under the latest servo command and publish its truth."""
@@ -147,7 +135,6 @@ class Simulator(Node):
         self._start_stamp = None
         self._next_publish = dict.fromkeys(self._periods, 0.0)
         self._initial_published = False
-        self._last_world_velocity = None
 
     def _on_command(self, message):
         mask = np.asarray(message.mask, dtype=bool)
@@ -223,13 +210,11 @@ class Simulator(Node):
         position = model.position(state)
         quaternion = model.quaternion(state)
         velocity, omega = model.body_velocity(state)
-        rotation = _rotation_matrix(quaternion)
-        world_velocity = rotation @ velocity
         for name in due:
             self._next_publish[name] += self._periods[name] * max(
                 1, math.floor((self._t - self._next_publish[name]) / self._periods[name]) + 1)
             if name == "imu":
-                self._publish_imu(header_stamp, quaternion, omega, rotation, world_velocity)
+                self._publish_imu(header_stamp, quaternion, omega)
             elif name == "pressure":
                 message = FluidPressure()
                 message.header.stamp = header_stamp
@@ -260,7 +245,7 @@ class Simulator(Node):
                 message.velocity = [float(v) for v in model.joint_rates(state)]
                 self._pub["joints"].publish(message)
 
-    def _publish_imu(self, stamp, quaternion, omega, rotation, world_velocity):
+    def _publish_imu(self, stamp, quaternion, omega):
         message = Imu()
         message.header.stamp = stamp
         message.header.frame_id = self._frame_body
@@ -268,17 +253,11 @@ class Simulator(Node):
         o.x, o.y, o.z, o.w = (float(v) for v in quaternion)
         w = message.angular_velocity
         w.x, w.y, w.z = (float(v) for v in omega)
-        period = self._periods["imu"]
-        if self._last_world_velocity is not None:
-            acceleration = (world_velocity - self._last_world_velocity) / period
-            gravity = self._model.vehicle.gravity * _GRAVITY_WORLD_UP
-            # Specific force in base_link: what an accelerometer reads (+g up at rest).
-            specific = rotation.T @ (acceleration + np.array([0.0, 0.0, gravity]))
-            a = message.linear_acceleration
-            a.x, a.y, a.z = (float(v) for v in specific)
-        else:
-            message.linear_acceleration_covariance[0] = -1.0
-        self._last_world_velocity = world_velocity
+        # What an accelerometer at the base origin reads (+g up at rest), from the core.
+        specific = self._model.specific_force(self._state, self._t, self._command,
+                                              thrust=self._thrust)
+        a = message.linear_acceleration
+        a.x, a.y, a.z = (float(v) for v in specific)
         self._pub["imu"].publish(message)
 
     def _publish_diagnostics(self):

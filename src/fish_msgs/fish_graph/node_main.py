@@ -10,7 +10,8 @@ def run_node(node_factory, args=None):
     """Initialise rclpy, spin the node built by ``node_factory`` and shut down cleanly.
 
     rclpy's default signal handlers turn SIGINT and SIGTERM into a context shutdown, which
-    ends the spin with ``ExternalShutdownException``; both count as a clean stop.
+    ends the spin with ``ExternalShutdownException``; both count as a clean stop, and so does
+    an error raised by a callback that the shutdown interrupted.
 
     Parameters
     ----------
@@ -33,9 +34,15 @@ def run_node(node_factory, args=None):
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, RuntimeError, OSError) as error:
-        # Configuration errors end the process with a readable reason, not a traceback.
-        print(f"[fatal] {type(error).__name__}: {error}", file=sys.stderr)
-        status = 1
+        if node is not None and not rclpy.ok():
+            # A callback was cut off by the shutdown itself (SIGINT during a publish): the
+            # stop is still clean.
+            print(f"[shutdown] callback interrupted: {type(error).__name__}: {error}",
+                  file=sys.stderr)
+        else:
+            # Configuration errors end the process with a readable reason, not a traceback.
+            print(f"[fatal] {type(error).__name__}: {error}", file=sys.stderr)
+            status = 1
     finally:
         if node is not None:
             node.destroy_node()

@@ -298,80 +298,136 @@ class _ModelBase:
         state = np.asarray(state, dtype=float)
         lead = state.shape[:-1]
         flat = state.reshape(-1, STATE_SIZE)
-        batch = flat.shape[0]
-        command_shape = lead + (4,)
+        commands = self.stage_commands(joint_command, t, dt, lead)
+        forces = self.stage_thrusts(thrust, t, dt, lead)
+        # The shape-only terms (I(r)^-1, Ad, ...) of a step's end shape are kept for the
+        # next step, whose start shape is usually this step's end shape.
+        terms_start = self._terms_for(flat[:, _SHAPE])
+        new, terms_end = self.advance(flat, commands, forces, dt, terms_start)
+        self._terms_cache = (new[:, _SHAPE].copy(), terms_end)
+        return new.reshape(lead + (STATE_SIZE,))
+
+    @staticmethod
+    def servo_substeps(dt: float) -> int:
+        """Servo RK4 substeps n in a step of ``dt`` s: the fewest of at most SERVO_SUBSTEP."""
+        return max(1, int(np.ceil(dt / SERVO_SUBSTEP - 1e-9)))
+
+    def stage_times(self, t: float, dt: float) -> np.ndarray:
+        """Times, s, at which one step samples the joint command: t + j dt / (2 n), j = 0..2n."""
+        substeps = self.servo_substeps(dt)
+        sub = dt / substeps
+        starts = t + np.arange(substeps) * sub
+        return np.concatenate([[t], np.column_stack([starts + 0.5 * sub,
+                                                    starts + sub]).ravel()])
+
+    def stage_commands(self, joint_command, t: float, dt: float, lead=()) -> np.ndarray:
+        """Joint commands at the :meth:`stage_times` of a step, rad, (2n + 1, B, 4).
+
+        ``joint_command`` is an array held over the step or a callable of time (see
+        :meth:`step`); ``lead`` is the batch shape of the state (B its size).
+        """
+        command_shape = tuple(lead) + (4,)
 
         def as_command(value):
             value = np.asarray(value, dtype=float)
             if value.shape != command_shape:
                 value = np.broadcast_to(value, command_shape)
-            return value.reshape(batch, 4)
+            return value.reshape(-1, 4)
 
-        varying = callable(joint_command)
-        held = None if varying else as_command(joint_command)
+        if callable(joint_command):
+            return np.stack([as_command(joint_command(time))
+                             for time in self.stage_times(t, dt)])
+        held = as_command(joint_command)
+        return np.broadcast_to(held, (2 * self.servo_substeps(dt) + 1,) + held.shape)
 
-        def command_at(time):
-            return as_command(joint_command(time)) if varying else held
+    def stage_thrusts(self, thrust, t: float, dt: float, lead=()):
+        """Thrust force vectors at t, t + dt/2, t + dt, N, (3, B, 3); None without thrust.
 
-        def thrust_at(time):
-            value = thrust(time) if callable(thrust) else thrust
-            return self._thrust_vector(value, lead)
+        ``thrust`` is ``(magnitude, direction)`` held over the step or a callable of time
+        returning it (simplified model only).
+        """
+        if thrust is None:
+            return None
+        if not callable(thrust):
+            force = self._thrust_vector(thrust, lead)
+            return None if force is None else np.broadcast_to(force, (3,) + force.shape)
+        return np.stack([self._thrust_vector(thrust(time), lead)
+                         for time in (t, t + 0.5 * dt, t + dt)])
 
-        # Servos: RK4 on n substeps of at most SERVO_SUBSTEP. The body's midpoint stages need
-        # the shape at t + dt/2: a substep end when n is even, else the cubic Hermite value
-        # in the middle substep, (y0 + y1)/2 + h (f0 - f1)/8, whose O(h^4) error enters the
-        # body step multiplied by dt, so the scheme stays fourth order.
-        substeps = max(1, int(np.ceil(dt / SERVO_SUBSTEP - 1e-9)))
+    def advance(self, flat, commands, forces, dt: float, terms_start=None, xp=np):
+        """One step of flat states from sampled inputs; the core of :meth:`step`.
+
+        Generic in the array namespace: with ``xp=jax.numpy`` it is traced and compiled by
+        :mod:`fish_sim.core.compiled` (the same arithmetic, so the same trajectory).
+
+        Parameters
+        ----------
+        flat : array, shape (B, 21)
+            States at the step's start.
+        commands : array, shape (2n + 1, B, 4)
+            Joint commands at :meth:`stage_times`, rad.
+        forces : array, shape (3, B, 3), or None
+            Simplified model: thrust force at t, t + dt/2, t + dt, N, body frame.
+        dt : float
+            Step, s (static: it fixes the stage structure).
+        terms_start : tuple, optional
+            :meth:`_shape_terms` of the start shape, when the caller has them.
+
+        Returns
+        -------
+        new : array, shape (B, 21)
+            States at t + dt, quaternion renormalised.
+        terms_end : tuple
+            :meth:`_shape_terms` of the end shape (reusable as the next step's start).
+        """
+        # Servos: RK4 on n substeps. The body's midpoint stages need the shape at t + dt/2:
+        # a substep end when n is even, else the cubic Hermite value in the middle substep,
+        # (y0 + y1)/2 + h (f0 - f1)/8, whose O(h^4) error enters the body step multiplied
+        # by dt, so the scheme stays fourth order.
+        substeps = (commands.shape[0] - 1) // 2
         sub = dt / substeps
         middle = substeps // 2 if substeps % 2 else -1
         shape_start = flat[:, _SHAPE]
         shape, shape_mid = shape_start, None
-        rates = self._servo_rates(shape, command_at(t))
+        rates = self._servo_rates(shape, commands[0], xp)
         for index in range(substeps):
-            time = t + index * sub
-            u_mid, u_end = command_at(time + 0.5 * sub), command_at(time + sub)
-            s2 = self._servo_rates(shape + (0.5 * sub) * rates, u_mid)
-            s3 = self._servo_rates(shape + (0.5 * sub) * s2, u_mid)
-            s4 = self._servo_rates(shape + sub * s3, u_end)
+            u_mid, u_end = commands[2 * index + 1], commands[2 * index + 2]
+            s2 = self._servo_rates(shape + (0.5 * sub) * rates, u_mid, xp)
+            s3 = self._servo_rates(shape + (0.5 * sub) * s2, u_mid, xp)
+            s4 = self._servo_rates(shape + sub * s3, u_end, xp)
             new_shape = shape + (sub / 6.0) * (rates + 2.0 * (s2 + s3) + s4)
             if index + 1 == substeps // 2 and middle < 0:
                 shape_mid = new_shape
             start_rates = rates
             if index + 1 < substeps or index == middle:
-                rates = self._servo_rates(new_shape, u_end)
+                rates = self._servo_rates(new_shape, u_end, xp)
             if index == middle:
                 shape_mid = 0.5 * (shape + new_shape) + (sub / 8.0) * (start_rates - rates)
             shape = new_shape
         shape_end = shape
 
-        # Body: RK4 with the prescribed shape at the stage times.
+        # Body: RK4 with the prescribed shape at the stage times; the two midpoint stages
+        # share their shape terms.
         half = 0.5 * dt
-        if callable(thrust):
-            f0, f1, f2 = thrust_at(t), thrust_at(t + half), thrust_at(t + dt)
-        else:
-            f0 = f1 = f2 = thrust_at(t)
-        # The shape-only terms (I(r)^-1, Ad, ...) are shared by the two midpoint stages and
-        # kept for the next step, whose start shape is usually this step's end shape.
-        terms_start = self._terms_for(shape_start)
-        terms_mid = self._shape_terms(shape_mid)
-        terms_end = self._shape_terms(shape_end)
-        self._terms_cache = (shape_end, terms_end)
+        f0, f1, f2 = (None, None, None) if forces is None else (forces[0], forces[1], forces[2])
+        if terms_start is None:
+            terms_start = self._shape_terms(shape_start, xp)
+        terms_mid = self._shape_terms(shape_mid, xp)
+        terms_end = self._shape_terms(shape_end, xp)
         body = flat[:, _BODY]
-        stage = np.empty_like(flat)
-        stage[:, _BODY], stage[:, _SHAPE] = body, shape_start
-        k1 = self._body_rates(stage, f0, terms_start)
-        stage[:, _BODY], stage[:, _SHAPE] = body + half * k1, shape_mid
-        k2 = self._body_rates(stage, f1, terms_mid)
-        stage[:, _BODY] = body + half * k2
-        k3 = self._body_rates(stage, f1, terms_mid)
-        stage[:, _BODY], stage[:, _SHAPE] = body + dt * k3, shape_end
-        k4 = self._body_rates(stage, f2, terms_end)
-        new = np.empty_like(flat)
-        new[:, _BODY] = body + (dt / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
-        new[:, _SHAPE] = shape_end
-        quat = new[:, _QUAT]
-        new[:, _QUAT] = quat / np.sqrt((quat * quat).sum(axis=1, keepdims=True))
-        return new.reshape(lead + (STATE_SIZE,))
+
+        def stage(body_state, shape_state):
+            return xp.concatenate([body_state, shape_state], axis=1)
+
+        k1 = self._body_rates(stage(body, shape_start), f0, terms_start, xp)
+        k2 = self._body_rates(stage(body + half * k1, shape_mid), f1, terms_mid, xp)
+        k3 = self._body_rates(stage(body + half * k2, shape_mid), f1, terms_mid, xp)
+        k4 = self._body_rates(stage(body + dt * k3, shape_end), f2, terms_end, xp)
+        new_body = body + (dt / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+        quat = new_body[:, _QUAT]
+        new_body = _put(xp, new_body, (slice(None), _QUAT),
+                        quat / xp.sqrt((quat * quat).sum(axis=1, keepdims=True)))
+        return stage(new_body, shape_end), terms_end
 
     def _rhs(self, flat, command, thrust, xp=np):
         """Full state derivative (B, 21): body rates and servo rates."""

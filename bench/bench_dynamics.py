@@ -4,12 +4,18 @@
 them plus 5 cheap servo evaluations. The real-time factor is simulated time over wall time
 (time.perf_counter) and over this process's CPU time (robust to a shared machine).
 
+The numpy backend steps with ``model.step``; the compiled backend (``simulate(...,
+backend="jax")``) runs the same step traced and compiled by XLA, timed after its one-off
+compilation. The process is pinned to one CPU (os.sched_setaffinity): the targets are for
+one core, and XLA's worker threads only add hand-offs for a single vehicle.
+
 Run: ``python bench/bench_dynamics.py`` from the workspace root (src/fish_sim on sys.path
 or installed). Prints one line per figure; timings use time.perf_counter on one process.
 """
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 from pathlib import Path
@@ -18,7 +24,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src" / "fish_sim"))
 
-from fish_sim.core import load_vehicle, make_model  # noqa: E402
+from fish_sim.core import load_vehicle, make_model, simulate  # noqa: E402
 
 
 def _forward_gait(t):
@@ -63,11 +69,36 @@ def _bench_model(kind: str, vehicle, dt: float | None = None) -> str:
             f"{dt * 1e3:.1f} ms (RK4, gait callable)")
 
 
+def _bench_compiled(kind: str, vehicle, duration: float = 60.0) -> str:
+    """One line: real-time factor of ``simulate(..., backend="jax")`` after compilation."""
+    model = make_model(kind, vehicle)
+    state = model.initial_state(joints=(0.1, -0.2, 0.1, 0.1))
+    thrust = _thrust if kind == "simplified" else None
+    start = time.perf_counter()
+    simulate(model, state, 1.0, _forward_gait, thrust_fn=thrust, backend="jax")
+    compile_time = time.perf_counter() - start
+
+    def run():
+        simulate(model, state, duration, _forward_gait, thrust_fn=thrust, backend="jax")
+
+    wall = _best_of(run, 3, 1)
+    cpu = _best_of(run, 3, 1, time.process_time)   # > wall would mean more than one core
+    return (f"{kind:10s} compiled (backend jax) real-time factor {duration / wall:6.1f}x "
+            f"wall, {duration / cpu:6.1f}x cpu at dt = {model.default_dt * 1e3:.1f} ms "
+            f"({duration:.0f} s runs, gait callable; compile {compile_time:.1f} s once)")
+
+
 def main() -> None:
     """Print RHS cost and real-time factor for each model, then the batch cost."""
+    # The targets are for one core: pin this process (and the threads XLA starts later).
+    core = min(os.sched_getaffinity(0))
+    os.sched_setaffinity(0, {core})
+    print(f"pinned to CPU {core}")
     vehicle = load_vehicle()
     for kind in ("full", "simplified", "planar"):
         print(_bench_model(kind, vehicle))
+    for kind in ("full", "simplified", "planar"):
+        print(_bench_compiled(kind, vehicle))
     # For comparison: twice the default step (converged on the paper's gaits, see DYNAMICS.md).
     print(_bench_model("full", vehicle, dt=0.02))
     model = make_model("full", vehicle)

@@ -26,7 +26,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from .models import STATE_SIZE
-from .simulate import TrajectoryAccessors
+from .simulate import TrajectoryAccessors, trajectory_chunks
 
 __all__ = ["BatchResult", "GaitBatch", "initial_states", "simulate_batch", "step_count"]
 
@@ -285,7 +285,7 @@ def simulate_batch(model, states0, duration: float,
                    command_fn: Callable[[float], Any], dt: float | None = None,
                    record_every: int = 1, thrust=None, zero_order_hold: bool = False,
                    progress: Callable[[int, int], None] | None = None,
-                   progress_every: int = 50) -> BatchResult:
+                   progress_every: int = 50, backend: str = "numpy") -> BatchResult:
     """Integrate N vehicles together for ``duration`` seconds with fixed RK4 steps.
 
     Parameters
@@ -316,6 +316,10 @@ def simulate_batch(model, states0, duration: float,
         the end.
     progress_every : int
         Steps between progress calls.
+    backend : {"numpy", "jax"}
+        As for :func:`fish_sim.core.simulate`: "jax" compiles the step (worth it for small
+        batches and long runs; numpy's batched kernels are as fast from a few hundred
+        vehicles on).
 
     Returns
     -------
@@ -338,26 +342,25 @@ def simulate_batch(model, states0, duration: float,
     yaw_change = np.zeros(batch)
     position = model.position(state).copy()
     yaw = model.rpy(state)[:, 2]
-    for k in range(steps):
-        t = k * dt
-        if zero_order_hold:
-            command = np.asarray(command_fn(t), dtype=float)
-            held_thrust = thrust(t) if callable(thrust) else thrust
-        else:
-            command, held_thrust = command_fn, thrust
-        state = model.step(state, t, dt, command, held_thrust)
-        new_position = model.position(state)
-        step_vector = new_position - position
-        path += np.sqrt((step_vector * step_vector).sum(axis=1))
-        position = new_position.copy()
-        new_yaw = model.rpy(state)[:, 2]
-        yaw_change += (new_yaw - yaw + np.pi) % (2.0 * np.pi) - np.pi
-        yaw = new_yaw
-        if slot < len(recorded) and recorded[slot] == k + 1:
-            states[slot] = state
-            slot += 1
-        if progress is not None and ((k + 1) % progress_every == 0 or k + 1 == steps):
-            progress(k + 1, steps)
+    done = 0
+    chunks = trajectory_chunks(model, state, np.arange(steps) * dt, dt, command_fn,
+                               thrust if callable(thrust) or thrust is None
+                               else (lambda t: thrust), zero_order_hold, backend)
+    for chunk in chunks:
+        for state in chunk:
+            done += 1
+            new_position = model.position(state)
+            step_vector = new_position - position
+            path += np.sqrt((step_vector * step_vector).sum(axis=1))
+            position = new_position.copy()
+            new_yaw = model.rpy(state)[:, 2]
+            yaw_change += (new_yaw - yaw + np.pi) % (2.0 * np.pi) - np.pi
+            yaw = new_yaw
+            if slot < len(recorded) and recorded[slot] == done:
+                states[slot] = state
+                slot += 1
+            if progress is not None and (done % progress_every == 0 or done == steps):
+                progress(done, steps)
     finite = np.all(np.isfinite(state), axis=1)
     times = np.asarray(recorded, dtype=float) * dt
     return BatchResult(t=times, states=states, final=states[-1], path_length=path,

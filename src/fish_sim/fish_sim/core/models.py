@@ -313,7 +313,7 @@ class _ModelBase:
         return max(1, int(np.ceil(dt / SERVO_SUBSTEP - 1e-9)))
 
     def stage_times(self, t: float, dt: float) -> np.ndarray:
-        """Times, s, at which one step samples the joint command: t + j dt / (2 n), j = 0..2n."""
+        """Return the times, s, at which a step samples the command: t + j dt / 2n, j = 0..2n."""
         substeps = self.servo_substeps(dt)
         sub = dt / substeps
         starts = t + np.arange(substeps) * sub

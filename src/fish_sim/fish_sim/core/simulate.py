@@ -3,11 +3,20 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any, Callable, Iterator
 
 import numpy as np
 
-__all__ = ["SimulationResult", "TrajectoryAccessors", "simulate"]
+__all__ = ["BACKENDS", "SimulationResult", "TrajectoryAccessors", "check_backend", "simulate",
+           "trajectory_chunks"]
+
+BACKENDS = ("numpy", "jax")
+
+
+def check_backend(backend: str) -> None:
+    """Raise ValueError unless ``backend`` is one of :data:`BACKENDS`."""
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
 
 
 class TrajectoryAccessors:
@@ -67,9 +76,54 @@ class SimulationResult(TrajectoryAccessors):
     model: Any
 
 
+def trajectory_chunks(model, flat, times, dt: float, command_fn: Callable[[float], Any],
+                      thrust_fn: Callable[[float], Any] | None = None,
+                      zero_order_hold: bool = False,
+                      backend: str = "numpy") -> Iterator[np.ndarray]:
+    """Integrate flat states open loop, yielding the states after each chunk of steps.
+
+    The one integration loop of :func:`simulate` and
+    :func:`fish_sim.core.batch.simulate_batch`.
+
+    Parameters
+    ----------
+    model : FullModel or SimplifiedModel
+    flat : numpy.ndarray, shape (B, 21)
+        States at ``times[0]``.
+    times : numpy.ndarray, shape (S,)
+        Start time of every step, s.
+    dt : float
+        Step, s.
+    command_fn, thrust_fn, zero_order_hold, backend
+        As for :func:`simulate`.
+
+    Yields
+    ------
+    numpy.ndarray, shape (s, B, 21)
+        States at the ends of the next s steps: one step per chunk with numpy, up to
+        :data:`fish_sim.core.compiled.CHUNK_STEPS` with JAX.
+    """
+    check_backend(backend)
+    if backend == "jax":
+        from .compiled import compiled_trajectory
+
+        yield from compiled_trajectory(model, flat, times, dt, command_fn, thrust_fn,
+                                       zero_order_hold)
+        return
+    state = flat
+    for t in times:
+        if zero_order_hold:
+            command = np.asarray(command_fn(t), dtype=float)
+            thrust = None if thrust_fn is None else thrust_fn(t)
+        else:
+            command, thrust = command_fn, thrust_fn
+        state = model.step(state, t, dt, command, thrust)
+        yield state[None]
+
+
 def simulate(model, state0, duration: float, command_fn: Callable[[float], Any],
              dt: float | None = None, thrust_fn: Callable[[float], Any] | None = None,
-             zero_order_hold: bool = False) -> SimulationResult:
+             zero_order_hold: bool = False, backend: str = "numpy") -> SimulationResult:
     """Integrate ``model`` from ``state0`` for ``duration`` seconds with fixed steps.
 
     Parameters
@@ -89,6 +143,11 @@ def simulate(model, state0, duration: float, command_fn: Callable[[float], Any],
         False (default): the inputs are evaluated at the RK4 stage times (a continuous-time
         input, fourth-order accurate). True: sampled at the start of each step and held,
         as a digital controller running at the step rate would.
+    backend : {"numpy", "jax"}
+        "numpy" (default) steps with :meth:`step`, no start-up cost. "jax" runs the same
+        step compiled by XLA (:mod:`fish_sim.core.compiled`): a few seconds to compile,
+        then several times faster, so it pays off for runs longer than about a minute
+        of simulated time. The trajectories agree to 1e-12.
 
     Returns
     -------
@@ -100,13 +159,30 @@ def simulate(model, state0, duration: float, command_fn: Callable[[float], Any],
     states = np.empty((steps + 1,) + state.shape)
     states[0] = state
     times = np.arange(steps + 1) * dt
-    for index in range(steps):
-        t = times[index]
-        if zero_order_hold:
-            command = command_fn(t)
-            thrust = None if thrust_fn is None else thrust_fn(t)
-        else:
-            command, thrust = command_fn, thrust_fn
-        state = model.step(state, t, dt, command, thrust)
-        states[index + 1] = state
+    lead = state.shape[:-1]
+    if len(lead) > 1:
+        # The integrators work on flat (B, 21) states: flatten the inputs the same way.
+        command_fn = _flattened(command_fn, lead)
+        if thrust_fn is not None:
+            thrust_fn = _flattened_thrust(thrust_fn, lead)
+    flat = state.reshape(-1, state.shape[-1])
+    done = 0
+    for chunk in trajectory_chunks(model, flat, times[:-1], dt, command_fn, thrust_fn,
+                                   zero_order_hold, backend):
+        states[done + 1:done + 1 + len(chunk)] = chunk.reshape((-1,) + state.shape)
+        done += len(chunk)
     return SimulationResult(t=times, states=states, model=model)
+
+
+def _flattened(command_fn, lead):
+    def flat_command(t):
+        return np.broadcast_to(np.asarray(command_fn(t), dtype=float), lead + (4,)).reshape(-1, 4)
+    return flat_command
+
+
+def _flattened_thrust(thrust_fn, lead):
+    def flat_thrust(t):
+        magnitude, direction = thrust_fn(t)
+        return (np.broadcast_to(np.asarray(magnitude, dtype=float), lead).reshape(-1),
+                np.broadcast_to(np.asarray(direction, dtype=float), lead + (3,)).reshape(-1, 3))
+    return flat_thrust

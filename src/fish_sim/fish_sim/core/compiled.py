@@ -1,0 +1,125 @@
+"""Compiled fixed-step integration: the models' own step, traced and compiled by JAX.
+
+:meth:`FullModel.advance <fish_sim.core.models.FullModel.advance>` is written once for any
+array namespace. Here it runs with ``jax.numpy`` inside a ``lax.scan`` over a chunk of steps
+and is compiled by XLA in float64, so a whole chunk costs one call instead of hundreds of
+small numpy calls per step. The arithmetic is the numpy path's: trajectories agree to
+rounding (about 1e-15 relative; the tests hold them to 1e-12).
+
+Inputs are sampled before the compiled loop: open-loop runs (``simulate``,
+``simulate_batch``) know their command as a function of time, so its values at every stage
+time of a chunk are evaluated in numpy and passed in. Closed loops, whose command depends on
+the state, step with :meth:`step` instead.
+
+Compiling takes one to three seconds per (model, step, batch size, chunk length), cached in
+the process; it pays off for runs of more than a few thousand steps. Importing this module
+enables JAX's 64-bit mode.
+"""
+
+from __future__ import annotations
+
+import functools
+from typing import Any, Callable, Iterator
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .models import _SHAPE
+
+jax.config.update("jax_enable_x64", True)
+
+__all__ = ["CHUNK_STEPS", "MAX_BATCH", "compiled_trajectory"]
+
+CHUNK_STEPS = 256
+"""Steps per compiled call: long enough to hide the call overhead, short enough that a chunk
+of sampled inputs (steps x stages x vehicles x 4) stays small."""
+
+MAX_BATCH = 512
+"""Largest number of vehicles per compiled call. Larger batches are split: XLA's CPU kernels
+for batched 6x6 products gain nothing beyond a few hundred vehicles, and on this project's
+2-core machines XLA 0.10 stalled (no progress, no CPU) on a single call with 1,000 vehicles."""
+
+@functools.lru_cache(maxsize=8)
+def _compiled_chunk(model, dt: float):
+    """Jitted ``(flat (B, 21), commands (S, 2n+1, B, 4), forces) -> states (S, B, 21)``.
+
+    Cached per model object (its constants are compiled in as literals) and step; JAX adds
+    its own cache per input shape.
+    """
+    def chunk(flat, commands, forces):
+        def one_step(carry, inputs):
+            state, terms = carry
+            command, force = inputs
+            new, terms_end = model.advance(state, command, force, dt, terms, xp=jnp)
+            return (new, terms_end), new
+
+        terms = model._shape_terms(flat[:, _SHAPE], jnp)
+        _, states = jax.lax.scan(one_step, (flat, terms), (commands, forces))
+        return states
+
+    return jax.jit(chunk)
+
+
+def _sample_inputs(model, times, dt, command_fn, thrust_fn, zero_order_hold, lead):
+    """Commands (S, 2n+1, B, 4) and thrust forces (S, 3, B, 3) or None at the steps' stages."""
+    commands, forces = [], []
+    for t in times:
+        command = command_fn(t) if zero_order_hold else command_fn
+        commands.append(model.stage_commands(command, t, dt, lead))
+        if thrust_fn is not None:
+            thrust = thrust_fn(t) if zero_order_hold else thrust_fn
+            forces.append(model.stage_thrusts(thrust, t, dt, lead))
+    return np.stack(commands), (np.stack(forces) if thrust_fn is not None else None)
+
+
+def compiled_trajectory(model, state0, times, dt: float, command_fn: Callable[[float], Any],
+                        thrust_fn: Callable[[float], Any] | None = None,
+                        zero_order_hold: bool = False) -> Iterator[np.ndarray]:
+    """Integrate open loop with the compiled step, yielding the states chunk by chunk.
+
+    Parameters
+    ----------
+    model : FullModel or SimplifiedModel
+    state0 : numpy.ndarray, shape (B, 21)
+        States at ``times[0]``.
+    times : numpy.ndarray, shape (S,)
+        Start time of every step, s (``times[k] + dt`` is the end of step k).
+    dt : float
+        Step, s.
+    command_fn : callable
+        ``command_fn(t) -> (B, 4)`` servo targets, rad.
+    thrust_fn : callable, optional
+        Simplified model: ``thrust_fn(t) -> (magnitude N, direction (3,) or (B, 3))``.
+    zero_order_hold : bool
+        Sample the inputs at each step's start and hold them (else at the stage times).
+
+    Yields
+    ------
+    numpy.ndarray, shape (s, B, 21)
+        States at the ends of the next s steps (s = CHUNK_STEPS, fewer in the last chunk).
+    """
+    state = np.asarray(state0, dtype=float)
+    batch = state.shape[0]
+    times = np.asarray(times, dtype=float)
+    function = _compiled_chunk(model, float(dt))
+    for begin in range(0, len(times), CHUNK_STEPS):
+        chunk_times = times[begin:begin + CHUNK_STEPS]
+        count = len(chunk_times)
+        commands, forces = _sample_inputs(model, chunk_times, dt, command_fn, thrust_fn,
+                                          zero_order_hold, (batch,))
+        if count < CHUNK_STEPS:
+            # Pad with the last inputs so every call has one shape (one compilation).
+            pad = CHUNK_STEPS - count
+            commands = np.concatenate([commands, np.repeat(commands[-1:], pad, axis=0)])
+            if forces is not None:
+                forces = np.concatenate([forces, np.repeat(forces[-1:], pad, axis=0)])
+        parts = []
+        for low in range(0, batch, MAX_BATCH):
+            rows = slice(low, low + MAX_BATCH)
+            parts.append(np.asarray(function(
+                state[rows], commands[:, :, rows],
+                None if forces is None else forces[:, :, rows]))[:count])
+        states = parts[0] if len(parts) == 1 else np.concatenate(parts, axis=1)
+        state = states[-1]
+        yield states

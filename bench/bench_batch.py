@@ -8,6 +8,8 @@ evaluated at the RK4 stage times, as ``fish sweep`` runs it. Prints one line per
 * ``batch_throughput <model> N=<n>: <x> vehicle-s/s`` for the full model at N = 1, 100,
   1000 and for the planar and simplified models at N = 1000 (one process);
 * ``batch_throughput_2proc full N=1000: ...`` the same batch split over two processes;
+* ``batch_throughput_jax ...`` and ``batch_throughput_jax_2proc ...`` the same with the
+  compiled step (``backend="jax"``), timed after compilation;
 * ``batch_target full N=1000: ...`` against the target of 2000 vehicle-s/s;
 * ``profile full N=1000 <function>: <share> %`` the largest self-time shares of the
   full model's RHS (``model.derivative``, cProfile), then ``profile_line full N=1000
@@ -23,6 +25,7 @@ from __future__ import annotations
 import cProfile
 import linecache
 import multiprocessing
+import os
 import pstats
 import resource
 import sys
@@ -81,35 +84,70 @@ def _inputs(kind, count):
     return model, gaits, thrust, states0
 
 
-def throughput(kind: str, count: int, duration: float, repeats: int) -> float:
-    """Best vehicle-s per wall second of ``simulate_batch`` over ``repeats`` runs."""
+def throughput(kind: str, count: int, duration: float, repeats: int,
+               backend: str = "numpy") -> float:
+    """Best vehicle-s per wall second of ``simulate_batch`` over ``repeats`` runs.
+
+    With ``backend="jax"`` a first, untimed run compiles the step for this batch shape.
+    """
     model, gaits, thrust, states0 = _inputs(kind, count)
+
+    def run():
+        simulate_batch(model, states0, duration, gaits, thrust=thrust, record_every=10_000,
+                       backend=backend)
+
+    if backend == "jax":
+        run()
     best = np.inf
     for _ in range(repeats):
         start = time.perf_counter()
-        simulate_batch(model, states0, duration, gaits, thrust=thrust,
-                       record_every=10_000)
+        run()
         best = min(best, time.perf_counter() - start)
     return count * duration / best
 
 
+_WORKER_INPUTS = {}
+
+
+def _pin_worker(cpus) -> None:
+    """Confine this worker to its own CPU, before JAX starts threads (which inherit it)."""
+    os.sched_setaffinity(0, {cpus.get()})
+
+
 def _chunk(args):
-    kind, count, offset, duration = args
-    model, gaits, thrust, states0 = _inputs(kind, count + offset)
+    kind, count, offset, duration, backend = args
+    # The same model object across calls: the compiled step is cached per model.
+    key = (kind, count + offset)
+    if key not in _WORKER_INPUTS:
+        _WORKER_INPUTS[key] = _inputs(kind, count + offset)
+    model, gaits, thrust, states0 = _WORKER_INPUTS[key]
     index = slice(offset, offset + count)
-    simulate_batch(model, states0[index], duration, gaits[index], record_every=10_000)
-    return count
+    simulate_batch(model, states0[index], duration, gaits[index], record_every=10_000,
+                   backend=backend)
+    return os.getpid()
 
 
-def throughput_processes(kind: str, count: int, duration: float, processes: int) -> float:
-    """Vehicle-s per wall second with the batch split over ``processes`` processes."""
+def throughput_processes(kind: str, count: int, duration: float, processes: int,
+                         backend: str = "numpy") -> float:
+    """Vehicle-s per wall second with the batch split over ``processes`` processes.
+
+    Each worker is confined to its own CPU (the compiled step runs best with all its
+    threads on one core, and the workers must not share one). The workers are spawned
+    (JAX's threads do not survive a fork) and warmed with the same jobs, untimed.
+    """
+    context = multiprocessing.get_context("spawn")
+    cpus = context.Queue()
+    for cpu in sorted(os.sched_getaffinity(0))[:processes]:
+        cpus.put(cpu)
     sizes = [len(c) for c in np.array_split(np.arange(count), processes)]
     offsets = np.cumsum([0] + sizes[:-1])
-    with multiprocessing.get_context().Pool(processes) as pool:
-        pool.map(_chunk, [(kind, 1, 0, 0.02)] * processes)          # warm the workers
+    jobs = [(kind, s, int(o), duration, backend) for s, o in zip(sizes, offsets, strict=True)]
+    with context.Pool(processes, initializer=_pin_worker, initargs=(cpus,)) as pool:
+        # Warm every worker on every job (import, inputs, compilation), untimed.
+        for _ in range(3):
+            pool.map(_chunk, jobs, chunksize=1)
         start = time.perf_counter()
-        pool.map(_chunk, [(kind, s, int(o), duration) for s, o in zip(sizes, offsets,
-                                                                      strict=True)])
+        pool.map(_chunk, jobs, chunksize=1)
         wall = time.perf_counter() - start
     return count * duration / wall
 
@@ -198,7 +236,15 @@ def main() -> None:
               "vehicle-s/s")
     two = throughput_processes("full", 1000, 0.3, 2)
     print(f"batch_throughput_2proc full N=1000: {two:.0f} vehicle-s/s (2 processes x 500)")
-    best = max(figures[1000], two)
+    compiled = {}
+    for count, duration in ((1, 5.0), (100, 1.0), (1000, 1.0)):
+        compiled[count] = throughput("full", count, duration, 2, backend="jax")
+        print(f"batch_throughput_jax full N={count}: {compiled[count]:.0f} vehicle-s/s "
+              "(compiled step, one process)")
+    two_jax = throughput_processes("full", 1000, 1.0, 2, backend="jax")
+    print(f"batch_throughput_jax_2proc full N=1000: {two_jax:.0f} vehicle-s/s "
+          "(compiled step, 2 processes x 500, one CPU each)")
+    best = max(figures[1000], two, compiled[1000], two_jax)
     verdict = "met" if best >= TARGET else "NOT met"
     print(f"batch_target full N=1000: {verdict} ({best:.0f} of {TARGET:.0f} vehicle-s/s, "
           f"{best / TARGET:.2f}x)")

@@ -18,7 +18,9 @@ enables JAX's 64-bit mode.
 
 from __future__ import annotations
 
+import contextlib
 import functools
+import os
 from typing import Any, Callable, Iterator
 
 import jax
@@ -29,6 +31,42 @@ from .models import _SHAPE
 
 jax.config.update("jax_enable_x64", True)
 
+
+def _start_xla_on_one_cpu() -> int:
+    """Create JAX's CPU client with its worker threads confined to one CPU; return it.
+
+    The integrator is sequential in time and its kernels are small, so XLA's pool threads
+    spread over cores only hand work back and forth: a single vehicle runs 170x real time
+    with everything on one CPU against 96x per CPU-second spread over two, and on 2-core
+    machines an unconfined pool stalled on a batch of 1,000 vehicles. Threads inherit the
+    affinity of the thread that starts them, so the client is started on the lowest CPU this
+    process may use and the caller's affinity is then restored. Parallel work belongs in
+    processes: ``fish sweep`` confines each worker to its own CPU before importing this.
+    No effect if JAX's CPU client already exists.
+    """
+    allowed = os.sched_getaffinity(0)
+    cpu = min(allowed)
+    os.sched_setaffinity(0, {cpu})
+    try:
+        jnp.zeros(1).block_until_ready()
+    finally:
+        os.sched_setaffinity(0, allowed)
+    return cpu
+
+
+_XLA_CPU = _start_xla_on_one_cpu()
+
+
+@contextlib.contextmanager
+def _on_xla_cpu():
+    """Run the calling thread on XLA's CPU for the block (Linux: affinity is per thread)."""
+    allowed = os.sched_getaffinity(0)
+    os.sched_setaffinity(0, {_XLA_CPU})
+    try:
+        yield
+    finally:
+        os.sched_setaffinity(0, allowed)
+
 __all__ = ["CHUNK_STEPS", "MAX_BATCH", "compiled_trajectory"]
 
 CHUNK_STEPS = 256
@@ -36,9 +74,8 @@ CHUNK_STEPS = 256
 of sampled inputs (steps x stages x vehicles x 4) stays small."""
 
 MAX_BATCH = 512
-"""Largest number of vehicles per compiled call. Larger batches are split: XLA's CPU kernels
-for batched 6x6 products gain nothing beyond a few hundred vehicles, and on this project's
-2-core machines XLA 0.10 stalled (no progress, no CPU) on a single call with 1,000 vehicles."""
+"""Largest number of vehicles per compiled call; larger batches are split (XLA's CPU kernels
+for batched 6x6 products gain nothing beyond a few hundred vehicles)."""
 
 @functools.lru_cache(maxsize=8)
 def _compiled_chunk(model, dt: float):
@@ -97,29 +134,32 @@ def compiled_trajectory(model, state0, times, dt: float, command_fn: Callable[[f
     Yields
     ------
     numpy.ndarray, shape (s, B, 21)
-        States at the ends of the next s steps (s = CHUNK_STEPS, fewer in the last chunk).
+        States at the ends of the next s steps (s <= CHUNK_STEPS).
     """
     state = np.asarray(state0, dtype=float)
     batch = state.shape[0]
     times = np.asarray(times, dtype=float)
     function = _compiled_chunk(model, float(dt))
-    for begin in range(0, len(times), CHUNK_STEPS):
-        chunk_times = times[begin:begin + CHUNK_STEPS]
+    # Every call has the same number of steps (one compilation per run): a power of two
+    # up to CHUNK_STEPS, the last chunk padded with its last inputs.
+    length = min(CHUNK_STEPS, 1 << max(0, len(times) - 1).bit_length())
+    for begin in range(0, len(times), length):
+        chunk_times = times[begin:begin + length]
         count = len(chunk_times)
         commands, forces = _sample_inputs(model, chunk_times, dt, command_fn, thrust_fn,
                                           zero_order_hold, (batch,))
-        if count < CHUNK_STEPS:
-            # Pad with the last inputs so every call has one shape (one compilation).
-            pad = CHUNK_STEPS - count
+        if count < length:
+            pad = length - count
             commands = np.concatenate([commands, np.repeat(commands[-1:], pad, axis=0)])
             if forces is not None:
                 forces = np.concatenate([forces, np.repeat(forces[-1:], pad, axis=0)])
         parts = []
-        for low in range(0, batch, MAX_BATCH):
-            rows = slice(low, low + MAX_BATCH)
-            parts.append(np.asarray(function(
-                state[rows], commands[:, :, rows],
-                None if forces is None else forces[:, :, rows]))[:count])
+        with _on_xla_cpu():
+            for low in range(0, batch, MAX_BATCH):
+                rows = slice(low, low + MAX_BATCH)
+                parts.append(np.asarray(function(
+                    state[rows], commands[:, :, rows],
+                    None if forces is None else forces[:, :, rows]))[:count])
         states = parts[0] if len(parts) == 1 else np.concatenate(parts, axis=1)
         state = states[-1]
         yield states

@@ -1,8 +1,12 @@
-"""The array-namespace refactor of models.py leaves the numpy right-hand side bit-for-bit.
+"""Refactors of models.py keep the numpy right-hand side and step: the same physics.
 
-Two references: the models.py of commit 86d6520 (before the refactor) loaded from git as a
-module, compared exactly on random states (skipped when git or the commit is unavailable),
-and a SHA-256 digest of the same outputs recorded with that code before the edit.
+The array-namespace refactor was bit-for-bit; the later contraction rewrites (einsum for the
+batched products, for the compiled backend) change only the rounding. Two references: the
+models.py of commit 86d6520 (before the refactors) loaded from git as a module and compared
+on random states (skipped when git or the commit is unavailable), and the same outputs
+recorded with that code (``data/models_reference_outputs.npy``; its SHA-256 was the digest
+these tests held exactly until the rewrites). Both agree to 1e-12 relative: far below any
+physical tolerance, far above rounding (measured 4e-15).
 """
 
 import hashlib
@@ -21,7 +25,8 @@ REFERENCE_COMMIT = "86d6520c555cc2d968bb455ec391ee5dc8a48107"
 # sha256 of _outputs(make_model) computed with the models.py of REFERENCE_COMMIT
 # (numpy 2.4, x86-64, this repository's machine) before the refactor.
 REFERENCE_DIGEST = "5db10ef1db2fa5571ce4884239ac919d47cc86d8da4697183d2e9a41ac704864"
-REFERENCE_NUMPY = "2.4"
+REFERENCE_OUTPUTS = Path(__file__).parent / "data" / "models_reference_outputs.npy"
+RTOL = 1e-12
 
 
 def _outputs(make_model):
@@ -65,17 +70,22 @@ def _reference_module():
     return module
 
 
-def test_numpy_rhs_identical_to_reference_commit():
+def _assert_same_physics(actual, expected):
+    # Relative to each value's size (|values| reach 7e2), never looser than 1e-12 absolute.
+    scale = np.maximum(np.abs(expected), 1.0)
+    assert np.max(np.abs(actual - expected) / scale) < RTOL
+
+
+def test_numpy_rhs_matches_reference_commit():
     reference = _reference_module()
-    expected, actual = _outputs(reference.make_model), _outputs(models.make_model)
-    assert np.array_equal(expected, actual)   # exact, not approximate
+    _assert_same_physics(_outputs(models.make_model), _outputs(reference.make_model))
 
 
-def test_numpy_rhs_matches_recorded_digest():
-    if ".".join(np.__version__.split(".")[:2]) != REFERENCE_NUMPY:
-        pytest.skip("digest recorded with numpy " + REFERENCE_NUMPY)
-    digest = hashlib.sha256(_outputs(models.make_model).tobytes()).hexdigest()
-    assert digest == REFERENCE_DIGEST
+def test_numpy_rhs_matches_recorded_outputs():
+    expected = np.load(REFERENCE_OUTPUTS)
+    # The file is the one recorded with the reference commit's code.
+    assert hashlib.sha256(expected.tobytes()).hexdigest() == REFERENCE_DIGEST
+    _assert_same_physics(_outputs(models.make_model), expected)
 
 
 def test_jax_path_agrees_with_numpy_path():

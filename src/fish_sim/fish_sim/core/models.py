@@ -735,15 +735,20 @@ class FullModel(_ModelBase):
         products = rates[:, :, None] * features[:, 1, 0, None, :]
         return (products.reshape(-1, 36) @ self._eta_map).reshape(-1, 4, 6)
 
-    def _locked(self, flat):
-        r, rates = flat[:, _R], flat[:, _RD]
-        adjoint, features = self._link_adjoints(r)
-        rot_t = adjoint[:, :, :3, :3]
+    def _locked(self, flat, xp=np):
+        """Ad_i, R_i^T, locked inertia I(r), eta_i and h = sum Ad_i^T M_i eta_i of flat states."""
+        adjoint, features = self._link_adjoints(flat[:, _R], xp)
         weighted = self._link_inertia @ adjoint                    # M_i Ad_i
-        locked = self._body_inertia + (adjoint.transpose(0, 1, 3, 2) @ weighted).sum(axis=1)
-        eta = self._shape_twists(rates, features)
-        shape_momentum = (eta[:, :, None, :] @ weighted).sum(axis=1)[:, 0, :]
-        return adjoint, rot_t, locked, eta, shape_momentum
+        if xp is np:
+            # numpy: its batched matmul, then the sum over links, is the fastest form.
+            links = (adjoint.transpose(0, 1, 3, 2) @ weighted).sum(axis=1)
+        else:
+            # XLA: one contraction over (link, row) beats batches of 6x6 products.
+            links = xp.einsum("blji,bljk->bik", adjoint, weighted)
+        locked = self._body_inertia + links
+        eta = self._shape_twists(flat[:, _RD], features)
+        shape_momentum = xp.einsum("blj,bljk->bk", eta, weighted)
+        return adjoint, adjoint[:, :, :3, :3], locked, eta, shape_momentum
 
     def _shape_terms(self, shape, xp=np):
         """Everything that depends on the shape (r, r_dot) only.
@@ -751,11 +756,9 @@ class FullModel(_ModelBase):
         Returns (Ad_i, R_i^T, I(r)^-1, eta_i, h = sum Ad_i^T M_i eta_i); the planar model's
         inverse is that of the (Omega_3, V_1, V_2) block, zero elsewhere.
         """
-        adjoint, features = self._link_adjoints(shape[:, :4], xp)
-        weighted = self._link_inertia @ adjoint                    # M_i Ad_i
-        locked = self._body_inertia + (adjoint.transpose(0, 1, 3, 2) @ weighted).sum(axis=1)
-        eta = self._shape_twists(shape[:, 4:], features)
-        shape_momentum = (eta[:, :, None, :] @ weighted).sum(axis=1)[:, 0, :]
+        # The shape columns sit where _locked reads them in a full state.
+        flat = xp.concatenate([xp.zeros((shape.shape[0], _SHAPE.start)), shape], axis=1)
+        adjoint, rot_t, locked, eta, shape_momentum = self._locked(flat, xp)
         if self.planar:
             plane = self._plane
             inverse = xp.zeros_like(locked)
@@ -763,7 +766,7 @@ class FullModel(_ModelBase):
                            xp.linalg.inv(locked[:, plane[:, None], plane[None, :]]))
         else:
             inverse = xp.linalg.inv(locked)
-        return adjoint, adjoint[:, :, :3, :3], inverse, eta, shape_momentum
+        return adjoint, rot_t, inverse, eta, shape_momentum
 
     def _solve_twist(self, locked, rhs):
         if self.planar:
@@ -824,7 +827,7 @@ class FullModel(_ModelBase):
         C_l |v|^2 sin(angle(v, c)) with sin a ~ a, the lift coefficient limited to
         C_l(alpha_limit). Drag D = -1/2 rho A C_d(alpha) |v| v.
         """
-        components = (self._foil_projection[foils] @ foil_twists[..., None])[..., 0]  # (B,F,2)
+        components = xp.einsum("fij,bfj->bfi", self._foil_projection[foils], foil_twists)
         squares = components * components
         speed_sq = squares.sum(axis=-1) + _EPS_SPEED2
         sin_sq = squares[..., 1] / speed_sq
@@ -841,7 +844,7 @@ class FullModel(_ModelBase):
         drag = (self._foil_drag0[foils] + self._foil_drag90[foils] * sin_sq) * xp.sqrt(speed_sq)
         # Lift along (v_n, -v_c) in (chord, normal) components, drag along -(v_c, v_n).
         force = lift[..., None] * (components @ _QUARTER_TURN) - drag[..., None] * components
-        return (force[..., None, :] @ self._foil_wrench[foils])[..., 0, :]
+        return xp.einsum("bfi,fij->bfj", force, self._foil_wrench[foils])
 
     def _body_wrench(self, flat, twist, gravity_dir, xp=np):
         """Drag, damping, weight and buoyancy on the body link, base frame, (B, 6)."""
@@ -873,30 +876,30 @@ class FullModel(_ModelBase):
             terms = self._shape_terms(flat[:, _SHAPE], xp)
         adjoint, rot_t, inverse, eta, shape_momentum = terms
         momentum = flat[:, _MOM]
-        twist = (inverse @ (momentum - shape_momentum)[:, :, None])[:, :, 0]
+        twist = xp.einsum("bij,bj->bi", inverse, momentum - shape_momentum)
         rotation = _rotation(flat[:, _QUAT])
         gravity_dir = -rotation[:, 2, :]               # Gamma = R^T (0, 0, -1)
 
-        link_twists = (adjoint @ twist[:, None, :, None])[..., 0] + eta      # (B, 4, 6)
-        link_gravity = (rot_t @ gravity_dir[:, None, :, None])               # (B, 4, 3, 1)
-        link_wrench = (self._gravity_map @ link_gravity)[..., 0]             # (B, 4, 6)
+        link_twists = xp.einsum("blij,bj->bli", adjoint, twist) + eta           # (B, 4, 6)
+        link_gravity = xp.einsum("blij,bj->bli", rot_t, gravity_dir)           # (B, 4, 3)
+        link_wrench = xp.einsum("lij,blj->bli", self._gravity_map, link_gravity)  # (B, 4, 6)
         link_wrench = _add(xp, link_wrench, (slice(None), slice(1, None)),
                            self._foil_wrenches(link_twists[:, 1:], xp=xp))
-        external = (link_wrench[:, :, None, :] @ adjoint).sum(axis=1)[:, 0, :]
+        external = xp.einsum("bli,blij->bj", link_wrench, adjoint)
         external += self._body_wrench(flat, twist, gravity_dir, xp)
 
         derivative = xp.empty((flat.shape[0], 13))
         omega, velocity = twist[:, :3], twist[:, 3:]
-        coadjoint = ((twist @ COADJOINT).reshape(-1, 6, 6) @ momentum[:, :, None])[:, :, 0]
+        coadjoint = xp.einsum("bij,bj->bi", (twist @ COADJOINT).reshape(-1, 6, 6), momentum)
         mom_rate = coadjoint + external
         if self.planar:
             mom_rate = _put(xp, mom_rate, (slice(None), [0, 1, 5]), 0.0)
         derivative = _put(xp, derivative, (slice(None), _MOM), mom_rate)
         derivative = _put(xp, derivative, (slice(None), _POS),
-                          (rotation @ velocity[:, :, None])[:, :, 0])
+                          xp.einsum("bij,bj->bi", rotation, velocity))
         derivative = _put(xp, derivative, (slice(None), _QUAT),
-                          ((flat[:, _QUAT] @ QUAT_RATE).reshape(-1, 4, 3)
-                           @ omega[:, :, None])[:, :, 0])
+                          xp.einsum("bij,bj->bi", (flat[:, _QUAT] @ QUAT_RATE).reshape(-1, 4, 3),
+                                    omega))
         return derivative
 
 
@@ -984,9 +987,9 @@ class SimplifiedModel(FullModel):
         rotation = _rotation(flat[:, _QUAT])
         gravity_dir = -rotation[:, 2, :]
         fin_adjoint = self._shape_terms(flat[:, _SHAPE], xp) if terms is None else terms
-        fin_twists = (fin_adjoint @ twist[:, None, :, None])[..., 0]        # (B, 2, 6)
+        fin_twists = xp.einsum("blij,bj->bli", fin_adjoint, twist)          # (B, 2, 6)
         fin_wrench = self._foil_wrenches(fin_twists, slice(1, 3), xp)
-        external = (fin_wrench[:, :, None, :] @ fin_adjoint).sum(axis=1)[:, 0, :]
+        external = xp.einsum("bli,blij->bj", fin_wrench, fin_adjoint)
         external += self._body_wrench(flat, twist, gravity_dir, xp)
         if thrust is not None:
             external = _add(xp, external, (slice(None), slice(3, None)), thrust)
@@ -995,13 +998,13 @@ class SimplifiedModel(FullModel):
 
         derivative = xp.empty((flat.shape[0], 13))
         omega, velocity = twist[:, :3], twist[:, 3:]
-        coadjoint = ((twist @ COADJOINT).reshape(-1, 6, 6) @ momentum[:, :, None])[:, :, 0]
+        coadjoint = xp.einsum("bij,bj->bi", (twist @ COADJOINT).reshape(-1, 6, 6), momentum)
         derivative = _put(xp, derivative, (slice(None), _MOM), coadjoint + external)
         derivative = _put(xp, derivative, (slice(None), _POS),
-                          (rotation @ velocity[:, :, None])[:, :, 0])
+                          xp.einsum("bij,bj->bi", rotation, velocity))
         derivative = _put(xp, derivative, (slice(None), _QUAT),
-                          ((flat[:, _QUAT] @ QUAT_RATE).reshape(-1, 4, 3)
-                           @ omega[:, :, None])[:, :, 0])
+                          xp.einsum("bij,bj->bi", (flat[:, _QUAT] @ QUAT_RATE).reshape(-1, 4, 3),
+                                    omega))
         return derivative
 
     def link_poses(self, state):

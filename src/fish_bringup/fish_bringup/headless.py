@@ -16,6 +16,7 @@ and rad/s; joint angles rad in the paper's order.
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import sys
@@ -30,6 +31,7 @@ from fish_bringup.scenario import (
     ScenarioError,
     load_scenario,
 )
+from fish_sim.core.simulate import BACKENDS, trajectory_chunks
 
 #: Tolerances of the settling time: depth m, heading rad.
 DEPTH_TOLERANCE = 0.02
@@ -182,7 +184,7 @@ def _step_count(duration, dt):
 # --------------------------------------------------------------------------------------------
 
 
-def run_scenario(scenario, model_factory=None, duration=None):
+def run_scenario(scenario, model_factory=None, duration=None, backend="numpy"):
     """Integrate a scenario in-process.
 
     Open loop the joint command is passed to ``model.step`` as a function of time (the
@@ -197,6 +199,10 @@ def run_scenario(scenario, model_factory=None, duration=None):
         ``scenario -> model``; default :func:`default_model_factory` (the fish_sim core).
     duration : float, optional
         Overrides the scenario's duration, s.
+    backend : {"numpy", "jax"}
+        Integrator of an open-loop run (:func:`fish_sim.core.simulate`): "jax" compiles
+        the step first (seconds), then runs it several times faster. A closed loop steps
+        with numpy: its command depends on the state at every step.
 
     Returns
     -------
@@ -222,15 +228,20 @@ def run_scenario(scenario, model_factory=None, duration=None):
                                 velocity=initial.velocity,
                                 angular_velocity=initial.angular_velocity, joints=joints0)
     thrust = _thrust_argument(scenario)
+    compiled = None
+    if backend != "numpy":
+        if loop is not None:
+            raise ValueError(f"backend {backend!r} runs open-loop scenarios only; "
+                             "a closed loop steps with numpy")
+        # The whole open-loop trajectory comes from the compiled integrator, chunk by chunk.
+        compiled = itertools.chain.from_iterable(trajectory_chunks(
+            model, state[None], np.arange(n) * dt, dt, open_loop_input, thrust,
+            backend=backend))
 
     rows = n + 1
     t_out = np.empty(rows)
-    pos = np.empty((rows, 3))
-    rpy = np.empty((rows, 3))
-    vel = np.empty((rows, 3))
-    omega = np.empty((rows, 3))
+    states = np.empty((rows, state.shape[-1]))
     cmd = np.empty((rows, 4))
-    act = np.empty((rows, 4))
 
     start = time.perf_counter()
     for k in range(rows):
@@ -240,21 +251,22 @@ def run_scenario(scenario, model_factory=None, duration=None):
         elif k > 0:
             command = scenario.joint_command(t)
         t_out[k] = t
-        pos[k] = model.position(state)
-        rpy[k] = model.rpy(state)
-        v, w = model.body_velocity(state)
-        vel[k] = v
-        omega[k] = w
+        states[k] = state
         cmd[k] = command
-        act[k] = model.joint_angles(state)
         if k < n:
             step_input = np.asarray(command, dtype=float) if loop is not None \
                 else open_loop_input
-            state = model.step(state, t, dt, step_input, thrust=thrust)
+            if compiled is not None:
+                state = next(compiled)[0]
+            else:
+                state = model.step(state, t, dt, step_input, thrust=thrust)
             if not np.all(np.isfinite(model.position(state))):
                 raise FloatingPointError(
                     f"the simulation diverged at t = {t + dt:.6g} s (non-finite position); "
                     "try a smaller dt")
+    # The recorded quantities of all rows at once (the accessors take leading axes).
+    pos, rpy, act = model.position(states), model.rpy(states), model.joint_angles(states)
+    vel, omega = model.body_velocity(states)
     wall = time.perf_counter() - start
     rpy[:, 2] = np.unwrap(rpy[:, 2])
     extra = loop.columns() if loop is not None else {}
@@ -757,6 +769,9 @@ def register(subparsers):
     parser.add_argument("--bag", metavar="FILE", help="with --ros: keep the MCAP recording")
     parser.add_argument("--plot", metavar="FILE",
                         help="write the mission figure (depth, heading, joints) as PNG")
+    parser.add_argument("--backend", choices=BACKENDS, default="numpy",
+                        help="integrator of an open-loop run: numpy (default) or jax "
+                             "(compiled: seconds to compile, then several times faster)")
     parser.add_argument("--rate", type=float, default=1.0, metavar="X",
                         help="with --ros: simulated seconds per wall second (default 1)")
     parser.set_defaults(handler=run_command)
@@ -775,6 +790,9 @@ def run_command(args):
     if args.check:
         print(f"{scenario.source}: ok")
         return 0
+    if args.backend != "numpy" and (args.ros or scenario.closed_loop):
+        raise ScenarioError([("--backend", "the compiled backend runs open-loop scenarios "
+                              "in-process only")], "fish run")
     if args.bag and not args.ros:
         raise ScenarioError([("--bag", "only a run with --ros is recorded")], "fish run")
     if args.ros:
@@ -785,7 +803,7 @@ def run_command(args):
             return status
     else:
         try:
-            result = run_scenario(scenario)
+            result = run_scenario(scenario, backend=args.backend)
         except FloatingPointError as error:
             print(f"fish run: {scenario.source}: {error}", file=sys.stderr)
             return 1

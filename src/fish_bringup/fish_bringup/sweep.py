@@ -33,6 +33,8 @@ Sweep file (YAML; paths relative to the sweep file; units those of the scenario)
     metrics: [forward_speed, yaw_rate]   # optional: CSV metric columns (default: all)
     heatmap: {x: frequency, y: amplitude, metric: forward_speed}
     workers: 2                 # optional: processes (default: all local cores)
+    backend: jax               # optional: numpy (default) or jax, the compiled step: a few
+                               # seconds to compile per worker, then faster
 
 Keys are the scenario's dotted keys with list indices, e.g. ``joints.caudal.terms[0][2]``
 for the phase of the caudal joint's first sine term (``[a rad, w rad/s, phi rad]``) or
@@ -73,6 +75,7 @@ from pathlib import Path
 import numpy as np
 
 from fish_bringup.scenario import ScenarioError, parse_scenario, read_yaml
+from fish_sim.core.simulate import BACKENDS
 
 #: Metric name -> (unit, description), in CSV column order.
 METRICS = {
@@ -88,7 +91,7 @@ METRICS = {
     "roll_change": ("rad", "final minus initial roll"),
 }
 _TOP_KEYS = ("scenario", "description", "model", "duration", "dt", "set", "sampling",
-             "samples", "seed", "parameters", "metrics", "heatmap", "workers")
+             "samples", "seed", "parameters", "metrics", "heatmap", "workers", "backend")
 _AXIS_KEYS = ("keys", "values", "linspace", "range", "unit")
 _SWEEPABLE = ("joints", "initial", "thrust")
 _MAX_SAMPLES = 100_000
@@ -150,6 +153,8 @@ class Sweep:
     heatmap : dict
         ``x``, ``y`` (parameter names) and ``metric``.
     workers : int or None
+    backend : str
+        ``numpy`` or ``jax`` (see :func:`fish_sim.core.simulate`).
     """
 
     source: str
@@ -162,6 +167,7 @@ class Sweep:
     heatmap: dict = field(default_factory=dict)
     workers: int | None = None
     shape: tuple = ()
+    backend: str = "numpy"
 
     @property
     def size(self):
@@ -446,6 +452,9 @@ def load_sweep(path, samples=None, duration=None):
     workers = data.get("workers")
     if workers is not None:
         workers = problems.number(workers, "workers", 1, 1024, integer=True)
+    backend = data.get("backend", "numpy")
+    if backend not in BACKENDS:
+        problems.fail("backend", f"must be one of {', '.join(BACKENDS)}, got {backend!r}")
     problems.raise_if_any()
 
     if sampling == "grid":
@@ -460,7 +469,7 @@ def load_sweep(path, samples=None, duration=None):
         rng = np.random.default_rng(seed)
         table = np.column_stack([rng.uniform(a.range[0], a.range[1], count) for a in axes])
     sweep = Sweep(source, base, axes, sampling, table.reshape(-1, len(axes)), [], metrics,
-                  heatmap, workers, shape)
+                  heatmap, workers, shape, backend)
     sweep.scenarios = _sample_scenarios(sweep, path.parent)
     return sweep
 
@@ -694,21 +703,25 @@ def run_metrics(result):
 _QUEUE = None
 
 
-def _init_worker(queue):
+def _init_worker(queue, cpus=None):
     global _QUEUE
     _QUEUE = queue
+    if cpus is not None:
+        # One CPU per worker, before any JAX threads start (they inherit it): the workers do
+        # not compete for a core, and the compiled step keeps its threads together.
+        os.sched_setaffinity(0, {cpus.get()})
 
 
 def run_chunk(job):
     """Integrate one chunk of samples; return ``(index, metrics dict, finite)``.
 
-    ``job`` is ``(index, scenarios)``: the chunk's position and its scenarios. Progress is
-    put on the worker queue as simulated vehicle-seconds.
+    ``job`` is ``(index, scenarios, backend)``: the chunk's position, its scenarios and the
+    integrator backend. Progress is put on the worker queue as simulated vehicle-seconds.
     """
     from fish_bringup.headless import default_model_factory
     from fish_sim.core.batch import initial_states, simulate_batch
 
-    index, scenarios = job
+    index, scenarios, backend = job
     first = scenarios[0]
     model = default_model_factory(first)
     gaits, initial, thrust = scenario_inputs(scenarios)
@@ -724,7 +737,8 @@ def run_chunk(job):
 
     result = simulate_batch(model, states0, first.duration, gaits, dt=dt,
                             record_every=result_stride(first.duration, dt), thrust=thrust,
-                            progress=progress, progress_every=_PROGRESS_STEPS)
+                            progress=progress, progress_every=_PROGRESS_STEPS,
+                            backend=backend)
     rpy = model.rpy(np.stack([states0, result.final]))
     metrics = trajectory_metrics(result.duration, model.position(states0),
                                  model.position(result.final), rpy[0], rpy[1],
@@ -737,15 +751,17 @@ def result_stride(duration, dt):
     return max(1, int(math.ceil(duration / dt)))
 
 
+def default_cpus():
+    """Return the CPUs this process may run on."""
+    return os.sched_getaffinity(0)
+
+
 def default_workers():
     """Return the number of local cores usable by this process."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except (AttributeError, OSError):
-        return os.cpu_count() or 1
+    return len(default_cpus())
 
 
-def run_sweep(sweep, workers=None, show_progress=None):
+def run_sweep(sweep, workers=None, show_progress=None, backend=None):
     """Run every sample of a sweep in batch, chunked over worker processes.
 
     Parameters
@@ -756,6 +772,8 @@ def run_sweep(sweep, workers=None, show_progress=None):
         in this process.
     show_progress : bool, optional
         tqdm progress bar on stderr (None: only on a terminal).
+    backend : {"numpy", "jax"}, optional
+        Integrator; default the sweep file's.
 
     Returns
     -------
@@ -768,7 +786,8 @@ def run_sweep(sweep, workers=None, show_progress=None):
     workers = int(workers or sweep.workers or default_workers())
     workers = max(1, min(workers, sweep.size))
     chunks = [c.tolist() for c in np.array_split(np.arange(sweep.size), workers)]
-    jobs = [(i, [sweep.scenarios[j] for j in chunk]) for i, chunk in enumerate(chunks)]
+    backend = backend or sweep.backend
+    jobs = [(i, [sweep.scenarios[j] for j in chunk], backend) for i, chunk in enumerate(chunks)]
     total = sweep.size * sweep.scenarios[0].duration
     disable = None if show_progress is None else not show_progress
     start = time.perf_counter()
@@ -787,7 +806,7 @@ def run_sweep(sweep, workers=None, show_progress=None):
             finally:
                 _init_worker(None)
         else:
-            outputs = _run_pool(jobs, workers, bar)
+            outputs = _run_pool(jobs, workers, bar, backend)
     wall = time.perf_counter() - start
     outputs.sort(key=lambda item: item[0])
     metrics = {name: np.concatenate([o[1][name] for o in outputs]) for name in METRICS}
@@ -795,7 +814,7 @@ def run_sweep(sweep, workers=None, show_progress=None):
     for name in metrics:
         metrics[name] = np.where(finite, metrics[name], np.nan)
     return {"metrics": metrics, "finite": finite, "workers": workers, "wall_time": wall,
-            "vehicle_seconds": total}
+            "vehicle_seconds": total, "backend": backend}
 
 
 def _advance(bar, amount):
@@ -803,13 +822,20 @@ def _advance(bar, amount):
     bar.update(max(0.0, min(amount, bar.total - bar.n)))
 
 
-def _run_pool(jobs, workers, bar):
+def _run_pool(jobs, workers, bar, backend):
     import multiprocessing
     import queue as queue_module
 
-    context = multiprocessing.get_context()
+    # JAX's threads do not survive a fork: spawn fresh workers for the compiled step.
+    context = multiprocessing.get_context("spawn" if backend == "jax" else None)
     progress = context.Queue()
-    with context.Pool(workers, initializer=_init_worker, initargs=(progress,)) as pool:
+    allowed = sorted(default_cpus())
+    cpus = None
+    if workers <= len(allowed):
+        cpus = context.Queue()
+        for cpu in allowed[:workers]:
+            cpus.put(cpu)
+    with context.Pool(workers, initializer=_init_worker, initargs=(progress, cpus)) as pool:
         pending = [pool.apply_async(run_chunk, (job,)) for job in jobs]
         while not all(p.ready() for p in pending):
             try:
@@ -948,6 +974,9 @@ def register(subparsers):
                         help="heat map path (default: DIR/<sweep name>.png)")
     parser.add_argument("--workers", type=int, metavar="N",
                         help="worker processes (default: the file's, else all local cores)")
+    parser.add_argument("--backend", choices=BACKENDS,
+                        help="integrator: numpy, or jax (compiled; default: the file's, "
+                             "else numpy)")
     parser.add_argument("--duration", type=float, metavar="S",
                         help="override the duration of every sample, s")
     parser.add_argument("--samples", type=int, metavar="N",
@@ -985,7 +1014,8 @@ def sweep_command(args):
     out_dir.mkdir(parents=True, exist_ok=True)
     csv_path = Path(args.csv) if args.csv else out_dir / f"{stem}.csv"
     png_path = Path(args.png) if args.png else out_dir / f"{stem}.png"
-    outcome = run_sweep(sweep, workers=args.workers, show_progress=args.progress)
+    outcome = run_sweep(sweep, workers=args.workers, show_progress=args.progress,
+                        backend=args.backend)
     write_csv(sweep, outcome, csv_path)
     write_heatmap(sweep, outcome, png_path)
     metric = sweep.heatmap["metric"]
@@ -994,7 +1024,7 @@ def sweep_command(args):
     print(f"{describe}")
     print(f"ran {outcome['vehicle_seconds']:g} vehicle-s in {outcome['wall_time']:.2f} s wall "
           f"on {outcome['workers']} worker{'s' if outcome['workers'] > 1 else ''} "
-          f"({rate:.0f} vehicle-s/s)")
+          f"({rate:.0f} vehicle-s/s, {outcome['backend']} backend)")
     if np.isfinite(values).any():
         best = int(np.nanargmax(values))
         where = ", ".join(f"{a.name}={v:.4g}" for a, v in zip(sweep.axes, sweep.table[best],

@@ -158,3 +158,24 @@ def test_commands_beyond_the_servo_travel_are_rejected(tmp_path, capsys):
     path.write_text(f"model: planar\njoints: {{caudal: {{bias: {travel + 0.05}}}}}\n")
     assert cli.main(["run", str(path)]) == 2
     assert "joints.caudal: peak command" in capsys.readouterr().err
+
+
+def test_compiled_backend_gives_the_numpy_time_series(tmp_path, capsys):
+    path = SCENARIOS / "pitch.yaml"        # simplified model: thrust and fins
+    series = {}
+    for backend in ("numpy", "jax"):
+        csv_path = tmp_path / f"{backend}.csv"
+        status = cli.main(["run", str(path), "--duration", "1.5", "--backend", backend,
+                           "--csv", str(csv_path)])
+        assert status == 0, capsys.readouterr().err
+        series[backend] = np.loadtxt(csv_path, delimiter=",", skiprows=1)
+    assert series["jax"].shape == series["numpy"].shape
+    # The CSV keeps 10 significant digits: equal to that (the states agree to 1e-12).
+    np.testing.assert_allclose(series["jax"], series["numpy"], rtol=1e-9, atol=1e-12)
+    assert np.ptp(series["numpy"][:, 5]) > 1e-3       # it pitched: the runs are not trivial
+
+
+def test_compiled_backend_refuses_a_closed_loop(capsys):
+    status = cli.main(["run", str(SCENARIOS / "depth_hold.yaml"), "--backend", "jax"])
+    assert status == 2
+    assert "--backend" in capsys.readouterr().err

@@ -76,6 +76,20 @@ def test_grid_writes_csv_rows_columns_and_png(tmp_path, workers, capsys):
     assert "6 samples (2 x 3)" in out and f"on {workers} worker" in out
 
 
+def test_compiled_backend_workers_give_the_numpy_metrics(tmp_path, capsys):
+    path = _write(tmp_path, FORWARD_SWEEP)
+    for backend in ("numpy", "jax"):
+        assert _fish_sweep(path, "-o", tmp_path / backend, "--workers", 2, "--backend",
+                           backend, "--no-progress") == 0
+        assert f"{backend} backend" in capsys.readouterr().out
+    header, reference = _read_csv(tmp_path / "numpy" / "sweep.csv")
+    assert _read_csv(tmp_path / "jax" / "sweep.csv")[0] == header
+    expected = np.array(reference, dtype=float)
+    actual = np.array(_read_csv(tmp_path / "jax" / "sweep.csv")[1], dtype=float)
+    assert_allclose(actual, expected, rtol=1e-10, atol=1e-12)
+    assert np.ptp(expected[:, header.index("forward_speed")]) > 0.01   # samples differ
+
+
 def _single_run_metrics(base_file, settings):
     data = yaml.safe_load((SCENARIOS / base_file).read_text())
     for key, value in settings.items():
@@ -216,6 +230,8 @@ BAD = [
      "duration: -1\n", "duration"),
     ("scenario: forward.yaml\nparameters: {a: {keys: [joints.peduncle.bias], values: [0]}}\n"
      "workers: 0\n", "workers"),
+    ("scenario: forward.yaml\nparameters: {a: {keys: [joints.peduncle.bias], values: [0]}}\n"
+     "backend: cuda\n", "backend"),
     ("scenario: pitch.yaml\nparameters: {a: {keys: [joints.pectoral_left.bias], "
      "values: [0.1, 1.3]}}\n", "parameters.a"),
 ]

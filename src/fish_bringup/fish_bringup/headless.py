@@ -240,8 +240,12 @@ def run_scenario(scenario, model_factory=None, duration=None, backend="numpy"):
 
     rows = n + 1
     t_out = np.empty(rows)
-    states = np.empty((rows, state.shape[-1]))
+    pos = np.empty((rows, 3))
+    rpy = np.empty((rows, 3))
+    vel = np.empty((rows, 3))
+    omega = np.empty((rows, 3))
     cmd = np.empty((rows, 4))
+    act = np.empty((rows, 4))
 
     start = time.perf_counter()
     for k in range(rows):
@@ -251,8 +255,13 @@ def run_scenario(scenario, model_factory=None, duration=None, backend="numpy"):
         elif k > 0:
             command = scenario.joint_command(t)
         t_out[k] = t
-        states[k] = state
+        pos[k] = model.position(state)
+        rpy[k] = model.rpy(state)
+        v, w = model.body_velocity(state)
+        vel[k] = v
+        omega[k] = w
         cmd[k] = command
+        act[k] = model.joint_angles(state)
         if k < n:
             step_input = np.asarray(command, dtype=float) if loop is not None \
                 else open_loop_input
@@ -264,9 +273,6 @@ def run_scenario(scenario, model_factory=None, duration=None, backend="numpy"):
                 raise FloatingPointError(
                     f"the simulation diverged at t = {t + dt:.6g} s (non-finite position); "
                     "try a smaller dt")
-    # The recorded quantities of all rows at once (the accessors take leading axes).
-    pos, rpy, act = model.position(states), model.rpy(states), model.joint_angles(states)
-    vel, omega = model.body_velocity(states)
     wall = time.perf_counter() - start
     rpy[:, 2] = np.unwrap(rpy[:, 2])
     extra = loop.columns() if loop is not None else {}

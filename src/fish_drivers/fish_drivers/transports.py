@@ -10,10 +10,13 @@ node's executor thread, so the framer and parser path after them is one and the 
   vanished) it closes the port and reopens it with exponential backoff, counting disconnects
   and reconnects. Writes (commands) come from the executor thread and never wait longer than
   ``write_timeout``.
-- :class:`SimTransport`. A subscription keeps the emulator's truth up to date; a timer on the
-  node clock (so ``use_sim_time`` works) asks ``emulator.output(t)`` for the bytes the device
-  sent up to ``t`` and hands them to the sink with ``t`` as their stamp. Commands written to it
-  go to ``emulator.handle_command`` and its answer is delivered on the next tick, as if read.
+- :class:`SimTransport`. Event-driven by the simulator's truth: each truth message updates
+  the emulator, which is then asked (``emulator.output(t)``, t the node clock, so
+  ``use_sim_time`` works) for the bytes its device sent up to ``t``; they go to the sink at
+  once with ``t`` as their stamp. A device sample is thus rendered from the first truth at
+  or after its sample instant and published without waiting for a timer: the sensor hop
+  costs one DDS delivery, as a real device's serial line does. Commands written to it go to
+  ``emulator.handle_command`` and its answer is delivered with the next truth, as if read.
 
 The serial side is ROS-free except for the two callables it is given (``clock`` and
 ``notify``), so it can be tested on a pty without a graph.
@@ -342,12 +345,12 @@ class SimTransport:
     Parameters
     ----------
     node : rclpy.node.Node
-        Node that owns the subscription and the timer (created by :meth:`open`).
+        Node that owns the subscription (created by :meth:`open`).
     make_emulator : callable
         ``make_emulator(start_time) -> emulator`` with ``output(t) -> bytes`` and
-        ``handle_command(data) -> bytes``; called at the first tick after the first truth
-        message, so the emulator's sample schedule starts at that node-clock time (no burst
-        of catch-up lines whatever the clock's epoch), half a period before the tick.
+        ``handle_command(data) -> bytes``; called at the first truth message, so the
+        emulator's sample schedule starts at that node-clock time (no burst of catch-up
+        lines whatever the clock's epoch).
     truth_type : type
         Message type of the truth topic.
     truth_topic : str
@@ -355,15 +358,16 @@ class SimTransport:
     apply_truth : callable
         ``apply_truth(emulator, message)`` sets the emulator's truth from a message.
     rate : float
-        Device output rate, Hz; the tick timer runs at this rate (the emulator's schedule is
-        aligned with it).
+        Device output rate, Hz (the emulator's sample schedule; the truth should come at
+        least as often, as the simulator's 50 Hz does for the 20 Hz and 8 Hz devices).
     sink : callable
         ``sink(data, stamp)``.
     qos : QoS profile
         Of the truth subscription.
     truth_timeout : float, optional
-        Node-clock seconds without truth after which the emulated device stops sending
-        (the simulator is gone: the driver must report it, not repeat an old value).
+        Node-clock seconds without truth after which the transport reports itself
+        disconnected (the simulator is gone; the emulated device, driven by the truth, has
+        already stopped sending: the driver reports it and never repeats an old value).
 
     Attributes
     ----------
@@ -392,11 +396,9 @@ class SimTransport:
         self._qos = qos
         self.truth_timeout = float(truth_timeout)
         self.emulator = None
-        self._truth = None
         self._truth_time: float | None = None
         self._pending = b""
         self._subscription = None
-        self._timer = None
         self.truth_messages = 0
         self.write_errors = 0
         self.bytes_written = 0
@@ -415,29 +417,24 @@ class SimTransport:
         return self._now() - self._truth_time <= self.truth_timeout
 
     def open(self) -> None:
-        """Subscribe to the truth topic and start the device timer."""
+        """Subscribe to the truth topic."""
         if self._subscription is not None:
             return
-        node = self._node
-        self._subscription = node.create_subscription(
+        self._subscription = self._node.create_subscription(
             self._truth_type, self.truth_topic, self._on_truth, self._qos
         )
-        self._timer = node.create_timer(1.0 / self.rate, self._on_tick)
 
     def close(self) -> None:
-        """Destroy the subscription and the timer (idempotent)."""
-        if self._timer is not None:
-            self._node.destroy_timer(self._timer)
-            self._timer = None
+        """Destroy the subscription (idempotent)."""
         if self._subscription is not None:
             self._node.destroy_subscription(self._subscription)
             self._subscription = None
         self.emulator = None
-        self._truth = self._truth_time = None
+        self._truth_time = None
         self._pending = b""
 
     def write(self, data: bytes) -> bool:
-        """Send ``data`` to the emulated device; its answer arrives with the next tick."""
+        """Send ``data`` to the emulated device; its answer arrives with the next truth."""
         if self.emulator is None:
             self.write_errors += 1
             self.last_error = "write before the emulated device started"
@@ -450,19 +447,12 @@ class SimTransport:
         return self._node.get_clock().now().nanoseconds * 1e-9
 
     def _on_truth(self, message) -> None:
-        self._truth = message
-        self._truth_time = self._now()
-        self.truth_messages += 1
-
-    def _on_tick(self) -> None:
-        if self._truth is None or not self.connected:
-            return
         t = self._now()
+        self._truth_time = t
+        self.truth_messages += 1
         if self.emulator is None:
-            # Sample instants half a period before the ticks: timer jitter below half a
-            # period then never moves a line to the neighbouring tick (one line per tick).
-            self.emulator = self._make_emulator(t - 0.5 / self.rate)
-        self._apply_truth(self.emulator, self._truth)
+            self.emulator = self._make_emulator(t)
+        self._apply_truth(self.emulator, message)
         data, self._pending = self._pending + self.emulator.output(t), b""
         if data:
             self._sink(data, t)

@@ -239,9 +239,12 @@ def test_sim_transport_follows_truth_at_the_device_rate(graph):
     assert probe.spin_until(lambda: len(imu) >= 2, 15.0), group.log_tail(NODE)
     count = len(imu)
     probe.spin_for(2.0)
-    # 8 Hz device rate (the 50 Hz truth is resampled by the emulated compass).
+    # 8 Hz device rate: each sample leaves with the first 50 Hz truth at or after its
+    # instant (spacing 120 or 140 ms, 125 ms on average).
     assert len(imu) - count == pytest.approx(16, abs=2)
-    assert np.median(np.diff(header_stamps(imu[count:]))) == pytest.approx(0.125, abs=0.01)
+    spacing = np.diff(header_stamps(imu[count:]))
+    assert np.mean(spacing) == pytest.approx(0.125, abs=0.01)
+    assert np.all(np.abs(spacing - 0.125) < 0.02 + 0.015)   # one truth period, plus jitter
     # Yaw 2.9 rad is heading 283.8 deg true = 268.8 deg magnetic with 15 deg east: the
     # emulated device prints the magnetic heading at 0.1 deg and the driver adds the
     # declination back.

@@ -109,7 +109,11 @@ def test_sim_transport_gauge_calibration_rate_and_runtime_change(graph):
     count = len(depth)
     probe.spin_for(2.0)
     assert len(depth) - count == pytest.approx(40, abs=4)  # 20 Hz
-    assert np.median(np.diff(header_stamps(depth[count:]))) == pytest.approx(0.05, abs=0.005)
+    # Event-driven by the 50 Hz truth: each 20 Hz sample leaves with the first truth at or
+    # after its instant, so the spacing is 40 or 60 ms (20 ms quantum), 50 ms on average.
+    spacing = np.diff(header_stamps(depth[count:]))
+    assert np.mean(spacing) == pytest.approx(0.05, abs=0.005)
+    assert np.all(np.abs(spacing - 0.05) < 0.02 + 0.015)   # one truth period, plus jitter
     resolution = cal.pa_per_count
     for p, d in zip(pressure[count:], depth[count:], strict=False):
         assert p.fluid_pressure == pytest.approx(expected_pa, abs=1e-6)

@@ -317,9 +317,9 @@ def simulate_batch(model, states0, duration: float,
     progress_every : int
         Steps between progress calls.
     backend : {"numpy", "jax"}
-        As for :func:`fish_sim.core.simulate`: "jax" compiles the step (worth it for small
-        batches and long runs; numpy's batched kernels are as fast from a few hundred
-        vehicles on).
+        As for :func:`fish_sim.core.simulate`: "jax" compiles the step (seconds, once per
+        batch size), then runs it faster at every batch size: about 7x for one vehicle,
+        1.6x for 1,000 (see ``bench/bench_batch.py``).
 
     Returns
     -------

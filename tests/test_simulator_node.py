@@ -3,6 +3,7 @@
 import itertools
 import math
 
+import numpy as np
 import pytest
 
 from graph_helpers import executable, graph_probe, process_group
@@ -73,8 +74,12 @@ def test_truth_topics_are_consistent_and_clock_advances(graph):
     assert 1.5 < depth < 2.5
     stamps = [m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in odom]
     assert all(b > a for a, b in itertools.pairwise(stamps))
-    # 50 Hz in simulated time, from t = 0 on (the probe may miss the first few messages).
-    assert all(b - a == pytest.approx(0.02, abs=1e-6) for a, b in itertools.pairwise(stamps))
+    # 50 Hz in simulated time, from t = 0 on. The probe may miss the first few messages, and
+    # one whose queue (depth 10, 2x real time) overflowed while the test process was
+    # descheduled: every interval is a whole number of periods, nearly all exactly one.
+    intervals = np.diff(stamps) / 0.02
+    assert np.allclose(intervals, np.round(intervals), atol=5e-5)
+    assert np.mean(np.round(intervals) == 1) > 0.9
     assert stamps[0] / 0.02 == pytest.approx(round(stamps[0] / 0.02), abs=1e-6)
     # Absolute pressure from the same truth (within the motion between the two samples).
     assert p.fluid_pressure == pytest.approx(101325.0 + 1000.0 * 9.80665 * depth, abs=50.0)

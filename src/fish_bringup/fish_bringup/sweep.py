@@ -806,7 +806,7 @@ def run_sweep(sweep, workers=None, show_progress=None, backend=None):
             finally:
                 _init_worker(None)
         else:
-            outputs = _run_pool(jobs, workers, bar, backend)
+            outputs = _run_pool(jobs, workers, bar)
     wall = time.perf_counter() - start
     outputs.sort(key=lambda item: item[0])
     metrics = {name: np.concatenate([o[1][name] for o in outputs]) for name in METRICS}
@@ -822,12 +822,13 @@ def _advance(bar, amount):
     bar.update(max(0.0, min(amount, bar.total - bar.n)))
 
 
-def _run_pool(jobs, workers, bar, backend):
+def _run_pool(jobs, workers, bar):
     import multiprocessing
     import queue as queue_module
 
-    # JAX's threads do not survive a fork: spawn fresh workers for the compiled step.
-    context = multiprocessing.get_context("spawn" if backend == "jax" else None)
+    # Spawned, not forked: a fork copies whatever threads the parent runs (JAX's, once
+    # anything in this process imported it; BLAS pools) into a child that cannot use them.
+    context = multiprocessing.get_context("spawn")
     progress = context.Queue()
     allowed = sorted(default_cpus())
     cpus = None

@@ -3,10 +3,11 @@
 Usage::
 
     fish run SCENARIO.yaml [--json] [--csv FILE] [--duration S] [--set KEY=VALUE] [--check]
-             [--ros [--run-dir DIR] [--bag FILE] [--rate X]] [--plot FILE]
+             [--backend {numpy,jax}] [--ros [--run-dir DIR] [--bag FILE] [--rate X]]
+             [--plot FILE]
     fish info BAG.mcap [--json]
     fish plot BAG.mcap [-o FILE.png]
-    fish sweep SWEEP.yaml [-o DIR] [--workers N] [--check]
+    fish sweep SWEEP.yaml [-o DIR] [--workers N] [--backend {numpy,jax}] [--check]
     fish brackets [BRACKET ...] [--json]
 
 Adding a subcommand

@@ -1,5 +1,7 @@
 """The JAX-compiled integrator runs the numpy step's arithmetic: same trajectories to 1e-12."""
 
+import os
+
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
@@ -72,3 +74,11 @@ def test_unknown_backend_is_rejected():
     model = make_model("full", VEHICLE)
     with pytest.raises(ValueError, match="backend"):
         simulate(model, model.initial_state(), 0.1, _forward_gait, backend="cuda")
+
+
+def test_a_compiled_run_leaves_the_callers_cpu_affinity_alone():
+    # The module confines XLA's threads, and the caller only during each call, to one CPU.
+    before = os.sched_getaffinity(0)
+    model = make_model("planar", VEHICLE)
+    simulate(model, model.initial_state(), 0.1, _forward_gait, backend="jax")
+    assert os.sched_getaffinity(0) == before

@@ -4,8 +4,9 @@ The control-affine form ``q_dot = f0(q) + sum_i f_i u_i`` with ``q = [p, r, r_do
 shape accelerations as inputs (:mod:`.fields`), Lie brackets of any nesting evaluated exactly
 by automatic differentiation (:mod:`.brackets`), the rank of their span (:mod:`.rank`) and
 averaged-motion predictions for periodic gaits (:mod:`.averaging`). JAX is used in 64-bit
-mode; importing this package enables ``jax_enable_x64`` (the dynamics core itself does not
-import JAX). See ``ANALYSIS.md`` of the fish_sim package.
+mode; importing this package enables ``jax_enable_x64`` (as does the dynamics core's
+compiled backend, :mod:`fish_sim.core.compiled`, its only module that imports JAX). See
+``ANALYSIS.md`` of the fish_sim package.
 """
 
 import jax

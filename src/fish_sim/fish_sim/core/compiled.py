@@ -11,7 +11,7 @@ Inputs are sampled before the compiled loop: open-loop runs (``simulate``,
 time of a chunk are evaluated in numpy and passed in. Closed loops, whose command depends on
 the state, step with :meth:`step` instead.
 
-Compiling takes one to three seconds per (model, step, batch size, chunk length), cached in
+Compiling takes two to five seconds per (model, step, batch size, chunk length), cached in
 the process; it pays off for runs of more than a few thousand steps. Importing this module
 enables JAX's 64-bit mode.
 """

@@ -752,8 +752,11 @@ def result_stride(duration, dt):
 
 
 def default_cpus():
-    """Return the CPUs this process may run on."""
-    return os.sched_getaffinity(0)
+    """Return the CPUs this process may run on (all of them where there is no affinity call)."""
+    try:
+        return os.sched_getaffinity(0)
+    except (AttributeError, OSError):
+        return set(range(os.cpu_count() or 1))
 
 
 def default_workers():
@@ -832,7 +835,7 @@ def _run_pool(jobs, workers, bar):
     progress = context.Queue()
     allowed = sorted(default_cpus())
     cpus = None
-    if workers <= len(allowed):
+    if hasattr(os, "sched_setaffinity") and workers <= len(allowed):
         cpus = context.Queue()
         for cpu in allowed[:workers]:
             cpus.put(cpu)

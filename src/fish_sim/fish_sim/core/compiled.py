@@ -32,7 +32,24 @@ from .models import _SHAPE
 jax.config.update("jax_enable_x64", True)
 
 
-def _start_xla_on_one_cpu() -> int:
+@contextlib.contextmanager
+def _on_cpu(cpu):
+    """Run the calling thread on ``cpu`` for the block (Linux: affinity is per thread).
+
+    No effect where the OS has no affinity call (``cpu`` is None there).
+    """
+    if cpu is None:
+        yield
+        return
+    allowed = os.sched_getaffinity(0)
+    os.sched_setaffinity(0, {cpu})
+    try:
+        yield
+    finally:
+        os.sched_setaffinity(0, allowed)
+
+
+def _start_xla_on_one_cpu():
     """Create JAX's CPU client with its worker threads confined to one CPU; return it.
 
     The integrator is sequential in time and its kernels are small, so XLA's pool threads
@@ -42,30 +59,15 @@ def _start_xla_on_one_cpu() -> int:
     affinity of the thread that starts them, so the client is started on the lowest CPU this
     process may use and the caller's affinity is then restored. Parallel work belongs in
     processes: ``fish sweep`` confines each worker to its own CPU before importing this.
-    No effect if JAX's CPU client already exists.
+    No effect if JAX's CPU client already exists; None where there is no affinity call.
     """
-    allowed = os.sched_getaffinity(0)
-    cpu = min(allowed)
-    os.sched_setaffinity(0, {cpu})
-    try:
+    cpu = min(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None
+    with _on_cpu(cpu):
         jnp.zeros(1).block_until_ready()
-    finally:
-        os.sched_setaffinity(0, allowed)
     return cpu
 
 
 _XLA_CPU = _start_xla_on_one_cpu()
-
-
-@contextlib.contextmanager
-def _on_xla_cpu():
-    """Run the calling thread on XLA's CPU for the block (Linux: affinity is per thread)."""
-    allowed = os.sched_getaffinity(0)
-    os.sched_setaffinity(0, {_XLA_CPU})
-    try:
-        yield
-    finally:
-        os.sched_setaffinity(0, allowed)
 
 __all__ = ["CHUNK_STEPS", "MAX_BATCH", "compiled_trajectory"]
 
@@ -154,7 +156,7 @@ def compiled_trajectory(model, state0, times, dt: float, command_fn: Callable[[f
             if forces is not None:
                 forces = np.concatenate([forces, np.repeat(forces[-1:], pad, axis=0)])
         parts = []
-        with _on_xla_cpu():
+        with _on_cpu(_XLA_CPU):
             for low in range(0, batch, MAX_BATCH):
                 rows = slice(low, low + MAX_BATCH)
                 parts.append(np.asarray(function(

@@ -5,10 +5,14 @@ seconds at 1x and reads the recording. Every figure comes from the DDS source ti
 the recorder stores as each message's publish time (one clock, this machine's):
 
 - ``truth->driver``: for each driver output (``/depth``, ``/imu``), its publish time minus
-  that of the newest simulator truth (``/sim/pressure``, ``/sim/imu``) published before it;
-  the drivers sample on their own device clocks, so this includes up to one truth period;
+  that of the newest simulator truth (``/sim/pressure``, ``/sim/imu``) published before it,
+  the one it was rendered from (a sim-transport device emits its due samples in the truth's
+  callback);
 - ``driver->controller``: for each controller command, its publish time minus that of the
   newest depth or gait-state message published before it (the one that released it);
+- ``two hops``: for each command a depth message released, its publish time minus that of
+  the truth the depth was rendered from (commands a gait-state message released at a cycle
+  boundary are not sensor latency and are left out);
 - ``servo_command period jitter``: |period - 20 ms| of consecutive servo commands;
 - ``lost``: messages missing from the regular stamp sequences of the periodic topics;
 - ``cpu``: each node's user + system CPU time over the mission (start-up excluded) divided
@@ -46,6 +50,31 @@ def _newest_before(times, at):
     index = np.searchsorted(times, at, side="right") - 1
     valid = index >= 0
     return at[valid] - times[index[valid]]
+
+
+def _causal_two_hops(truth, depth, gait_state, command):
+    """Truth -> controller output latency of the commands a depth message released.
+
+    A cycle-averaged command leaves on whichever input closes the cycle: a ``/depth`` (the
+    sensor path) or a ``/gait_state``. Only the first kind has a sensor-to-output latency;
+    for it, the chain is the newest depth before the command and the newest truth before
+    that depth (the one the driver rendered it from).
+
+    Returns
+    -------
+    released : int
+        Commands released by a depth message.
+    latency_ms : ndarray
+        Their command publish time minus their truth's, ms.
+    """
+    newest_depth = np.searchsorted(depth, command, side="right") - 1
+    newest_gait = np.searchsorted(gait_state, command, side="right") - 1
+    by_depth = (newest_depth >= 0) & (
+        (newest_gait < 0) | (depth[newest_depth] > gait_state[newest_gait]))
+    depth_times = depth[newest_depth[by_depth]]
+    source = np.searchsorted(truth, depth_times, side="right") - 1
+    valid = source >= 0
+    return int(by_depth.sum()), command[by_depth][valid] - truth[source[valid]]
 
 
 def main():
@@ -91,8 +120,12 @@ def main():
     inputs = np.sort(np.concatenate([publish["/depth"], publish["/gait_state"]]))
     _percentiles("latency driver->controller /depth,/gait_state->/depth_controller/command",
                  _newest_before(inputs, publish["/depth_controller/command"]))
-    two_hop = _newest_before(publish["/sim/pressure"], publish["/depth_controller/command"])
-    _percentiles("latency sensor truth->controller output (two hops)", two_hop)
+    released, two_hop = _causal_two_hops(publish["/sim/pressure"], publish["/depth"],
+                                         publish["/gait_state"],
+                                         publish["/depth_controller/command"])
+    _percentiles(f"latency sensor truth->controller output (two hops; {released} of "
+                 f"{len(publish['/depth_controller/command'])} commands released by /depth)",
+                 two_hop)
     period = np.diff(publish["/servo_command"])
     _percentiles("servo_command period jitter |period-20ms|", np.abs(period - 20.0))
     lost_total = 0

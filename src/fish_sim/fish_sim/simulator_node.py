@@ -24,7 +24,16 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import FluidPressure, Imu, JointState
 from std_srvs.srv import SetBool, Trigger
 
-from fish_graph import COMMAND_QOS, JOINT_NAMES, SENSOR_QOS, STATE_QOS, run_node, topics
+from fish_graph import (
+    COMMAND_QOS,
+    JOINT_NAMES,
+    PUBLISHER_EVENTS,
+    SENSOR_QOS,
+    STATE_QOS,
+    run_node,
+    subscription_events,
+    topics,
+)
 from fish_graph.params import declare
 from fish_msgs.msg import ServoCommand
 from fish_sim.core import ForceSwitches, load_vehicle, make_model
@@ -33,8 +42,8 @@ from fish_sim.core import ForceSwitches, load_vehicle, make_model
 class Simulator(Node):
     """Integrate the dynamics model under the latest servo command and publish its truth."""
 
-    def __init__(self):
-        super().__init__("simulator")
+    def __init__(self, **kwargs):
+        super().__init__("simulator", **kwargs)
         kind = declare(self, "model", "full", "Model: full, simplified, planar", read_only=True)
         vehicle_path = declare(self, "vehicle", "default", "Vehicle YAML path, or 'default'",
                                read_only=True)
@@ -60,9 +69,11 @@ class Simulator(Node):
                                      "Most simulated time one tick may catch up, s",
                                      (0.001, 10.0), read_only=True)
         rates = {
-            "imu": declare(self, "imu_rate", 50.0, "Truth IMU rate, Hz", (1.0, 1000.0)),
+            # Published in this order when due together: the drivers' truth first, so the
+            # sensor path is not queued behind the ground-truth messages.
             "pressure": declare(self, "pressure_rate", 50.0, "Truth pressure rate, Hz",
                                 (1.0, 1000.0)),
+            "imu": declare(self, "imu_rate", 50.0, "Truth IMU rate, Hz", (1.0, 1000.0)),
             "odom": declare(self, "odom_rate", 50.0, "Ground-truth odometry rate, Hz",
                             (1.0, 1000.0)),
             "joints": declare(self, "joint_state_rate", 50.0, "Joint state rate, Hz",
@@ -102,18 +113,23 @@ class Simulator(Node):
         self._reset_state()
 
         self._pub = {
-            "imu": self.create_publisher(Imu, topics.SIM_IMU, SENSOR_QOS),
-            "pressure": self.create_publisher(FluidPressure, topics.SIM_PRESSURE, SENSOR_QOS),
-            "odom": self.create_publisher(Odometry, topics.SIM_ODOM, STATE_QOS),
-            "joints": self.create_publisher(JointState, topics.JOINT_STATES, STATE_QOS),
+            name: self.create_publisher(msg_type, topic, qos, event_callbacks=PUBLISHER_EVENTS)
+            for name, msg_type, topic, qos in (
+                ("imu", Imu, topics.SIM_IMU, SENSOR_QOS),
+                ("pressure", FluidPressure, topics.SIM_PRESSURE, SENSOR_QOS),
+                ("odom", Odometry, topics.SIM_ODOM, STATE_QOS),
+                ("joints", JointState, topics.JOINT_STATES, STATE_QOS))
         }
-        self._diagnostics = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
+        self._diagnostics = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10,
+                                                  event_callbacks=PUBLISHER_EVENTS)
         self.create_subscription(ServoCommand, topics.SERVO_COMMAND, self._on_command,
-                                 COMMAND_QOS)
+                                 COMMAND_QOS,
+                                 event_callbacks=subscription_events(self, topics.SERVO_COMMAND))
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(SetBool, "~/pause", self._on_pause)
         if self._publish_clock:
-            self._clock_pub = self.create_publisher(ClockMsg, "/clock", 10)
+            self._clock_pub = self.create_publisher(ClockMsg, "/clock", 10,
+                                                    event_callbacks=PUBLISHER_EVENTS)
             self._sim_time = 0.0
             self._timer = self.create_timer(self._tick / self._rate_factor, self._on_tick_sim,
                                             clock=Clock(clock_type=ClockType.STEADY_TIME))

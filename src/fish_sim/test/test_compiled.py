@@ -82,3 +82,20 @@ def test_a_compiled_run_leaves_the_callers_cpu_affinity_alone():
     model = make_model("planar", VEHICLE)
     simulate(model, model.initial_state(), 0.1, _forward_gait, backend="jax")
     assert os.sched_getaffinity(0) == before
+
+
+@pytest.mark.parametrize("size", [3, 6])
+def test_unrolled_spd_inverse_equals_lapack(size):
+    import jax.numpy as jnp
+
+    from fish_sim.core.models import _spd_inverse
+
+    rng = np.random.default_rng(size)
+    factors = rng.normal(size=(50, size, size))
+    # Condition numbers up to 900 (3x3) and 2,900 (6x6); the locked inertia's is about 650.
+    matrices = factors @ factors.transpose(0, 2, 1) + 1e-2 * np.eye(size)
+    unrolled = np.asarray(_spd_inverse(jnp.asarray(matrices), jnp, unrolled=True))
+    lapack = np.linalg.inv(matrices)
+    assert_allclose(unrolled, lapack, rtol=0.0, atol=1e-12 * np.abs(lapack).max())
+    assert_allclose(unrolled @ matrices, np.broadcast_to(np.eye(size), matrices.shape),
+                    atol=1e-10)

@@ -93,7 +93,7 @@ def _compiled_chunk(model, dt: float):
             new, terms_end = model.advance(state, command, force, dt, terms, xp=jnp)
             return (new, terms_end), new
 
-        terms = model._shape_terms(flat[:, _SHAPE], jnp)
+        terms = model._shape_terms(flat[:, _SHAPE], jnp, stepping=True)
         _, states = jax.lax.scan(one_step, (flat, terms), (commands, forces))
         return states
 

@@ -81,6 +81,39 @@ def _sub(xp, array, index, value):
     return array.at[index].add(-value)
 
 
+def _spd_inverse(matrix, xp=np, unrolled=False):
+    """Inverse of a batch of symmetric positive-definite matrices, (..., n, n) -> (..., n, n).
+
+    numpy always calls LAPACK, and so does JAX unless ``unrolled``. Under XLA the batched
+    LAPACK inverse was the slowest operation of a compiled step (1.5 ms for 1,000 6x6
+    matrices on one core, against 0.25 ms unrolled), so for stepping the Cholesky factor L
+    (A = L L^T), its inverse and A^-1 = L^-T L^-1 are written out entry by entry, each entry
+    one operation vectorised over the batch. The analysis differentiates through the inverse
+    with nested ``jvp``, where the unrolled form's graph grows too large to compile quickly;
+    LAPACK's inverse has a compact derivative rule. The locked inertia is SPD (the body's
+    rigid and added inertia plus congruences of the links' mass matrices).
+    """
+    if xp is np or not unrolled:
+        return xp.linalg.inv(matrix)
+    n = matrix.shape[-1]
+    entry = [[matrix[..., i, j] for j in range(n)] for i in range(n)]
+    factor = [[None] * n for _ in range(n)]
+    for j in range(n):
+        factor[j][j] = xp.sqrt(entry[j][j] - sum(factor[j][k] ** 2 for k in range(j)))
+        for i in range(j + 1, n):
+            factor[i][j] = (entry[i][j] - sum(factor[i][k] * factor[j][k] for k in range(j))
+                            ) / factor[j][j]
+    inverse_factor = [[None] * n for _ in range(n)]
+    for i in range(n):
+        inverse_factor[i][i] = 1.0 / factor[i][i]
+        for j in range(i):
+            inverse_factor[i][j] = -inverse_factor[i][i] * sum(
+                factor[i][k] * inverse_factor[k][j] for k in range(j, i))
+    rows = [[sum(inverse_factor[k][i] * inverse_factor[k][j] for k in range(max(i, j), n))
+             for j in range(n)] for i in range(n)]
+    return xp.stack([xp.stack(row, axis=-1) for row in rows], axis=-2)
+
+
 @dataclass(frozen=True)
 class ForceSwitches:
     """Which external forces act, and which body added mass is used.
@@ -411,9 +444,9 @@ class _ModelBase:
         half = 0.5 * dt
         f0, f1, f2 = (None, None, None) if forces is None else (forces[0], forces[1], forces[2])
         if terms_start is None:
-            terms_start = self._shape_terms(shape_start, xp)
-        terms_mid = self._shape_terms(shape_mid, xp)
-        terms_end = self._shape_terms(shape_end, xp)
+            terms_start = self._shape_terms(shape_start, xp, stepping=True)
+        terms_mid = self._shape_terms(shape_mid, xp, stepping=True)
+        terms_end = self._shape_terms(shape_end, xp, stepping=True)
         body = flat[:, _BODY]
 
         def stage(body_state, shape_state):
@@ -720,12 +753,23 @@ class FullModel(_ModelBase):
         if residual > 1e-12:
             raise RuntimeError(f"adjoint basis fit failed (residual {residual:.1e})")
         self._adjoint_basis = basis
+        # M_i Ad_i is linear in the same features: one feature product instead of a batch of
+        # 6x6 products.
+        self._weighted_basis = np.einsum(
+            "lij,lfjk->lfik", self._link_inertia, basis.reshape(4, 9, 6, 6)).reshape(4, 9, 36)
+
+    @staticmethod
+    def _feature_product(features, basis, xp):
+        """(B, 4, 1, 9) features times a (4, 9, 36) basis -> (B, 4, 6, 6)."""
+        if xp is np:
+            return (features @ basis).reshape(-1, 4, 6, 6)
+        # XLA: a contraction beats its batched matrix product.
+        return xp.einsum("blf,lfk->blk", features[:, :, 0], basis).reshape(-1, 4, 6, 6)
 
     def _link_adjoints(self, r, xp=np):
         """Ad_{g_bi^-1} of the moving links (B, 4, 6, 6) and the features (B, 4, 1, 9)."""
         features = self._trig_features(r, xp)
-        adjoint = (features @ self._adjoint_basis).reshape(-1, 4, 6, 6)
-        return adjoint, features
+        return self._feature_product(features, self._adjoint_basis, xp), features
 
     def _shape_twists(self, rates, features):
         """eta_i = J_i(r) r_dot in link frames, (B, 4, 6)."""
@@ -738,7 +782,7 @@ class FullModel(_ModelBase):
     def _locked(self, flat, xp=np):
         """Ad_i, R_i^T, locked inertia I(r), eta_i and h = sum Ad_i^T M_i eta_i of flat states."""
         adjoint, features = self._link_adjoints(flat[:, _R], xp)
-        weighted = self._link_inertia @ adjoint                    # M_i Ad_i
+        weighted = self._feature_product(features, self._weighted_basis, xp)   # M_i Ad_i
         if xp is np:
             # numpy: its batched matmul, then the sum over links, is the fastest form.
             links = (adjoint.transpose(0, 1, 3, 2) @ weighted).sum(axis=1)
@@ -750,11 +794,12 @@ class FullModel(_ModelBase):
         shape_momentum = xp.einsum("blj,bljk->bk", eta, weighted)
         return adjoint, adjoint[:, :, :3, :3], locked, eta, shape_momentum
 
-    def _shape_terms(self, shape, xp=np):
+    def _shape_terms(self, shape, xp=np, stepping=False):
         """Everything that depends on the shape (r, r_dot) only.
 
         Returns (Ad_i, R_i^T, I(r)^-1, eta_i, h = sum Ad_i^T M_i eta_i); the planar model's
-        inverse is that of the (Omega_3, V_1, V_2) block, zero elsewhere.
+        inverse is that of the (Omega_3, V_1, V_2) block, zero elsewhere. ``stepping``: for
+        the integrator, not to be differentiated (see :func:`_spd_inverse`).
         """
         # The shape columns sit where _locked reads them in a full state.
         flat = xp.concatenate([xp.zeros((shape.shape[0], _SHAPE.start)), shape], axis=1)
@@ -763,9 +808,10 @@ class FullModel(_ModelBase):
             plane = self._plane
             inverse = xp.zeros_like(locked)
             inverse = _put(xp, inverse, (slice(None), plane[:, None], plane[None, :]),
-                           xp.linalg.inv(locked[:, plane[:, None], plane[None, :]]))
+                           _spd_inverse(locked[:, plane[:, None], plane[None, :]], xp,
+                                        stepping))
         else:
-            inverse = xp.linalg.inv(locked)
+            inverse = _spd_inverse(locked, xp, stepping)
         return adjoint, rot_t, inverse, eta, shape_momentum
 
     def _solve_twist(self, locked, rhs):
@@ -976,7 +1022,7 @@ class SimplifiedModel(FullModel):
         magnitude = np.broadcast_to(np.asarray(magnitude, dtype=float), lead)[..., None]
         return (magnitude * direction / norm).reshape(-1, 3)
 
-    def _shape_terms(self, shape, xp=np):
+    def _shape_terms(self, shape, xp=np, stepping=False):
         """Adjoints of the two fins, (B, 2, 6, 6): all the simplified model needs of r."""
         return self._link_adjoints(shape[:, :4], xp)[0][:, 2:]
 

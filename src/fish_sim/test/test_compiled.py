@@ -94,7 +94,7 @@ def test_unrolled_spd_inverse_equals_lapack(size):
     factors = rng.normal(size=(50, size, size))
     # Condition numbers up to 900 (3x3) and 2,900 (6x6); the locked inertia's is about 650.
     matrices = factors @ factors.transpose(0, 2, 1) + 1e-2 * np.eye(size)
-    unrolled = np.asarray(_spd_inverse(jnp.asarray(matrices), jnp, unrolled=True))
+    unrolled = np.asarray(_spd_inverse(jnp.asarray(matrices), compiled.STEP_XP))
     lapack = np.linalg.inv(matrices)
     assert_allclose(unrolled, lapack, rtol=0.0, atol=1e-12 * np.abs(lapack).max())
     assert_allclose(unrolled @ matrices, np.broadcast_to(np.eye(size), matrices.shape),

@@ -69,7 +69,25 @@ def _start_xla_on_one_cpu():
 
 _XLA_CPU = _start_xla_on_one_cpu()
 
-__all__ = ["CHUNK_STEPS", "MAX_BATCH", "compiled_trajectory"]
+__all__ = ["CHUNK_STEPS", "MAX_BATCH", "STEP_XP", "compiled_trajectory"]
+
+
+class _UnrolledJaxNumpy:
+    """``jax.numpy`` with ``unrolled = True``, the compiled step's array namespace.
+
+    With it the models invert the locked inertia entry by entry (see
+    :func:`fish_sim.core.models._spd_inverse`), which XLA's CPU compiler runs six times
+    faster than its batched LAPACK call.
+    """
+
+    unrolled = True
+
+    def __getattr__(self, name):
+        return getattr(jnp, name)
+
+
+STEP_XP = _UnrolledJaxNumpy()
+"""The array namespace the compiled step is traced with."""
 
 CHUNK_STEPS = 256
 """Steps per compiled call: long enough to hide the call overhead, short enough that a chunk
@@ -90,10 +108,10 @@ def _compiled_chunk(model, dt: float):
         def one_step(carry, inputs):
             state, terms = carry
             command, force = inputs
-            new, terms_end = model.advance(state, command, force, dt, terms, xp=jnp)
+            new, terms_end = model.advance(state, command, force, dt, terms, xp=STEP_XP)
             return (new, terms_end), new
 
-        terms = model._shape_terms(flat[:, _SHAPE], jnp, stepping=True)
+        terms = model._shape_terms(flat[:, _SHAPE], STEP_XP)
         _, states = jax.lax.scan(one_step, (flat, terms), (commands, forces))
         return states
 

@@ -81,19 +81,20 @@ def _sub(xp, array, index, value):
     return array.at[index].add(-value)
 
 
-def _spd_inverse(matrix, xp=np, unrolled=False):
+def _spd_inverse(matrix, xp=np):
     """Inverse of a batch of symmetric positive-definite matrices, (..., n, n) -> (..., n, n).
 
-    numpy always calls LAPACK, and so does JAX unless ``unrolled``. Under XLA the batched
-    LAPACK inverse was the slowest operation of a compiled step (1.5 ms for 1,000 6x6
-    matrices on one core, against 0.25 ms unrolled), so for stepping the Cholesky factor L
-    (A = L L^T), its inverse and A^-1 = L^-T L^-1 are written out entry by entry, each entry
-    one operation vectorised over the batch. The analysis differentiates through the inverse
-    with nested ``jvp``, where the unrolled form's graph grows too large to compile quickly;
-    LAPACK's inverse has a compact derivative rule. The locked inertia is SPD (the body's
-    rigid and added inertia plus congruences of the links' mass matrices).
+    LAPACK, unless the array namespace has ``unrolled = True``, as the compiled integrator's
+    (:data:`fish_sim.core.compiled.STEP_XP`) has. Under XLA the batched LAPACK inverse was
+    the slowest operation of a compiled step (1.5 ms for 1,000 6x6 matrices on one core,
+    against 0.25 ms unrolled), so there the Cholesky factor L (A = L L^T), its inverse and
+    A^-1 = L^-T L^-1 are written out entry by entry, each entry one operation vectorised over
+    the batch. The analysis, which differentiates through the inverse with nested ``jvp``,
+    keeps LAPACK's: its derivative rule is compact, while the unrolled graph grows too large
+    there to compile quickly. The locked inertia is SPD (the body's rigid and added inertia
+    plus congruences of the links' mass matrices).
     """
-    if xp is np or not unrolled:
+    if not getattr(xp, "unrolled", False):
         return xp.linalg.inv(matrix)
     n = matrix.shape[-1]
     entry = [[matrix[..., i, j] for j in range(n)] for i in range(n)]
@@ -444,9 +445,9 @@ class _ModelBase:
         half = 0.5 * dt
         f0, f1, f2 = (None, None, None) if forces is None else (forces[0], forces[1], forces[2])
         if terms_start is None:
-            terms_start = self._shape_terms(shape_start, xp, stepping=True)
-        terms_mid = self._shape_terms(shape_mid, xp, stepping=True)
-        terms_end = self._shape_terms(shape_end, xp, stepping=True)
+            terms_start = self._shape_terms(shape_start, xp)
+        terms_mid = self._shape_terms(shape_mid, xp)
+        terms_end = self._shape_terms(shape_end, xp)
         body = flat[:, _BODY]
 
         def stage(body_state, shape_state):
@@ -794,12 +795,11 @@ class FullModel(_ModelBase):
         shape_momentum = xp.einsum("blj,bljk->bk", eta, weighted)
         return adjoint, adjoint[:, :, :3, :3], locked, eta, shape_momentum
 
-    def _shape_terms(self, shape, xp=np, stepping=False):
+    def _shape_terms(self, shape, xp=np):
         """Everything that depends on the shape (r, r_dot) only.
 
         Returns (Ad_i, R_i^T, I(r)^-1, eta_i, h = sum Ad_i^T M_i eta_i); the planar model's
-        inverse is that of the (Omega_3, V_1, V_2) block, zero elsewhere. ``stepping``: for
-        the integrator, not to be differentiated (see :func:`_spd_inverse`).
+        inverse is that of the (Omega_3, V_1, V_2) block, zero elsewhere.
         """
         # The shape columns sit where _locked reads them in a full state.
         flat = xp.concatenate([xp.zeros((shape.shape[0], _SHAPE.start)), shape], axis=1)
@@ -808,10 +808,9 @@ class FullModel(_ModelBase):
             plane = self._plane
             inverse = xp.zeros_like(locked)
             inverse = _put(xp, inverse, (slice(None), plane[:, None], plane[None, :]),
-                           _spd_inverse(locked[:, plane[:, None], plane[None, :]], xp,
-                                        stepping))
+                           _spd_inverse(locked[:, plane[:, None], plane[None, :]], xp))
         else:
-            inverse = _spd_inverse(locked, xp, stepping)
+            inverse = _spd_inverse(locked, xp)
         return adjoint, rot_t, inverse, eta, shape_momentum
 
     def _solve_twist(self, locked, rhs):
@@ -1022,7 +1021,7 @@ class SimplifiedModel(FullModel):
         magnitude = np.broadcast_to(np.asarray(magnitude, dtype=float), lead)[..., None]
         return (magnitude * direction / norm).reshape(-1, 3)
 
-    def _shape_terms(self, shape, xp=np, stepping=False):
+    def _shape_terms(self, shape, xp=np):
         """Adjoints of the two fins, (B, 2, 6, 6): all the simplified model needs of r."""
         return self._link_adjoints(shape[:, :4], xp)[0][:, 2:]
 

@@ -103,6 +103,18 @@ def test_recording_counts_match_file_and_independent_reader(ros, env, tmp_path, 
     assert offered.reliability.name == "BEST_EFFORT"
 
 
+def test_messages_still_queued_at_the_stop_are_recorded(ros, env, tmp_path, domain_id):
+    # Taken every 5 s, stopped about 2 s after it started: no take ran before the stop, so
+    # every message comes from the last take on the way out.
+    count = 100
+    bag, status, log = _record(env, tmp_path, domain_id, count, 0.004, signal.SIGINT,
+                               extra=("-p", "take_period:=5.0"))
+    assert status == 0, log
+    info = bag_info(bag)
+    assert info.topics["/servo_command"].count == count
+    assert info.topics["/sim/pressure"].count == count
+
+
 def test_sigkill_keeps_everything_up_to_the_last_flushed_chunk(ros, env, tmp_path, domain_id):
     count, period, flush = 300, 0.01, 0.2
     bag, status, _ = _record(env, tmp_path, domain_id, count, period, signal.SIGKILL,

@@ -3,6 +3,7 @@
 import importlib
 import sys
 
+from rclpy.callback_groups import CallbackGroup
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
@@ -23,12 +24,35 @@ def _policy_name(policy):
     return policy.name.lower()
 
 
+class _TakenOnTimer(CallbackGroup):
+    """A callback group the executor never waits on: its owner takes the messages itself."""
+
+    def can_execute(self, entity):
+        return False
+
+    def beginning_execution(self, entity):
+        return False
+
+    def ending_execution(self, entity):
+        pass
+
+
+def _never_called(message):
+    raise AssertionError("recorded subscriptions are taken on a timer")
+
+
 class Recorder(Node):
     """Subscribe to the recorded topics as they appear and write every message to MCAP.
 
     The subscription of each topic takes the publishers' offered QoS into account (best
     effort if any publisher is best effort, transient local only if all are), so that every
     publisher matches. Messages are taken as serialized bytes and written unchanged.
+
+    The executor never wakes for a recorded message: every ``take_period`` a timer takes all
+    that are queued (1,000 per topic). rclpy costs about 1 ms of CPU per executor wake
+    here, so waking once per message made the recorder the graph's second-largest CPU user;
+    a message's log time is therefore when it was taken, within ``take_period`` of arrival
+    (its publish time is the publisher's own stamp).
     """
 
     def __init__(self):
@@ -51,6 +75,9 @@ class Recorder(Node):
         discovery_period = declare(self, "discovery_period", 0.2,
                                    "Look for new topics this often, s", (0.01, 60.0),
                                    read_only=True)
+        take_period = declare(self, "take_period", 0.02,
+                              "Take the queued messages this often, s", (0.001, 10.0),
+                              read_only=True)
         self._bag = BagWriter(
             self._output,
             chunk_size=chunk_kib * 1024,
@@ -59,12 +86,14 @@ class Recorder(Node):
             split_duration=split_s or None,
         )
         self._recorded = {}
+        self._taken_on_timer = _TakenOnTimer()
         self.received = 0
         self._discover()
         # Housekeeping runs on the steady clock: with use_sim_time a paused /clock must not
         # stop discovery or flushing. Message log times still come from the node clock.
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(discovery_period, self._discover, clock=steady)
+        self.create_timer(take_period, self._take_queued, clock=steady)
         self.create_timer(flush_period, self._bag.flush, clock=steady)
         self.get_logger().info(f"recording to {self._output}")
 
@@ -116,24 +145,19 @@ class Recorder(Node):
             # No QoS-event handlers: the QoS above matches every publisher, and each handler
             # is one more waitable the executor rebuilds its wait set with on every wake.
             self._recorded[topic] = self.create_subscription(
-                msg_type, topic, self._writer_for(topic), qos, raw=True,
+                msg_type, topic, _never_called, qos, raw=True,
                 event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False),
+                callback_group=self._taken_on_timer,
             )
             self.get_logger().info(f"recording {topic} [{type_name}]")
 
-    def _writer_for(self, topic):
-        def write(data, info):
-            self._write(topic, data, info)
-            # Drain what else is queued on this subscription in the same callback: waking
-            # the executor once per message is what limits rclpy, not the file writer.
-            subscription = self._recorded[topic]
-            while subscription is not None:
-                taken = subscription.handle.take_message(subscription.msg_type, True)
-                if taken is None:
-                    break
+    def _take_queued(self):
+        for topic, subscription in self._recorded.items():
+            if subscription is None:
+                continue
+            while (taken := subscription.handle.take_message(subscription.msg_type,
+                                                              True)) is not None:
                 self._write(topic, *taken)
-
-        return write
 
     def _write(self, topic, data, info):
         self.received += 1
@@ -145,7 +169,8 @@ class Recorder(Node):
         )
 
     def destroy_node(self):
-        """Finalise the recording, then destroy the node."""
+        """Take what is still queued, finalise the recording, then destroy the node."""
+        self._take_queued()
         counts = dict(self._bag.counts)
         self._bag.close({"received": self.received, "written": sum(counts.values())})
         # The context is usually shut down by now (SIGINT), so rosout is gone: print.

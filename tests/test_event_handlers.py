@@ -1,9 +1,10 @@
-"""QoS-event handlers of the graph's nodes (``fish_graph.events``).
+"""Executor wakes of the graph's nodes (``fish_graph.events``).
 
-Every handler is one more waitable the executor adds on each wake, so the stack's
+Every QoS-event handler is one more waitable the executor adds on each wake, so the stack's
 publishers have none and each of its subscriptions has one: the incompatible-QoS warning.
 rclpy's own publishers (``/parameter_events``, a lifecycle node's ``transition_event``) keep
-rclpy's defaults.
+rclpy's defaults. Subscriptions taken on the node's own timer (the recorder's) never wake
+the executor.
 """
 
 import importlib
@@ -83,3 +84,20 @@ def test_incompatible_publisher_is_reported(probe):
     probe.node.create_publisher(Float64, "/events_test", SENSOR_QOS)
     assert probe.spin_until(lambda: warnings, timeout=10.0)
     assert "/events_test" in warnings[0] and "RELIABILITY" in warnings[0]
+
+
+def test_taken_subscription_never_wakes_the_executor(probe):
+    from std_msgs.msg import Float64
+
+    from fish_graph import COMMAND_QOS, create_taken_subscription, take_queued
+
+    taken = create_taken_subscription(probe.node, Float64, "/taken_test", COMMAND_QOS)
+    assert taken.event_handlers == []
+    publisher = probe.node.create_publisher(Float64, "/taken_test", COMMAND_QOS)
+    assert probe.spin_until(lambda: publisher.get_subscription_count() == 1)
+    for value in range(5):
+        publisher.publish(Float64(data=float(value)))
+    # The callback raises if the executor ever runs it; spinning leaves the queue alone.
+    probe.spin_for(0.3)
+    assert [m.data for m, _ in take_queued(taken)] == [0.0, 1.0, 2.0, 3.0, 4.0]
+    assert list(take_queued(taken)) == []

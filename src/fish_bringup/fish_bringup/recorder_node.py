@@ -3,14 +3,12 @@
 import importlib
 import sys
 
-from rclpy.callback_groups import CallbackGroup
 from rclpy.clock import Clock, ClockType
-from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from fish_bringup.bag import BagWriter
-from fish_graph import run_node
+from fish_graph import create_taken_subscription, run_node, take_queued
 from fish_graph.params import declare
 
 
@@ -22,23 +20,6 @@ def message_class(type_name):
 
 def _policy_name(policy):
     return policy.name.lower()
-
-
-class _TakenOnTimer(CallbackGroup):
-    """A callback group the executor never waits on: its owner takes the messages itself."""
-
-    def can_execute(self, entity):
-        return False
-
-    def beginning_execution(self, entity):
-        return False
-
-    def ending_execution(self, entity):
-        pass
-
-
-def _never_called(message):
-    raise AssertionError("recorded subscriptions are taken on a timer")
 
 
 class Recorder(Node):
@@ -86,7 +67,6 @@ class Recorder(Node):
             split_duration=split_s or None,
         )
         self._recorded = {}
-        self._taken_on_timer = _TakenOnTimer()
         self.received = 0
         self._discover()
         # Housekeeping runs on the steady clock: with use_sim_time a paused /clock must not
@@ -142,22 +122,16 @@ class Recorder(Node):
                             else DurabilityPolicy.VOLATILE),
             )
             self._bag.add_topic(topic, type_name, offered)
-            # No QoS-event handlers: the QoS above matches every publisher, and each handler
-            # is one more waitable the executor rebuilds its wait set with on every wake.
-            self._recorded[topic] = self.create_subscription(
-                msg_type, topic, _never_called, qos, raw=True,
-                event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False),
-                callback_group=self._taken_on_timer,
-            )
+            self._recorded[topic] = create_taken_subscription(self, msg_type, topic, qos,
+                                                              raw=True)
             self.get_logger().info(f"recording {topic} [{type_name}]")
 
     def _take_queued(self):
         for topic, subscription in self._recorded.items():
             if subscription is None:
                 continue
-            while (taken := subscription.handle.take_message(subscription.msg_type,
-                                                              True)) is not None:
-                self._write(topic, *taken)
+            for data, info in take_queued(subscription, raw=True):
+                self._write(topic, data, info)
 
     def _write(self, topic, data, info):
         self.received += 1

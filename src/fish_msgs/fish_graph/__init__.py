@@ -6,7 +6,12 @@ whole robot can be pushed into a namespace with ``--ros-args -r __ns:=/fish1``.
 """
 
 from fish_graph import topics
-from fish_graph.events import PUBLISHER_EVENTS, subscription_events
+from fish_graph.events import (
+    PUBLISHER_EVENTS,
+    create_taken_subscription,
+    subscription_events,
+    take_queued,
+)
 from fish_graph.joints import JOINT_NAMES, NUM_JOINTS
 from fish_graph.node_main import run_node
 from fish_graph.qos import COMMAND_QOS, SENSOR_QOS, STATE_QOS
@@ -18,7 +23,9 @@ __all__ = [
     "PUBLISHER_EVENTS",
     "SENSOR_QOS",
     "STATE_QOS",
+    "create_taken_subscription",
     "run_node",
     "subscription_events",
+    "take_queued",
     "topics",
 ]

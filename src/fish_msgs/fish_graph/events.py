@@ -1,4 +1,4 @@
-"""QoS-event handlers of the stack's publishers and subscriptions.
+"""How the stack's nodes keep executor wakes few: QoS-event handlers, timer-taken topics.
 
 By default rclpy gives every publisher and every subscription two event handlers
 (incompatible QoS, incompatible type). Each one is a waitable that the executor adds to
@@ -9,6 +9,7 @@ Publishers get none, because the subscriber on the other side reports the same m
 (``ros2 topic echo`` does too).
 """
 
+from rclpy.callback_groups import CallbackGroup
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.qos import qos_policy_name_from_kind
 
@@ -39,3 +40,76 @@ def subscription_events(node, topic):
             f"{qos_policy_name_from_kind(event.last_policy_kind)})")
 
     return SubscriptionEventCallbacks(incompatible_qos=warn, use_default_callbacks=False)
+
+
+class TakenOnTimer(CallbackGroup):
+    """A callback group the executor never waits on: its node takes the messages itself.
+
+    rclpy costs about 1 ms of CPU per executor wake on this class of machine. A subscription
+    whose messages are only needed at the node's own tick (the recorder's topics) joins this
+    group and is emptied with :func:`take_queued` from that tick, instead of waking the
+    executor once per message. Its callback is never run.
+    """
+
+    def can_execute(self, entity):
+        """Never: the executor leaves these entities out of its wait set."""
+        return False
+
+    def beginning_execution(self, entity):
+        """Refuse; not reached, since :meth:`can_execute` is always False."""
+        return False
+
+    def ending_execution(self, entity):
+        """Nothing to release."""
+
+
+def create_taken_subscription(node, msg_type, topic, qos, raw=False):
+    """Subscribe in a :class:`TakenOnTimer` group; empty it with :func:`take_queued`.
+
+    The subscription has no QoS-event handlers: in this group they would never run. Use it
+    where the subscriber's QoS is chosen to match every publisher, as the recorder's is.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+    msg_type : type
+        Message class.
+    topic : str
+    qos : rclpy.qos.QoSProfile
+        Its depth bounds what may queue between two takes.
+    raw : bool
+        Whether :func:`take_queued` will take serialized bytes (stated for readers only).
+
+    Returns
+    -------
+    rclpy.subscription.Subscription
+    """
+    return node.create_subscription(
+        msg_type, topic, _never_called, qos, raw=raw,
+        event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False),
+        callback_group=TakenOnTimer())
+
+
+def take_queued(subscription, raw=False):
+    """Take every message queued on ``subscription``, oldest first.
+
+    Parameters
+    ----------
+    subscription : rclpy.subscription.Subscription
+        A subscription of a :class:`TakenOnTimer` group.
+    raw : bool
+        Serialized bytes instead of message objects.
+
+    Yields
+    ------
+    tuple
+        ``(message, info)``; ``info`` is rmw's message info (``source_timestamp``,
+        ``received_timestamp`` in ns).
+    """
+    while (taken := subscription.handle.take_message(subscription.msg_type, raw)) is not None:
+        yield taken
+
+
+def _never_called(message):
+    # A TakenOnTimer subscription's callback: the executor never runs it.
+    raise AssertionError("a subscription taken on a timer had its callback run")

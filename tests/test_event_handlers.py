@@ -11,7 +11,7 @@ import importlib
 
 import pytest
 
-from graph_helpers import GraphProbe
+from graph_helpers import graph_probe
 
 pytestmark = pytest.mark.ros
 
@@ -31,11 +31,8 @@ def _rclpy_own(topic):
 
 @pytest.fixture
 def probe(ros, domain_id):
-    graph = GraphProbe(domain_id)
-    try:
+    with graph_probe(domain_id) as graph:
         yield graph
-    finally:
-        graph.close()
 
 
 @pytest.mark.parametrize("module, class_name, parameters", NODES,

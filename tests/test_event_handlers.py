@@ -2,9 +2,9 @@
 
 Every QoS-event handler is one more waitable the executor adds on each wake, so the stack's
 publishers have none and each of its subscriptions has one: the incompatible-QoS warning.
-rclpy's own publishers (``/parameter_events``, a lifecycle node's ``transition_event``) keep
-rclpy's defaults. Subscriptions taken on the node's own timer (the recorder's) never wake
-the executor.
+The nodes get these defaults from the ``fish_graph.StackEvents`` mixin; rclpy's own
+publishers (``/parameter_events``, a lifecycle node's ``transition_event``) are not checked.
+Subscriptions taken on the node's own timer (the recorder's) never wake the executor.
 """
 
 import importlib

@@ -268,7 +268,7 @@ def run_through_graph(scenario, run_dir, real_time_factor=1.0, domain_id=None, p
 
     from fish_bringup.headless import RunResult, summarize
     from fish_bringup.mission_bag import trajectory_from_bag
-    from fish_graph import COMMAND_QOS, PUBLISHER_EVENTS, subscription_events, topics
+    from fish_graph import COMMAND_QOS, topics
 
     say = progress or (lambda text: None)
     run_dir = Path(run_dir).resolve()
@@ -297,10 +297,8 @@ def run_through_graph(scenario, run_dir, real_time_factor=1.0, domain_id=None, p
     executor.add_node(node)
     clock = {"t": 0.0}
     node.create_subscription(
-        Clock, "/clock", lambda m: clock.update(t=m.clock.sec + 1e-9 * m.clock.nanosec), 10,
-        event_callbacks=subscription_events(node, "/clock"))
-    heading_pub = node.create_publisher(Float64, topics.HEADING_SETPOINT, COMMAND_QOS,
-                                        event_callbacks=PUBLISHER_EVENTS)
+        Clock, "/clock", lambda m: clock.update(t=m.clock.sec + 1e-9 * m.clock.nanosec), 10)
+    heading_pub = node.create_publisher(Float64, topics.HEADING_SETPOINT, COMMAND_QOS)
     exit_codes, nodes_seen, pids = {}, set(), {}
     try:
         say(f"starting {len(params)} nodes on ROS_DOMAIN_ID={domain_id}")

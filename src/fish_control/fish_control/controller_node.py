@@ -23,15 +23,7 @@ from fish_control.core.replay import (
     GaitTick,
     header_stamp_ns,
 )
-from fish_graph import (
-    COMMAND_QOS,
-    NUM_JOINTS,
-    PUBLISHER_EVENTS,
-    SENSOR_QOS,
-    STATE_QOS,
-    subscription_events,
-    topics,
-)
+from fish_graph import COMMAND_QOS, NUM_JOINTS, SENSOR_QOS, STATE_QOS, StackEvents, topics
 from fish_graph.params import accept, declare, reject
 from fish_msgs.msg import ControllerState, GaitState, ServoCommand
 
@@ -43,7 +35,7 @@ def time_msg(ns):
     return Time(sec=int(ns // NS_PER_S), nanosec=int(ns % NS_PER_S))
 
 
-class CycleControllerNode(Node):
+class CycleControllerNode(StackEvents, Node):
     """Base node of a cycle-averaged loop; subclasses say what they measure.
 
     Parameters
@@ -97,16 +89,12 @@ class CycleControllerNode(Node):
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
 
-        self._command_pub = self.create_publisher(ServoCommand, command_topic, COMMAND_QOS,
-                                                  event_callbacks=PUBLISHER_EVENTS)
-        self._state_pub = self.create_publisher(ControllerState, state_topic, STATE_QOS,
-                                                event_callbacks=PUBLISHER_EVENTS)
-        for msg_type, topic, callback, qos in (
-                (*measurement, self._on_measurement, SENSOR_QOS),
-                (GaitState, topics.GAIT_STATE, self._on_gait_state, STATE_QOS),
-                (Float64, setpoint_topic, self._on_setpoint, COMMAND_QOS)):
-            self.create_subscription(msg_type, topic, callback, qos,
-                                     event_callbacks=subscription_events(self, topic))
+        self._command_pub = self.create_publisher(ServoCommand, command_topic, COMMAND_QOS)
+        self._state_pub = self.create_publisher(ControllerState, state_topic, STATE_QOS)
+        msg_type, topic = measurement
+        self.create_subscription(msg_type, topic, self._on_measurement, SENSOR_QOS)
+        self.create_subscription(GaitState, topics.GAIT_STATE, self._on_gait_state, STATE_QOS)
+        self.create_subscription(Float64, setpoint_topic, self._on_setpoint, COMMAND_QOS)
         self._mask = [j in self.controller.joints for j in range(NUM_JOINTS)]
 
     # ------------------------------------------------------------- to override

@@ -32,15 +32,7 @@ from rclpy.node import Node
 from fish_control.core.gaits import GaitScheduler, make_gait
 from fish_control.core.replay import ns_to_seconds
 from fish_control.core.validation import GAIT_RANGES, gait_keywords, validate_gait_settings
-from fish_graph import (
-    COMMAND_QOS,
-    NUM_JOINTS,
-    PUBLISHER_EVENTS,
-    STATE_QOS,
-    run_node,
-    subscription_events,
-    topics,
-)
+from fish_graph import COMMAND_QOS, NUM_JOINTS, STATE_QOS, StackEvents, run_node, topics
 from fish_graph.params import accept, declare, reject
 from fish_msgs.msg import GaitState, ServoCommand
 
@@ -54,7 +46,7 @@ DEFAULT_FREQUENCY = 14.0
 36 deg cos 14t), under which the controllers' paper gains were obtained."""
 
 
-class GaitGenerator(Node):
+class GaitGenerator(StackEvents, Node):
     """Publish servo commands and gait states at ``rate`` Hz from the core scheduler."""
 
     def __init__(self, **node_kwargs):
@@ -97,14 +89,12 @@ class GaitGenerator(Node):
         self._active = set()
 
         self._command_pub = self.create_publisher(ServoCommand, topics.SERVO_COMMAND,
-                                                  COMMAND_QOS, event_callbacks=PUBLISHER_EVENTS)
-        self._state_pub = self.create_publisher(GaitState, topics.GAIT_STATE, STATE_QOS,
-                                                event_callbacks=PUBLISHER_EVENTS)
+                                                  COMMAND_QOS)
+        self._state_pub = self.create_publisher(GaitState, topics.GAIT_STATE, STATE_QOS)
         for source, topic in CONTRIBUTION_TOPICS.items():
             self.create_subscription(
                 ServoCommand, topic,
-                lambda msg, source=source: self._on_contribution(source, msg), COMMAND_QOS,
-                event_callbacks=subscription_events(self, topic))
+                lambda msg, source=source: self._on_contribution(source, msg), COMMAND_QOS)
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
         self._timer = None

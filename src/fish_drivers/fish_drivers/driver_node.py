@@ -48,7 +48,7 @@ from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from rclpy.time import Time
 
 from fish_drivers.transports import SerialTransport, SimTransport, TransportError
-from fish_graph import PUBLISHER_EVENTS, SENSOR_QOS, subscription_events, topics
+from fish_graph import SENSOR_QOS, StackEvents, topics
 from fish_graph.params import accept, declare, reject
 
 __all__ = ["SensorDriver", "stamp_to_msg"]
@@ -66,7 +66,7 @@ def stamp_to_msg(stamp: float):
     return Time(nanoseconds=int(round(stamp * 1e9))).to_msg()
 
 
-class SensorDriver(LifecycleNode):
+class SensorDriver(StackEvents, LifecycleNode):
     """Base class of the sensor driver nodes (see the module docstring).
 
     Subclasses set the class attributes below and implement :meth:`declare_device_parameters`,
@@ -135,8 +135,7 @@ class SensorDriver(LifecycleNode):
 
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._on_parameters_set)
-        self._diagnostics = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10,
-                                                  event_callbacks=PUBLISHER_EVENTS)
+        self._diagnostics = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
         self.create_timer(1.0, self._publish_diagnostics,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
 
@@ -347,7 +346,7 @@ class SensorDriver(LifecycleNode):
         return SimTransport(
             self, lambda t: self.make_emulator(t, seed, noise), self.SIM_TRUTH_TYPE,
             self.SIM_TRUTH_TOPIC, self.apply_truth, float(v["rate"]), self._on_bytes,
-            SENSOR_QOS, event_callbacks=subscription_events(self, self.SIM_TRUTH_TOPIC))
+            SENSOR_QOS)
 
     def _close_transport(self) -> None:
         if self._transport is not None:

@@ -43,7 +43,7 @@ from fish_drivers.core.orientation import (
     quaternion_from_rpy,
 )
 from fish_drivers.driver_node import SensorDriver, stamp_to_msg
-from fish_graph import PUBLISHER_EVENTS, SENSOR_QOS, run_node, topics
+from fish_graph import SENSOR_QOS, run_node, topics
 
 MODES = {"heading": Mode.HEADING, "magnetometer": Mode.MAGNETOMETER}
 
@@ -153,10 +153,9 @@ class Hmr3300Driver(SensorDriver):
 
     def create_outputs(self):
         """Imu and MagneticField lifecycle publishers."""
-        self._imu = self.create_lifecycle_publisher(Imu, topics.IMU, SENSOR_QOS,
-                                                    event_callbacks=PUBLISHER_EVENTS)
+        self._imu = self.create_lifecycle_publisher(Imu, topics.IMU, SENSOR_QOS)
         self._mag = self.create_lifecycle_publisher(MagneticField, topics.MAGNETIC_FIELD,
-                                                    SENSOR_QOS, event_callbacks=PUBLISHER_EVENTS)
+                                                    SENSOR_QOS)
         return [self._imu, self._mag]
 
     def handle_records(self, records, publish):

@@ -28,7 +28,7 @@ from fish_drivers.core.pdcr4010 import (
     PDCRCalibration,
 )
 from fish_drivers.driver_node import SensorDriver, stamp_to_msg
-from fish_graph import PUBLISHER_EVENTS, SENSOR_QOS, run_node, topics
+from fish_graph import SENSOR_QOS, run_node, topics
 from fish_msgs.msg import Depth
 
 CALIBRATION = ("zero_offset", "span", "full_scale", "absolute", "atmospheric_pressure",
@@ -127,10 +127,8 @@ class Pdcr4010Driver(SensorDriver):
     def create_outputs(self):
         """FluidPressure and Depth lifecycle publishers."""
         self._pressure = self.create_lifecycle_publisher(FluidPressure, topics.PRESSURE,
-                                                         SENSOR_QOS,
-                                                         event_callbacks=PUBLISHER_EVENTS)
-        self._depth = self.create_lifecycle_publisher(Depth, topics.DEPTH, SENSOR_QOS,
-                                                      event_callbacks=PUBLISHER_EVENTS)
+                                                         SENSOR_QOS)
+        self._depth = self.create_lifecycle_publisher(Depth, topics.DEPTH, SENSOR_QOS)
         return [self._pressure, self._depth]
 
     def handle_records(self, records, publish):

@@ -368,8 +368,6 @@ class SimTransport:
         Node-clock seconds without truth after which the transport reports itself
         disconnected (the simulator is gone; the emulated device, driven by the truth, has
         already stopped sending: the driver reports it and never repeats an old value).
-    event_callbacks : rclpy.event_handler.SubscriptionEventCallbacks, optional
-        QoS-event callbacks of the truth subscription; rclpy's defaults when None.
 
     Attributes
     ----------
@@ -385,7 +383,7 @@ class SimTransport:
     dropped_chunks = 0
 
     def __init__(self, node, make_emulator, truth_type, truth_topic, apply_truth, rate, sink,
-                 qos, truth_timeout: float = 1.0, event_callbacks=None) -> None:
+                 qos, truth_timeout: float = 1.0) -> None:
         if not rate > 0.0:
             raise TransportError(f"rate must be > 0 Hz, got {rate!r}")
         self._node = node
@@ -396,7 +394,6 @@ class SimTransport:
         self.rate = float(rate)
         self._sink = sink
         self._qos = qos
-        self._event_callbacks = event_callbacks
         self.truth_timeout = float(truth_timeout)
         self.emulator = None
         self._truth_time: float | None = None
@@ -424,8 +421,7 @@ class SimTransport:
         if self._subscription is not None:
             return
         self._subscription = self._node.create_subscription(
-            self._truth_type, self.truth_topic, self._on_truth, self._qos,
-            event_callbacks=self._event_callbacks,
+            self._truth_type, self.truth_topic, self._on_truth, self._qos
         )
 
     def close(self) -> None:

@@ -7,7 +7,7 @@ whole robot can be pushed into a namespace with ``--ros-args -r __ns:=/fish1``.
 
 from fish_graph import topics
 from fish_graph.events import (
-    PUBLISHER_EVENTS,
+    StackEvents,
     create_taken_subscription,
     subscription_events,
     take_queued,
@@ -20,9 +20,9 @@ __all__ = [
     "COMMAND_QOS",
     "JOINT_NAMES",
     "NUM_JOINTS",
-    "PUBLISHER_EVENTS",
     "SENSOR_QOS",
     "STATE_QOS",
+    "StackEvents",
     "create_taken_subscription",
     "run_node",
     "subscription_events",

@@ -6,7 +6,8 @@ its wait set on every wake; measured here that costs about 0.02 ms of CPU per ha
 wake, a third of a small node's CPU per message. The stack keeps the handler that catches a
 misconfiguration: a subscription's warning about a publisher with incompatible QoS.
 Publishers get none, because the subscriber on the other side reports the same mismatch
-(``ros2 topic echo`` does too).
+(``ros2 topic echo`` does too). Nodes get both defaults from the :class:`StackEvents`
+mixin.
 """
 
 from rclpy.callback_groups import CallbackGroup
@@ -40,6 +41,33 @@ def subscription_events(node, topic):
             f"{qos_policy_name_from_kind(event.last_policy_kind)})")
 
     return SubscriptionEventCallbacks(incompatible_qos=warn, use_default_callbacks=False)
+
+
+class StackEvents:
+    """Node mixin: the stack's QoS-event handlers by default (``class N(StackEvents, Node)``).
+
+    ``create_publisher`` and a lifecycle node's ``create_lifecycle_publisher`` (which calls
+    ``Node.create_publisher`` itself) default to :data:`PUBLISHER_EVENTS`,
+    ``create_subscription`` to :func:`subscription_events`; an explicit ``event_callbacks``
+    still wins.
+    """
+
+    def create_publisher(self, *args, event_callbacks=None, **kwargs):
+        """``Node.create_publisher`` without QoS-event handlers unless given."""
+        return super().create_publisher(
+            *args, event_callbacks=event_callbacks or PUBLISHER_EVENTS, **kwargs)
+
+    def create_lifecycle_publisher(self, *args, event_callbacks=None, **kwargs):
+        """``LifecycleNode.create_lifecycle_publisher``, the same default."""
+        return super().create_lifecycle_publisher(
+            *args, event_callbacks=event_callbacks or PUBLISHER_EVENTS, **kwargs)
+
+    def create_subscription(self, msg_type, topic, *args, event_callbacks=None, **kwargs):
+        """``Node.create_subscription`` with only the incompatible-QoS warning unless given."""
+        if event_callbacks is None:
+            event_callbacks = subscription_events(self, topic)
+        return super().create_subscription(msg_type, topic, *args,
+                                           event_callbacks=event_callbacks, **kwargs)
 
 
 class TakenOnTimer(CallbackGroup):

@@ -27,11 +27,10 @@ from std_srvs.srv import SetBool, Trigger
 from fish_graph import (
     COMMAND_QOS,
     JOINT_NAMES,
-    PUBLISHER_EVENTS,
     SENSOR_QOS,
     STATE_QOS,
+    StackEvents,
     run_node,
-    subscription_events,
     topics,
 )
 from fish_graph.params import declare
@@ -39,7 +38,7 @@ from fish_msgs.msg import ServoCommand
 from fish_sim.core import ForceSwitches, load_vehicle, make_model
 
 
-class Simulator(Node):
+class Simulator(StackEvents, Node):
     """Integrate the dynamics model under the latest servo command and publish its truth."""
 
     def __init__(self, **kwargs):
@@ -113,23 +112,18 @@ class Simulator(Node):
         self._reset_state()
 
         self._pub = {
-            name: self.create_publisher(msg_type, topic, qos, event_callbacks=PUBLISHER_EVENTS)
-            for name, msg_type, topic, qos in (
-                ("imu", Imu, topics.SIM_IMU, SENSOR_QOS),
-                ("pressure", FluidPressure, topics.SIM_PRESSURE, SENSOR_QOS),
-                ("odom", Odometry, topics.SIM_ODOM, STATE_QOS),
-                ("joints", JointState, topics.JOINT_STATES, STATE_QOS))
+            "imu": self.create_publisher(Imu, topics.SIM_IMU, SENSOR_QOS),
+            "pressure": self.create_publisher(FluidPressure, topics.SIM_PRESSURE, SENSOR_QOS),
+            "odom": self.create_publisher(Odometry, topics.SIM_ODOM, STATE_QOS),
+            "joints": self.create_publisher(JointState, topics.JOINT_STATES, STATE_QOS),
         }
-        self._diagnostics = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10,
-                                                  event_callbacks=PUBLISHER_EVENTS)
+        self._diagnostics = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
         self.create_subscription(ServoCommand, topics.SERVO_COMMAND, self._on_command,
-                                 COMMAND_QOS,
-                                 event_callbacks=subscription_events(self, topics.SERVO_COMMAND))
+                                 COMMAND_QOS)
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(SetBool, "~/pause", self._on_pause)
         if self._publish_clock:
-            self._clock_pub = self.create_publisher(ClockMsg, "/clock", 10,
-                                                    event_callbacks=PUBLISHER_EVENTS)
+            self._clock_pub = self.create_publisher(ClockMsg, "/clock", 10)
             self._sim_time = 0.0
             self._timer = self.create_timer(self._tick / self._rate_factor, self._on_tick_sim,
                                             clock=Clock(clock_type=ClockType.STEADY_TIME))

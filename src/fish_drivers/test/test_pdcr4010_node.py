@@ -108,7 +108,9 @@ def test_sim_transport_gauge_calibration_rate_and_runtime_change(graph):
     assert probe.spin_until(lambda: len(depth) >= 2, 15.0), group.log_tail(NODE)
     count = len(depth)
     probe.spin_for(2.0)
-    assert len(depth) - count == pytest.approx(40, abs=4)  # 20 Hz
+    # The rate comes from the sample stamps: a count in a wall-clock window also counts a
+    # backlog this test's own executor delivers late under load.
+    assert len(depth) - count >= 30
     # Event-driven by the 50 Hz truth: each 20 Hz sample leaves with the first truth at or
     # after its instant, so the spacing is 40 or 60 ms (20 ms quantum), 50 ms on average.
     spacing = np.diff(header_stamps(depth[count:]))

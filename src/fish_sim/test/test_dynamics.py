@@ -146,7 +146,7 @@ def test_roll_period_of_the_full_model_uses_the_locked_inertia():
     """Multi-link: the roll couples to sway and yaw; the effective J is 1 / (I(0)^-1)_11."""
     model = make_model("full", VEHICLE, ForceSwitches(drag=False))
     state = model.initial_state()
-    locked = model._locked(state[None])[2][0]
+    locked = model._locked(state[None])[0][0]
     effective = 1.0 / np.linalg.inv(locked)[0, 0]
     expected = 2 * np.pi * np.sqrt(effective / (VEHICLE.total_mass * VEHICLE.gravity * 0.02))
     assert _roll_period(model) == pytest.approx(expected, rel=0.01)
@@ -272,10 +272,17 @@ def test_unknown_model_kind():
 
 @settings(max_examples=40, deadline=None)
 @given(arrays(np.float64, 4, elements=st.floats(-3.0, 3.0)))
-def test_fitted_adjoint_basis_is_exact(angles):
+def test_fitted_shape_basis_is_exact(angles):
+    """One cosine call and one matrix product give the links' 6x6 products to rounding."""
     model = make_model("full", VEHICLE)
-    fast = model._link_adjoints(angles[None])[0]
-    assert_allclose(fast, model._reference_adjoints(angles[None]), rtol=0, atol=1e-13)
+    reference = model._reference_shape_terms(angles[None])[0]
+    fast = model._harmonics(angles[None]) @ model._shape_basis
+    assert_allclose(fast[0], reference, rtol=0, atol=1e-13 * np.abs(reference).max())
+    locked = model._locked(np.concatenate([np.zeros(13), angles, np.zeros(4)])[None])[0][0]
+    adjoint = model._reference_adjoints(angles[None])[0]
+    direct = model._body_inertia + sum(
+        a.T @ m @ a for a, m in zip(adjoint, model._link_inertia, strict=True))
+    assert_allclose(locked, direct, rtol=0, atol=1e-13 * np.abs(direct).max())
 
 
 @settings(max_examples=25, deadline=None)

@@ -29,6 +29,7 @@ analysis of ``fish_sim.analysis`` differentiates it exactly); the numpy path is 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -53,8 +54,6 @@ _POS, _QUAT, _MOM, _R, _RD = slice(0, 3), slice(3, 7), slice(7, 13), slice(13, 1
 _BODY, _SHAPE = slice(0, 13), slice(13, 21)
 SERVO_SUBSTEP = 0.01  # s, longest servo substep: servo |lambda| h <= 0.35
 _EPS_SPEED2 = 1e-12  # m^2/s^2, keeps foil coefficients finite at zero speed
-_CLIP_POWER = 8.0    # sharpness of the smooth angle-of-attack limit (see DYNAMICS.md)
-_QUARTER_TURN = np.array([[0.0, -1.0], [1.0, 0.0]])  # (v_c, v_n) -> (v_n, -v_c)
 
 
 def _put(xp, array, index, value):
@@ -113,6 +112,17 @@ def _spd_inverse(matrix, xp=np):
     rows = [[sum(inverse_factor[k][i] * inverse_factor[k][j] for k in range(max(i, j), n))
              for j in range(n)] for i in range(n)]
     return xp.stack([xp.stack(row, axis=-1) for row in rows], axis=-2)
+
+
+class _ShapeTerms(NamedTuple):
+    """The shape-only quantities of the full model's body rates (see ``FullModel._locked``)."""
+
+    inverse: Any          # (B, 6, 6) I(r)^-1
+    shape_momentum: Any   # (B, 6) h
+    gravity: Any          # (B, 6, 3) links' weight wrench per unit Gamma
+    foil_in: Any          # (B, 6, 6) foil velocities per unit body twist
+    foil_offset: Any      # (B, 6) foil velocities of the shape motion
+    foil_out: Any         # (B, 6, 6) base wrench per unit foil force
 
 
 @dataclass(frozen=True)
@@ -567,8 +577,8 @@ class FullModel(_ModelBase):
         v = vehicle
         rho = v.water_density
         self._build_links(v, rho)
-        self._fit_adjoint_basis()
         self._build_foils(v, rho)
+        self._fit_shape_basis()
         self._build_body(v, rho)
         self._plane = np.array([2, 3, 4])
 
@@ -585,12 +595,10 @@ class FullModel(_ModelBase):
         # Absolute link angles and the caudal relative angle from r: [r0, r0+r1, r2, r3, r1].
         self._angle_map = np.array([[1, 1, 0, 0, 0], [0, 1, 0, 0, 1], [0, 0, 1, 0, 0],
                                     [0, 0, 0, 1, 0]], dtype=float)
-        eta_axis = np.concatenate([axes, np.zeros((4, 3))], axis=1)          # (4, 6)
-        eta_map = np.zeros((4, 9, 4, 6))          # (joint, caudal feature, link, component)
-        eta_map[:, 0] = self._angle_map[:, :4, None] * eta_axis[None]
-        eta_map[0, 8, 1, 3] = -v.peduncle_length
-        eta_map[0, 7, 1, 4] = -v.peduncle_length
-        self._eta_map = eta_map.reshape(36, 24)
+        # Link twists per unit joint rate, link frames: the joint axes times the absolute
+        # rates; the caudal origin also rides on the peduncle (see _reference_jacobians).
+        self._jacobian_axes = (np.concatenate([axes, np.zeros((4, 3))], axis=1)[:, :, None]
+                               * self._angle_map[:, :4].T[:, None, :])           # (4, 6, 4)
 
         length, chord_t, span_t = v.peduncle_length, v.caudal_chord, v.caudal_span
         chord_f, span_f = v.fin_chord, v.fin_span
@@ -713,97 +721,111 @@ class FullModel(_ModelBase):
         adjoint[:, :, 3:, :3] = -rot_t @ origin_hat
         return adjoint
 
-    def _trig_features(self, r, xp=np):
-        """Trigonometric features of the shape, (B, 4, 1, 9).
+    def _reference_jacobians(self, r):
+        """J_i(r) with eta_i = J_i r_dot, the moving links' shape twists, (B, 4, 6, 4)."""
+        jacobian = np.repeat(self._jacobian_axes[None], r.shape[0], axis=0)
+        # The caudal origin moves with the peduncle: -l1 r0_dot (sin r1, cos r1, 0) in the
+        # caudal frame.
+        jacobian[:, 1, 3, 0] = -self._peduncle_length * np.sin(r[:, 1])
+        jacobian[:, 1, 4, 0] = -self._peduncle_length * np.cos(r[:, 1])
+        return jacobian
 
-        Ad_i is bilinear in (1, cos th_c, sin th_c) (x) (1, cos th_i, sin th_i), th_i the
-        link's absolute angle and th_c the peduncle angle carrying the caudal joint; that
-        span is {1, cos, sin of th_c, th_i, th_i + th_c, th_i - th_c}, so every feature is
-        cos(w . r + phase) and the whole set costs one cosine call. Links other than the
-        caudal fin use only the first three.
+    def _reference_shape_terms(self, r):
+        """Shape-only terms from the links' adjoints, (B, 174): the columns of _locked.
+
+        Locked inertia of the moving links sum_i Ad_i^T M_i Ad_i (36), their weight wrench
+        per unit gravity direction sum_i Ad_i^T G_i R_i^T (18), the momentum and foil
+        velocities per unit joint rate sum_i (M_i Ad_i)^T J_i and P_f J_f (12 x 4), and the
+        foil maps P_f Ad_f and W_f Ad_f (36 each); M_i a link's 6x6 inertia, G_i its gravity
+        map, P_f the projection of a link twist on the foil's (chord, normal) velocity, W_f^T
+        the map of its (chord, normal) force to the link wrench. Foil f rides on link f + 1.
         """
-        return xp.cos(r @ self._feature_weights + self._feature_phases).reshape(-1, 4, 1, 9)
+        adjoint = self._reference_adjoints(r)
+        jacobian = self._reference_jacobians(r)
+        weighted = self._link_inertia @ adjoint
+        locked = np.einsum("blji,bljk->bik", adjoint, weighted)
+        gravity = np.einsum("blji,bljk->bik", adjoint, self._gravity_map @ adjoint[..., :3, :3])
+        momentum = np.einsum("blji,bljk->bik", weighted, jacobian)
+        foil_rates = self._foil_projection @ jacobian[:, 1:]
+        foil_in = self._foil_projection @ adjoint[:, 1:]
+        foil_out = self._foil_wrench @ adjoint[:, 1:]
+        rate_maps = np.concatenate([momentum, foil_rates.reshape(-1, 6, 4)], axis=1)
+        return np.concatenate([part.reshape(r.shape[0], -1) for part in
+                               (locked, gravity, rate_maps, foil_in, foil_out)], axis=1)
 
-    def _fit_adjoint_basis(self):
-        """Exact linear map from the trig features to Ad_i (least squares on samples)."""
-        absolute = self._angle_map[:, :4].T                 # (4 links, 4 joints)
-        carrier = np.zeros((4, 4))
-        carrier[1] = absolute[0]                            # caudal rides on the peduncle
-        quarter = -np.pi / 2.0
-        weights, phases = np.zeros((4, 9, 4)), np.zeros((4, 9))
-        # [1, cos th_i, sin th_i, cos th_c, sin th_c, cos(th_i+th_c), sin(th_i+th_c),
-        #  cos(th_i-th_c), sin(th_i-th_c)]
-        combos = [(0, 0), (1, 0), (1, 0), (0, 1), (0, 1), (1, 1), (1, 1), (1, -1), (1, -1)]
-        for link in range(4):
-            for index, (own, carried) in enumerate(combos):
-                weights[link, index] = own * absolute[link] + carried * carrier[link]
-                phases[link, index] = quarter if index in (2, 4, 6, 8) else 0.0
-        self._feature_weights = weights.reshape(36, 4).T
-        self._feature_phases = phases.reshape(36)
-        used = np.array([3, 9, 3, 3])          # features per link
-        samples = np.random.default_rng(0).uniform(-np.pi, np.pi, (64, 4))
-        features = self._trig_features(samples)[:, :, 0, :]
-        reference = self._reference_adjoints(samples).reshape(64, 4, 36)
-        basis = np.zeros((4, 9, 36))
-        for link in range(4):
-            count = used[link]
-            basis[link, :count] = np.linalg.lstsq(features[:, link, :count], reference[:, link],
-                                                  rcond=None)[0]
-        basis[np.abs(basis) < 1e-14] = 0.0
-        residual = np.abs(np.einsum("nlf,lfk->nlk", features, basis) - reference).max()
-        if residual > 1e-12:
-            raise RuntimeError(f"adjoint basis fit failed (residual {residual:.1e})")
-        self._adjoint_basis = basis
-        # M_i Ad_i is linear in the same features: one feature product instead of a batch of
-        # 6x6 products.
-        self._weighted_basis = np.einsum(
-            "lij,lfjk->lfik", self._link_inertia, basis.reshape(4, 9, 6, 6)).reshape(4, 9, 36)
+    def _harmonics(self, r, xp=np):
+        """Evaluate the 33 harmonics the shape terms are made of, (B, 33), in one cosine call.
 
-    @staticmethod
-    def _feature_product(features, basis, xp):
-        """(B, 4, 1, 9) features times a (4, 9, 36) basis -> (B, 4, 6, 6)."""
-        if xp is np:
-            return (features @ basis).reshape(-1, 4, 6, 6)
-        # XLA: a contraction beats its batched matrix product.
-        return xp.einsum("blf,lfk->blk", features[:, :, 0], basis).reshape(-1, 4, 6, 6)
+        Ad_i is bilinear in (1, cos th_c, sin th_c) and (1, cos th_i, sin th_i), th_i the
+        link's absolute angle and th_c the peduncle angle carrying the caudal origin, and
+        every shape-only term of the body rates is at most quadratic in Ad_i and J_i. So they
+        are trigonometric polynomials: for the caudal link, cos and sin of m th_i + n th_c
+        with |m|, |n| <= 2 (the peduncle, th_i = th_c, is among them); for each pectoral fin,
+        of th_i and 2 th_i. A sine is the cosine a quarter turn on.
+        """
+        return xp.cos(r @ self._harmonic_weights + self._harmonic_phases)
 
-    def _link_adjoints(self, r, xp=np):
-        """Ad_{g_bi^-1} of the moving links (B, 4, 6, 6) and the features (B, 4, 1, 9)."""
-        features = self._trig_features(r, xp)
-        return self._feature_product(features, self._adjoint_basis, xp), features
+    def _fit_shape_basis(self):
+        """Exact linear map from :meth:`_harmonics` to :meth:`_reference_shape_terms`.
 
-    def _shape_twists(self, rates, features):
-        """eta_i = J_i(r) r_dot in link frames, (B, 4, 6)."""
-        # Linear in r_dot with coefficients in the caudal features (feature 0 is 1): the
-        # joint axes times the absolute rates, and the caudal origin riding on the peduncle,
-        # -l1 r0_dot (sin r1, cos r1, 0) (features 8, 7 are sin, cos of r1 = th_i - th_c).
-        products = rates[:, :, None] * features[:, 1, 0, None, :]
-        return (products.reshape(-1, 36) @ self._eta_map).reshape(-1, 4, 6)
+        Least squares on samples of the angles; the fit is exact (to rounding), which is
+        checked, so _locked evaluates every shape term with one cosine call and one matrix
+        product instead of products of the links' 6x6 matrices.
+        """
+        caudal = self._angle_map[:, 1]                   # th_i = r0 + r1
+        peduncle = self._angle_map[:, 0]                 # th_c = r0
+        frequencies = [(m, n) for m in range(3) for n in range(-2, 3)
+                       if m > 0 or n > 0]                # half-plane of (m, n) != 0
+        weights = [np.zeros(4)] + [m * caudal + n * peduncle for m, n in frequencies]
+        for joint in (2, 3):
+            weights += [order * np.eye(4)[joint] for order in (1, 2)]
+        weights = np.array(weights)
+        sines = weights[1:]
+        self._harmonic_weights = np.concatenate([weights, sines]).T         # (4, 33)
+        self._harmonic_phases = np.concatenate([np.zeros(len(weights)),
+                                                np.full(len(sines), -np.pi / 2.0)])
+        samples = np.random.default_rng(0).uniform(-np.pi, np.pi, (256, 4))
+        harmonics = self._harmonics(samples)
+        reference = self._reference_shape_terms(samples)
+        basis = np.linalg.lstsq(harmonics, reference, rcond=None)[0]
+        basis[np.abs(basis) < 1e-14 * np.abs(basis).max()] = 0.0
+        residual = np.abs(harmonics @ basis - reference).max() / np.abs(reference).max()
+        if residual > 1e-13:
+            raise RuntimeError(f"shape basis fit failed (relative residual {residual:.1e})")
+        self._shape_basis = basis
 
     def _locked(self, flat, xp=np):
-        """Ad_i, R_i^T, locked inertia I(r), eta_i and h = sum Ad_i^T M_i eta_i of flat states."""
-        adjoint, features = self._link_adjoints(flat[:, _R], xp)
-        weighted = self._feature_product(features, self._weighted_basis, xp)   # M_i Ad_i
-        if xp is np:
-            # numpy: its batched matmul, then the sum over links, is the fastest form.
-            links = (adjoint.transpose(0, 1, 3, 2) @ weighted).sum(axis=1)
-        else:
-            # XLA: one contraction over (link, row) beats batches of 6x6 products.
-            links = xp.einsum("blji,bljk->bik", adjoint, weighted)
-        locked = self._body_inertia + links
-        eta = self._shape_twists(flat[:, _RD], features)
-        shape_momentum = xp.einsum("blj,bljk->bk", eta, weighted)
-        return adjoint, adjoint[:, :, :3, :3], locked, eta, shape_momentum
+        """Locked inertia I(r), h and the other shape maps of flat states.
+
+        Returns
+        -------
+        locked : array, shape (B, 6, 6)
+        shape_momentum : array, shape (B, 6)
+            h = sum Ad_i^T M_i eta_i, the momentum of the shape motion at zero body twist.
+        gravity : array, shape (B, 6, 3)
+            sum_i Ad_i^T G_i R_i^T: the links' weight wrench on the base per unit gravity
+            direction Gamma (base frame).
+        foil_in : array, shape (B, 6, 6)
+            Foil (chord, normal) velocities per unit body twist, rows (foil, component).
+        foil_offset : array, shape (B, 6)
+            The same velocities due to the shape motion alone.
+        foil_out : array, shape (B, 6, 6)
+            Base wrench per unit foil (chord, normal) force, rows (foil, component).
+        """
+        terms = self._harmonics(flat[:, _R], xp) @ self._shape_basis        # (B, 174)
+        rate_terms = xp.einsum("bij,bj->bi", terms[:, 54:102].reshape(-1, 12, 4), flat[:, _RD])
+        return (self._body_inertia + terms[:, :36].reshape(-1, 6, 6), rate_terms[:, :6],
+                terms[:, 36:54].reshape(-1, 6, 3), terms[:, 102:138].reshape(-1, 6, 6),
+                rate_terms[:, 6:], terms[:, 138:].reshape(-1, 6, 6))
 
     def _shape_terms(self, shape, xp=np):
-        """Everything that depends on the shape (r, r_dot) only.
+        """Everything that depends on the shape (r, r_dot) only, as :class:`_ShapeTerms`.
 
-        Returns (Ad_i, R_i^T, I(r)^-1, eta_i, h = sum Ad_i^T M_i eta_i); the planar model's
-        inverse is that of the (Omega_3, V_1, V_2) block, zero elsewhere.
+        The planar model's inverse is that of the (Omega_3, V_1, V_2) block, zero elsewhere.
         """
         # The shape columns sit where _locked reads them in a full state.
         flat = xp.concatenate([xp.zeros((shape.shape[0], _SHAPE.start)), shape], axis=1)
-        adjoint, rot_t, locked, eta, shape_momentum = self._locked(flat, xp)
+        locked, *maps = self._locked(flat, xp)
         if self.planar:
             plane = self._plane
             inverse = xp.zeros_like(locked)
@@ -811,7 +833,7 @@ class FullModel(_ModelBase):
                            _spd_inverse(locked[:, plane[:, None], plane[None, :]], xp))
         else:
             inverse = _spd_inverse(locked, xp)
-        return adjoint, rot_t, inverse, eta, shape_momentum
+        return _ShapeTerms(inverse, *maps)
 
     def _solve_twist(self, locked, rhs):
         if self.planar:
@@ -823,12 +845,12 @@ class FullModel(_ModelBase):
         return np.linalg.solve(locked, rhs[:, :, None])[:, :, 0]
 
     def _twist(self, flat):
-        _, _, locked, _, shape_momentum = self._locked(flat)
+        locked, shape_momentum = self._locked(flat)[:2]
         return self._solve_twist(locked, flat[:, _MOM] - shape_momentum)
 
     def _momentum_from_twist(self, state, twist):
         flat = state[None, :]
-        _, _, locked, _, shape_momentum = self._locked(flat)
+        locked, shape_momentum = self._locked(flat)[:2]
         momentum = locked[0] @ twist + shape_momentum[0]
         if self.planar:
             momentum[[0, 1, 5]] = 0.0
@@ -846,7 +868,7 @@ class FullModel(_ModelBase):
         lead = state.shape[:-1]
         flat = state.reshape(-1, STATE_SIZE)
         batch = flat.shape[0]
-        rot_t = self._link_adjoints(flat[:, _R])[0][:, :, :3, :3]
+        rot_t = self._reference_adjoints(flat[:, _R])[:, :, :3, :3]
         origins = np.repeat(self._origin_const[None], batch, axis=0)
         angles = flat[:, _R] @ self._angle_map
         origins[:, 1, 0] -= self._peduncle_length * np.cos(angles[:, 0])
@@ -863,33 +885,35 @@ class FullModel(_ModelBase):
         return (world[:, None] @ local).reshape(lead + (5, 4, 4))
 
     # ------------------------------------------------------------------ forces
-    def _foil_wrenches(self, foil_twists, foils=slice(0, 3), xp=np):
-        """Lift and drag wrenches (B, 3, 6) of caudal, right and left fins in link frames.
+    def _foil_forces(self, velocities, foils=slice(0, 3), xp=np):
+        """Lift plus drag of foils in their (chord, normal) axes, (B, F, 2) -> (B, F, 2).
 
-        v = (v_c, v_n) is the foil-point velocity relative to the water in the chord plane
-        (chord c toward the leading edge, normal n). Lift, paper sec 3.3, printed vector form
+        ``velocities`` are v = (v_c, v_n), the foil points' velocities relative to the water
+        in the chord plane (chord c toward the leading edge, normal n), for the foils
+        ``foils`` of (caudal, right fin, left fin). Lift, paper sec 3.3, printed vector form
         L = 1/2 rho A C_l (v x r_le) x v = 1/2 rho A C_l v_n (v_n c - v_c n): magnitude
         C_l |v|^2 sin(angle(v, c)) with sin a ~ a, the lift coefficient limited to
-        C_l(alpha_limit). Drag D = -1/2 rho A C_d(alpha) |v| v.
+        C_l(alpha_limit). Drag D = -1/2 rho A C_d(alpha) |v| v. Forces in N.
         """
-        components = xp.einsum("fij,bfj->bfi", self._foil_projection[foils], foil_twists)
-        squares = components * components
-        speed_sq = squares.sum(axis=-1) + _EPS_SPEED2
-        sin_sq = squares[..., 1] / speed_sq
-        # Smooth cap of slope * sin(a) at slope * alpha_limit, written in sin^2 a.
-        limit = (1.0 + (sin_sq * self._foil_inv_limit_sq[foils]) ** (_CLIP_POWER / 2.0)) ** (
-            -1.0 / _CLIP_POWER)
-        lift = self._foil_lift_gain[foils] * limit * components[..., 1]
+        chordwise, normal = velocities[..., 0], velocities[..., 1]
+        speed_sq = chordwise * chordwise + normal * normal + _EPS_SPEED2
+        sin_sq = normal * normal / speed_sq
+        # Smooth cap of slope * sin(a) at slope * alpha_limit, written in sin^2 a:
+        # (1 + u^4)^(-1/8) with u = sin^2 a / a_max^2, by squarings and square roots (a
+        # general power costs an exponential and a logarithm).
+        ratio = sin_sq * self._foil_inv_limit_sq[foils]
+        ratio_sq = ratio * ratio
+        limit = 1.0 / xp.sqrt(xp.sqrt(xp.sqrt(1.0 + ratio_sq * ratio_sq)))
+        lift = self._foil_lift_gain[foils] * limit * normal
         if self._reversible_lift:
             # Odd under flow reversal: the lift never pulls toward the trailing edge of a
             # symmetric foil meeting the flow from behind (see DYNAMICS.md).
-            chordwise = components[..., 0]
             lift = lift * chordwise / xp.sqrt(chordwise * chordwise + self._reverse_blend
                                               * speed_sq)
         drag = (self._foil_drag0[foils] + self._foil_drag90[foils] * sin_sq) * xp.sqrt(speed_sq)
         # Lift along (v_n, -v_c) in (chord, normal) components, drag along -(v_c, v_n).
-        force = lift[..., None] * (components @ _QUARTER_TURN) - drag[..., None] * components
-        return xp.einsum("bfi,fij->bfj", force, self._foil_wrench[foils])
+        return xp.stack([lift * normal - drag * chordwise, -lift * chordwise - drag * normal],
+                        axis=-1)
 
     def _body_wrench(self, flat, twist, gravity_dir, xp=np):
         """Drag, damping, weight and buoyancy on the body link, base frame, (B, 6)."""
@@ -919,19 +943,16 @@ class FullModel(_ModelBase):
         """
         if terms is None:
             terms = self._shape_terms(flat[:, _SHAPE], xp)
-        adjoint, rot_t, inverse, eta, shape_momentum = terms
         momentum = flat[:, _MOM]
-        twist = xp.einsum("bij,bj->bi", inverse, momentum - shape_momentum)
+        twist = xp.einsum("bij,bj->bi", terms.inverse, momentum - terms.shape_momentum)
         rotation = _rotation(flat[:, _QUAT])
         gravity_dir = -rotation[:, 2, :]               # Gamma = R^T (0, 0, -1)
 
-        link_twists = xp.einsum("blij,bj->bli", adjoint, twist) + eta           # (B, 4, 6)
-        link_gravity = xp.einsum("blij,bj->bli", rot_t, gravity_dir)           # (B, 4, 3)
-        link_wrench = xp.einsum("lij,blj->bli", self._gravity_map, link_gravity)  # (B, 4, 6)
-        link_wrench = _add(xp, link_wrench, (slice(None), slice(1, None)),
-                           self._foil_wrenches(link_twists[:, 1:], xp=xp))
-        external = xp.einsum("bli,blij->bj", link_wrench, adjoint)
-        external += self._body_wrench(flat, twist, gravity_dir, xp)
+        foil_velocities = xp.einsum("bij,bj->bi", terms.foil_in, twist) + terms.foil_offset
+        foil_forces = self._foil_forces(foil_velocities.reshape(-1, 3, 2), xp=xp)
+        external = (xp.einsum("bi,bij->bj", foil_forces.reshape(-1, 6), terms.foil_out)
+                    + xp.einsum("bij,bj->bi", terms.gravity, gravity_dir)
+                    + self._body_wrench(flat, twist, gravity_dir, xp))
 
         derivative = xp.empty((flat.shape[0], 13))
         omega, velocity = twist[:, :3], twist[:, 3:]
@@ -1002,6 +1023,9 @@ class SimplifiedModel(FullModel):
         self._thrust_point = np.asarray(v.thrust_point, dtype=float)
         self._thrust_point_hat_t = hat(self._thrust_point).T
         self._finish_body_constants()
+        # The fins' rows of the full model's foil maps (foils 1, 2 of caudal, right, left).
+        fin_columns = np.r_[102 + 12:102 + 36, 138 + 12:138 + 36]
+        self._fin_basis = self._shape_basis[:, fin_columns]
 
     def _locked(self, flat):
         raise NotImplementedError("the simplified model has a constant inertia")
@@ -1022,8 +1046,12 @@ class SimplifiedModel(FullModel):
         return (magnitude * direction / norm).reshape(-1, 3)
 
     def _shape_terms(self, shape, xp=np):
-        """Adjoints of the two fins, (B, 2, 6, 6): all the simplified model needs of r."""
-        return self._link_adjoints(shape[:, :4], xp)[0][:, 2:]
+        """Fins' velocity and wrench maps, each (B, 2 x 2, 6): all this model needs of r.
+
+        Rows (fin, chord/normal component); the fins' own motion is neglected (sec 3.6).
+        """
+        maps = self._harmonics(shape[:, :4], xp) @ self._fin_basis
+        return maps[:, :24].reshape(-1, 4, 6), maps[:, 24:].reshape(-1, 4, 6)
 
     def _body_rates(self, flat, thrust, terms=None, xp=np):
         """d/dt of (x, q, p), (B, 13); the fins' angles are read from ``flat``."""
@@ -1031,11 +1059,11 @@ class SimplifiedModel(FullModel):
         twist = momentum @ self._body_inverse.T
         rotation = _rotation(flat[:, _QUAT])
         gravity_dir = -rotation[:, 2, :]
-        fin_adjoint = self._shape_terms(flat[:, _SHAPE], xp) if terms is None else terms
-        fin_twists = xp.einsum("blij,bj->bli", fin_adjoint, twist)          # (B, 2, 6)
-        fin_wrench = self._foil_wrenches(fin_twists, slice(1, 3), xp)
-        external = xp.einsum("bli,blij->bj", fin_wrench, fin_adjoint)
-        external += self._body_wrench(flat, twist, gravity_dir, xp)
+        fin_in, fin_out = self._shape_terms(flat[:, _SHAPE], xp) if terms is None else terms
+        fin_velocities = xp.einsum("bij,bj->bi", fin_in, twist).reshape(-1, 2, 2)
+        fin_forces = self._foil_forces(fin_velocities, slice(1, 3), xp).reshape(-1, 4)
+        external = (xp.einsum("bi,bij->bj", fin_forces, fin_out)
+                    + self._body_wrench(flat, twist, gravity_dir, xp))
         if thrust is not None:
             external = _add(xp, external, (slice(None), slice(3, None)), thrust)
             external = _add(xp, external, (slice(None), slice(0, 3)),

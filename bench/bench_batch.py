@@ -38,7 +38,12 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src" / "fish_sim"))
 
 from fish_sim.core import load_vehicle, make_model  # noqa: E402
-from fish_sim.core.batch import GaitBatch, initial_states, simulate_batch  # noqa: E402
+from fish_sim.core.batch import (  # noqa: E402
+    GaitBatch,
+    initial_states,
+    one_blas_thread_in_children,
+    simulate_batch,
+)
 
 TARGET = 2000.0  # vehicle-s per wall second, full model, N = 1000
 
@@ -132,7 +137,8 @@ def throughput_processes(kind: str, count: int, duration: float, processes: int,
     """Vehicle-s per wall second with the batch split over ``processes`` processes.
 
     Each worker is confined to its own CPU (the compiled step runs best with all its
-    threads on one core, and the workers must not share one). The workers are spawned
+    threads on one core, and the workers must not share one), numpy's BLAS to one thread
+    there. The workers are spawned
     (JAX's threads do not survive a fork) and warmed with the same jobs, untimed.
     """
     context = multiprocessing.get_context("spawn")
@@ -142,7 +148,8 @@ def throughput_processes(kind: str, count: int, duration: float, processes: int,
     sizes = [len(c) for c in np.array_split(np.arange(count), processes)]
     offsets = np.cumsum([0] + sizes[:-1])
     jobs = [(kind, s, int(o), duration, backend) for s, o in zip(sizes, offsets, strict=True)]
-    with context.Pool(processes, initializer=_pin_worker, initargs=(cpus,)) as pool:
+    with one_blas_thread_in_children(), context.Pool(processes, initializer=_pin_worker,
+                                                     initargs=(cpus,)) as pool:
         # Warm every worker on every job (import, inputs, compilation), untimed.
         for _ in range(3):
             pool.map(_chunk, jobs, chunksize=1)

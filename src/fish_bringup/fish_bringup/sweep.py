@@ -61,6 +61,7 @@ sample is drawn as a scatter coloured by the metric.
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import csv
 import itertools
@@ -75,6 +76,7 @@ from pathlib import Path
 import numpy as np
 
 from fish_bringup.scenario import ScenarioError, parse_scenario, read_yaml
+from fish_sim.core.batch import one_blas_thread_in_children
 from fish_sim.core.simulate import BACKENDS
 
 #: Metric name -> (unit, description), in CSV column order.
@@ -839,7 +841,10 @@ def _run_pool(jobs, workers, bar):
         cpus = context.Queue()
         for cpu in allowed[:workers]:
             cpus.put(cpu)
-    with context.Pool(workers, initializer=_init_worker, initargs=(progress, cpus)) as pool:
+    # One CPU each: numpy's BLAS pools too must not outnumber it.
+    blas = one_blas_thread_in_children() if cpus is not None else contextlib.nullcontext()
+    with blas, context.Pool(workers, initializer=_init_worker,
+                            initargs=(progress, cpus)) as pool:
         pending = [pool.apply_async(run_chunk, (job,)) for job in jobs]
         while not all(p.ready() for p in pending):
             try:

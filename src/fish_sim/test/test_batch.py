@@ -1,5 +1,7 @@
 """Batch API: batch runs equal single-vehicle runs, the gait evaluator, physical sanity."""
 
+import multiprocessing
+import os
 from types import SimpleNamespace
 
 import numpy as np
@@ -7,7 +9,13 @@ import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
 from fish_sim.core import load_vehicle, make_model, simulate
-from fish_sim.core.batch import GaitBatch, initial_states, simulate_batch, step_count
+from fish_sim.core.batch import (
+    GaitBatch,
+    initial_states,
+    one_blas_thread_in_children,
+    simulate_batch,
+    step_count,
+)
 
 VEHICLE = load_vehicle()
 HALF_PI = np.pi / 2
@@ -166,3 +174,14 @@ def test_rejects_bad_shapes():
     with pytest.raises(ValueError, match="record_every"):
         simulate_batch(model, initial_states(model, count=1), 1.0, lambda t: np.zeros((1, 4)),
                        record_every=0)
+
+
+def test_spawned_workers_get_one_blas_thread_and_the_parent_keeps_its_own(monkeypatch):
+    monkeypatch.setenv("OMP_NUM_THREADS", "7")
+    monkeypatch.delenv("OPENBLAS_NUM_THREADS", raising=False)
+    context = multiprocessing.get_context("spawn")
+    with one_blas_thread_in_children(), context.Pool(1) as pool:
+        seen = pool.map(os.getenv, ["OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"])
+    assert seen == ["1", "1", "1"]
+    assert os.environ["OMP_NUM_THREADS"] == "7"
+    assert "OPENBLAS_NUM_THREADS" not in os.environ

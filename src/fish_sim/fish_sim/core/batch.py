@@ -19,18 +19,45 @@ wall clock: time is an argument, progress is reported in steps through a callbac
 
 from __future__ import annotations
 
+import contextlib
 import math
+import os
 from dataclasses import dataclass
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Iterator, Sequence
 
 import numpy as np
 
 from .models import STATE_SIZE
 from .simulate import TrajectoryAccessors, trajectory_chunks
 
-__all__ = ["BatchResult", "GaitBatch", "initial_states", "simulate_batch", "step_count"]
+__all__ = ["BatchResult", "GaitBatch", "initial_states", "one_blas_thread_in_children",
+           "simulate_batch", "step_count"]
 
 _N_JOINTS = 4
+_BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+@contextlib.contextmanager
+def one_blas_thread_in_children() -> Iterator[None]:
+    """Make processes spawned inside the block run numpy's BLAS on one thread.
+
+    For batch workers confined to one CPU each (``fish sweep``, the batch benchmark): BLAS
+    thread pools sized for the whole machine spin against each other on that one CPU. The
+    full model's shape terms are one matrix product per step, which numpy hands to BLAS; a
+    1,000-vehicle batch split over two such workers ran at 460 vehicle-s/s with the default
+    pools and 960 with one thread each. The variables are read when a child imports numpy;
+    this process's own values are restored on exit.
+    """
+    saved = {name: os.environ.get(name) for name in _BLAS_THREAD_VARIABLES}
+    os.environ.update(dict.fromkeys(_BLAS_THREAD_VARIABLES, "1"))
+    try:
+        yield
+    finally:
+        for name, value in saved.items():
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
 
 
 @dataclass(frozen=True)

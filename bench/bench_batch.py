@@ -114,18 +114,24 @@ def throughput(kind: str, count: int, duration: float, repeats: int,
 _WORKER_INPUTS = {}
 
 
-def _pin_worker(cpus) -> None:
-    """Confine this worker to its own CPU, before JAX starts threads (which inherit it)."""
+def _start_worker(cpus, warm_job) -> None:
+    """Confine this worker to its own CPU and warm it up.
+
+    The affinity is set before JAX starts threads (they inherit it); ``warm_job`` runs once
+    (imports, inputs, compilation), so no worker compiles inside the timed run, whichever
+    jobs it is handed there.
+    """
     os.sched_setaffinity(0, {cpus.get()})
+    _chunk(warm_job)
 
 
 def _chunk(args):
-    kind, count, offset, duration, backend = args
-    # The same model object across calls: the compiled step is cached per model.
-    key = (kind, count + offset)
-    if key not in _WORKER_INPUTS:
-        _WORKER_INPUTS[key] = _inputs(kind, count + offset)
-    model, gaits, thrust, states0 = _WORKER_INPUTS[key]
+    kind, total, offset, count, duration, backend = args
+    # One model per batch: the compiled step is cached per model object and batch shape, so
+    # the equal-sized jobs of a batch share one compilation.
+    if (kind, total) not in _WORKER_INPUTS:
+        _WORKER_INPUTS[kind, total] = _inputs(kind, total)
+    model, gaits, thrust, states0 = _WORKER_INPUTS[kind, total]
     index = slice(offset, offset + count)
     simulate_batch(model, states0[index], duration, gaits[index], record_every=10_000,
                    backend=backend)
@@ -138,8 +144,8 @@ def throughput_processes(kind: str, count: int, duration: float, processes: int,
 
     Each worker is confined to its own CPU (the compiled step runs best with all its
     threads on one core, and the workers must not share one), numpy's BLAS to one thread
-    there. The workers are spawned
-    (JAX's threads do not survive a fork) and warmed with the same jobs, untimed.
+    there. The workers are spawned (JAX's threads do not survive a fork); each runs one of
+    the jobs untimed as it starts, so none compiles inside the timed run.
     """
     context = multiprocessing.get_context("spawn")
     cpus = context.Queue()
@@ -147,12 +153,11 @@ def throughput_processes(kind: str, count: int, duration: float, processes: int,
         cpus.put(cpu)
     sizes = [len(c) for c in np.array_split(np.arange(count), processes)]
     offsets = np.cumsum([0] + sizes[:-1])
-    jobs = [(kind, s, int(o), duration, backend) for s, o in zip(sizes, offsets, strict=True)]
-    with one_blas_thread_in_children(), context.Pool(processes, initializer=_pin_worker,
-                                                     initargs=(cpus,)) as pool:
-        # Warm every worker on every job (import, inputs, compilation), untimed.
-        for _ in range(3):
-            pool.map(_chunk, jobs, chunksize=1)
+    jobs = [(kind, count, int(o), s, duration, backend)
+            for s, o in zip(sizes, offsets, strict=True)]
+    with one_blas_thread_in_children(), context.Pool(processes, initializer=_start_worker,
+                                                     initargs=(cpus, jobs[-1])) as pool:
+        pool.map(_chunk, jobs, chunksize=1)    # waits for every worker's start
         start = time.perf_counter()
         pool.map(_chunk, jobs, chunksize=1)
         wall = time.perf_counter() - start

@@ -54,6 +54,14 @@ _POS, _QUAT, _MOM, _R, _RD = slice(0, 3), slice(3, 7), slice(7, 13), slice(13, 1
 _BODY, _SHAPE = slice(0, 13), slice(13, 21)
 SERVO_SUBSTEP = 0.01  # s, longest servo substep: servo |lambda| h <= 0.35
 _EPS_SPEED2 = 1e-12  # m^2/s^2, keeps foil coefficients finite at zero speed
+# Columns of the full model's shape terms (FullModel._reference_shape_terms), in order.
+_SHAPE_COLUMNS = {}
+for _name, _size in (("locked", 36), ("gravity", 18), ("rate_maps", 48), ("foil_in", 36),
+                     ("foil_out", 36)):
+    _start = sum(column.stop - column.start for column in _SHAPE_COLUMNS.values())
+    _SHAPE_COLUMNS[_name] = slice(_start, _start + _size)
+del _name, _size, _start
+_FOIL_COLUMNS = 12   # a foil's rows (chord, normal) x 6 in foil_in and foil_out
 
 
 def _put(xp, array, index, value):
@@ -749,9 +757,11 @@ class FullModel(_ModelBase):
         foil_rates = self._foil_projection @ jacobian[:, 1:]
         foil_in = self._foil_projection @ adjoint[:, 1:]
         foil_out = self._foil_wrench @ adjoint[:, 1:]
-        rate_maps = np.concatenate([momentum, foil_rates.reshape(-1, 6, 4)], axis=1)
-        return np.concatenate([part.reshape(r.shape[0], -1) for part in
-                               (locked, gravity, rate_maps, foil_in, foil_out)], axis=1)
+        parts = {"locked": locked, "gravity": gravity,
+                 "rate_maps": np.concatenate([momentum, foil_rates.reshape(-1, 6, 4)], axis=1),
+                 "foil_in": foil_in, "foil_out": foil_out}
+        return np.concatenate([parts[name].reshape(r.shape[0], -1) for name in _SHAPE_COLUMNS],
+                              axis=1)
 
     def _harmonics(self, r, xp=np):
         """Evaluate the 33 harmonics the shape terms are made of, (B, 33), in one cosine call.
@@ -813,10 +823,14 @@ class FullModel(_ModelBase):
             Base wrench per unit foil (chord, normal) force, rows (foil, component).
         """
         terms = self._harmonics(flat[:, _R], xp) @ self._shape_basis        # (B, 174)
-        rate_terms = xp.einsum("bij,bj->bi", terms[:, 54:102].reshape(-1, 12, 4), flat[:, _RD])
-        return (self._body_inertia + terms[:, :36].reshape(-1, 6, 6), rate_terms[:, :6],
-                terms[:, 36:54].reshape(-1, 6, 3), terms[:, 102:138].reshape(-1, 6, 6),
-                rate_terms[:, 6:], terms[:, 138:].reshape(-1, 6, 6))
+
+        def part(name, *shape):
+            return terms[:, _SHAPE_COLUMNS[name]].reshape(-1, *shape)
+
+        rate_terms = xp.einsum("bij,bj->bi", part("rate_maps", 12, 4), flat[:, _RD])
+        return (self._body_inertia + part("locked", 6, 6), rate_terms[:, :6],
+                part("gravity", 6, 3), part("foil_in", 6, 6), rate_terms[:, 6:],
+                part("foil_out", 6, 6))
 
     def _shape_terms(self, shape, xp=np):
         """Everything that depends on the shape (r, r_dot) only, as :class:`_ShapeTerms`.
@@ -1024,8 +1038,9 @@ class SimplifiedModel(FullModel):
         self._thrust_point_hat_t = hat(self._thrust_point).T
         self._finish_body_constants()
         # The fins' rows of the full model's foil maps (foils 1, 2 of caudal, right, left).
-        fin_columns = np.r_[102 + 12:102 + 36, 138 + 12:138 + 36]
-        self._fin_basis = self._shape_basis[:, fin_columns]
+        fin_columns = [np.arange(_SHAPE_COLUMNS[name].start + _FOIL_COLUMNS,
+                                 _SHAPE_COLUMNS[name].stop) for name in ("foil_in", "foil_out")]
+        self._fin_basis = self._shape_basis[:, np.concatenate(fin_columns)]
 
     def _locked(self, flat):
         raise NotImplementedError("the simplified model has a constant inertia")

@@ -78,7 +78,7 @@ def test_control_core_reproduces_the_recorded_commands(ros):
 
 def test_running_controller_node_reproduces_the_recorded_commands(ros, env, domain_id,
                                                                   tmp_path):
-    from fish_graph import COMMAND_QOS, SENSOR_QOS, STATE_QOS
+    from fish_graph.qos import COMMAND_QOS, SENSOR_QOS, STATE_QOS
     from fish_msgs.msg import Depth, GaitState, ServoCommand
 
     recorded = _recorded_commands()

@@ -62,7 +62,8 @@ def test_publishers_have_no_handlers_and_subscriptions_one(probe, module, class_
 def test_incompatible_publisher_is_reported(probe):
     from std_msgs.msg import Float64
 
-    from fish_graph import COMMAND_QOS, SENSOR_QOS, subscription_events
+    from fish_graph.events import subscription_events
+    from fish_graph.qos import COMMAND_QOS, SENSOR_QOS
 
     warnings = []
 
@@ -86,7 +87,8 @@ def test_incompatible_publisher_is_reported(probe):
 def test_taken_subscription_never_wakes_the_executor(probe):
     from std_msgs.msg import Float64
 
-    from fish_graph import COMMAND_QOS, create_taken_subscription, take_queued
+    from fish_graph.events import create_taken_subscription, take_queued
+    from fish_graph.qos import COMMAND_QOS
 
     taken = create_taken_subscription(probe.node, Float64, "/taken_test", COMMAND_QOS)
     assert taken.event_handlers == []

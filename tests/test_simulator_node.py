@@ -31,7 +31,7 @@ def _collect(probe, msg_type, topic, qos):
 def test_servo_command_moves_only_the_masked_joint(graph):
     from sensor_msgs.msg import JointState
 
-    from fish_graph import COMMAND_QOS, STATE_QOS
+    from fish_graph.qos import COMMAND_QOS, STATE_QOS
     from fish_msgs.msg import ServoCommand
 
     group, probe = graph
@@ -57,7 +57,7 @@ def test_truth_topics_are_consistent_and_clock_advances(graph):
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import FluidPressure, Imu
 
-    from fish_graph import SENSOR_QOS, STATE_QOS
+    from fish_graph.qos import SENSOR_QOS, STATE_QOS
 
     group, probe = graph
     _start(group, "publish_clock:=true", "real_time_factor:=2.0",
@@ -97,7 +97,7 @@ def test_pause_and_reset_services(graph):
     from nav_msgs.msg import Odometry
     from std_srvs.srv import SetBool, Trigger
 
-    from fish_graph import STATE_QOS
+    from fish_graph.qos import STATE_QOS
 
     group, probe = graph
     _start(group, "publish_clock:=true", "real_time_factor:=2.0", "start_paused:=true",

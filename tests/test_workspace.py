@@ -103,7 +103,7 @@ rclpy.try_shutdown()
 
 
 def test_servo_command_crosses_two_processes(ros, env, domain_id, tmp_path):
-    from fish_graph import COMMAND_QOS
+    from fish_graph.qos import COMMAND_QOS
     from fish_msgs.msg import ServoCommand
 
     received = []

@@ -14,6 +14,7 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>fish_msgs</exec_depend>
+  <exec_depend>fish_graph</exec_depend>
   <exec_depend>fish_sim</exec_depend>
   <exec_depend>fish_drivers</exec_depend>
   <exec_depend>fish_control</exec_depend>

@@ -3,17 +3,15 @@
 <package format="3">
   <name>fish_msgs</name>
   <version>0.1.0</version>
-  <description>Interfaces of the fish robot stack (servo commands, gait state, controller state) and the graph contract module fish_graph.</description>
+  <description>Interfaces of the fish robot stack (servo commands, gait state, controller state).</description>
   <maintainer email="maintainers@fish-robot.dev">Fish robot maintainers</maintainer>
   <license>Apache-2.0</license>
 
   <buildtool_depend>ament_cmake</buildtool_depend>
-  <buildtool_depend>ament_cmake_python</buildtool_depend>
   <buildtool_depend>rosidl_default_generators</buildtool_depend>
 
   <depend>std_msgs</depend>
   <exec_depend>rosidl_default_runtime</exec_depend>
-  <exec_depend>rclpy</exec_depend>
 
   <member_of_group>rosidl_interface_packages</member_of_group>
 

@@ -15,6 +15,7 @@
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>fish_msgs</exec_depend>
+  <exec_depend>fish_graph</exec_depend>
   <!-- fish_sim.analysis: gait synthesis and bracket text of fish_control. -->
   <exec_depend>fish_control</exec_depend>
   <exec_depend>python3-numpy</exec_depend>

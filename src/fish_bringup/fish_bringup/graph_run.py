@@ -268,7 +268,8 @@ def run_through_graph(scenario, run_dir, real_time_factor=1.0, domain_id=None, p
 
     from fish_bringup.headless import RunResult, summarize
     from fish_bringup.mission_bag import trajectory_from_bag
-    from fish_graph import COMMAND_QOS, topics
+    from fish_graph import topics
+    from fish_graph.qos import COMMAND_QOS
 
     say = progress or (lambda text: None)
     run_dir = Path(run_dir).resolve()

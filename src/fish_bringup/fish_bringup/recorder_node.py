@@ -8,7 +8,8 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from fish_bringup.bag import BagWriter
-from fish_graph import create_taken_subscription, run_node, take_queued
+from fish_graph.events import create_taken_subscription, take_queued
+from fish_graph.node_main import run_node
 from fish_graph.params import declare
 
 

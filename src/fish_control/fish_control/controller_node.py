@@ -23,8 +23,11 @@ from fish_control.core.replay import (
     GaitTick,
     header_stamp_ns,
 )
-from fish_graph import COMMAND_QOS, NUM_JOINTS, SENSOR_QOS, STATE_QOS, StackEvents, topics
+from fish_graph import topics
+from fish_graph.events import StackEvents
+from fish_graph.joints import NUM_JOINTS
 from fish_graph.params import accept, declare, reject
+from fish_graph.qos import COMMAND_QOS, SENSOR_QOS, STATE_QOS
 from fish_msgs.msg import ControllerState, GaitState, ServoCommand
 
 _NODE_ONLY = ("max_lag",)

@@ -16,7 +16,8 @@ the paper's printed law and converges on fish_sim with the paper's gains. The ti
 
 from fish_control.controller_node import CycleControllerNode
 from fish_control.core import controllers as C
-from fish_graph import run_node, topics
+from fish_graph import topics
+from fish_graph.node_main import run_node
 from fish_msgs.msg import Depth
 
 DEFAULTS = {

@@ -32,8 +32,12 @@ from rclpy.node import Node
 from fish_control.core.gaits import GaitScheduler, make_gait
 from fish_control.core.replay import ns_to_seconds
 from fish_control.core.validation import GAIT_RANGES, gait_keywords, validate_gait_settings
-from fish_graph import COMMAND_QOS, NUM_JOINTS, STATE_QOS, StackEvents, run_node, topics
+from fish_graph import topics
+from fish_graph.events import StackEvents
+from fish_graph.joints import NUM_JOINTS
+from fish_graph.node_main import run_node
 from fish_graph.params import accept, declare, reject
+from fish_graph.qos import COMMAND_QOS, STATE_QOS
 from fish_msgs.msg import GaitState, ServoCommand
 
 GAIT_PARAMETERS = ("gait", "amplitudes", "frequency", "bias")

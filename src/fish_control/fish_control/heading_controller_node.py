@@ -18,7 +18,8 @@ from sensor_msgs.msg import Imu
 
 from fish_control.controller_node import CycleControllerNode
 from fish_control.core import controllers as C
-from fish_graph import run_node, topics
+from fish_graph import topics
+from fish_graph.node_main import run_node
 
 DEFAULTS = {
     "setpoint": (0.0, "Heading setpoint, ENU yaw (counter-clockwise from east), rad"),

@@ -120,7 +120,8 @@ class ControllerLink:
                  state_topic):
         from std_msgs.msg import Float64
 
-        from fish_graph import COMMAND_QOS, SENSOR_QOS, STATE_QOS, topics
+        from fish_graph import topics
+        from fish_graph.qos import COMMAND_QOS, SENSOR_QOS, STATE_QOS
         from fish_msgs.msg import ControllerState, GaitState, ServoCommand
 
         self.harness, self.node = harness, node

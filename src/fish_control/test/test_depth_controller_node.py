@@ -129,7 +129,8 @@ def test_setpoint_topic_and_parameter_validation(harness):
 def test_installed_process_with_defaults_answers_depth_and_gait_states(ros, env, domain_id,
                                                                         tmp_path):
     from fish_control.controller_node import time_msg
-    from fish_graph import COMMAND_QOS, SENSOR_QOS, STATE_QOS, topics
+    from fish_graph import topics
+    from fish_graph.qos import COMMAND_QOS, SENSOR_QOS, STATE_QOS
     from fish_msgs.msg import Depth, GaitState, ServoCommand
     from graph_helpers import executable, graph_probe, process_group
 

@@ -19,7 +19,8 @@ class Recorder:
     """Servo commands and gait states of the generator, paired by stamp."""
 
     def __init__(self, h, node):
-        from fish_graph import COMMAND_QOS, STATE_QOS, topics
+        from fish_graph import topics
+        from fish_graph.qos import COMMAND_QOS, STATE_QOS
         from fish_msgs.msg import GaitState, ServoCommand
 
         self.h = h

@@ -48,8 +48,10 @@ from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from rclpy.time import Time
 
 from fish_drivers.transports import SerialTransport, SimTransport, TransportError
-from fish_graph import SENSOR_QOS, StackEvents, topics
+from fish_graph import topics
+from fish_graph.events import StackEvents
 from fish_graph.params import accept, declare, reject
+from fish_graph.qos import SENSOR_QOS
 
 __all__ = ["SensorDriver", "stamp_to_msg"]
 

@@ -43,7 +43,9 @@ from fish_drivers.core.orientation import (
     quaternion_from_rpy,
 )
 from fish_drivers.driver_node import SensorDriver, stamp_to_msg
-from fish_graph import SENSOR_QOS, run_node, topics
+from fish_graph import topics
+from fish_graph.node_main import run_node
+from fish_graph.qos import SENSOR_QOS
 
 MODES = {"heading": Mode.HEADING, "magnetometer": Mode.MAGNETOMETER}
 

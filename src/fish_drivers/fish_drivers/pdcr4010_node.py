@@ -28,7 +28,9 @@ from fish_drivers.core.pdcr4010 import (
     PDCRCalibration,
 )
 from fish_drivers.driver_node import SensorDriver, stamp_to_msg
-from fish_graph import SENSOR_QOS, run_node, topics
+from fish_graph import topics
+from fish_graph.node_main import run_node
+from fish_graph.qos import SENSOR_QOS
 from fish_msgs.msg import Depth
 
 CALIBRATION = ("zero_offset", "span", "full_scale", "absolute", "atmospheric_pressure",

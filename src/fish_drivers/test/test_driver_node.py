@@ -106,7 +106,7 @@ def test_sim_time_drives_stamps_and_the_device_schedule(context):
     from sensor_msgs.msg import Imu
 
     from fish_drivers.hmr3300_node import Hmr3300Driver
-    from fish_graph import SENSOR_QOS
+    from fish_graph.qos import SENSOR_QOS
 
     ctx, nodes = context
     driver = _driver(context, Hmr3300Driver, transport="sim", use_sim_time=True, noise=False)

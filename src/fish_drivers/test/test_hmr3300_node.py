@@ -40,7 +40,7 @@ def test_serial_values_rate_unplug_replug(graph, tmp_path):
     from diagnostic_msgs.msg import DiagnosticStatus
     from sensor_msgs.msg import Imu
 
-    from fish_graph import SENSOR_QOS
+    from fish_graph.qos import SENSOR_QOS
 
     group, probe = graph
     imu = collect(probe, Imu, "imu", SENSOR_QOS)
@@ -94,7 +94,7 @@ def test_malformed_lines_are_counted_and_never_published(graph, tmp_path):
     from diagnostic_msgs.msg import DiagnosticStatus
     from sensor_msgs.msg import Imu
 
-    from fish_graph import SENSOR_QOS
+    from fish_graph.qos import SENSOR_QOS
 
     group, probe = graph
     imu = collect(probe, Imu, "imu", SENSOR_QOS)
@@ -147,7 +147,7 @@ def test_mode_parameter_magnetometer_then_heading_switches_once(graph, tmp_path)
     from lifecycle_msgs.msg import Transition
     from sensor_msgs.msg import Imu, MagneticField
 
-    from fish_graph import SENSOR_QOS
+    from fish_graph.qos import SENSOR_QOS
 
     group, probe = graph
     imu = collect(probe, Imu, "imu", SENSOR_QOS)
@@ -191,7 +191,7 @@ def test_missing_port_fails_configure_and_the_node_stays_alive(graph, tmp_path):
     from lifecycle_msgs.srv import GetState
     from sensor_msgs.msg import Imu
 
-    from fish_graph import SENSOR_QOS
+    from fish_graph.qos import SENSOR_QOS
 
     group, probe = graph
     imu = collect(probe, Imu, "imu", SENSOR_QOS)
@@ -220,7 +220,7 @@ def test_missing_port_fails_configure_and_the_node_stays_alive(graph, tmp_path):
 def test_sim_transport_follows_truth_at_the_device_rate(graph):
     from sensor_msgs.msg import Imu
 
-    from fish_graph import SENSOR_QOS
+    from fish_graph.qos import SENSOR_QOS
 
     group, probe = graph
     imu = collect(probe, Imu, "imu", SENSOR_QOS)

@@ -33,7 +33,7 @@ def _quantised(cal, absolute_pa):
 def test_serial_bridge_with_line_faults(graph, tmp_path):
     from sensor_msgs.msg import FluidPressure
 
-    from fish_graph import SENSOR_QOS
+    from fish_graph.qos import SENSOR_QOS
     from fish_msgs.msg import Depth
 
     group, probe = graph
@@ -90,7 +90,7 @@ def test_serial_bridge_with_line_faults(graph, tmp_path):
 def test_sim_transport_gauge_calibration_rate_and_runtime_change(graph):
     from sensor_msgs.msg import FluidPressure
 
-    from fish_graph import SENSOR_QOS
+    from fish_graph.qos import SENSOR_QOS
     from fish_msgs.msg import Depth
 
     group, probe = graph

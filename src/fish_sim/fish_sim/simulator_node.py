@@ -24,16 +24,12 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import FluidPressure, Imu, JointState
 from std_srvs.srv import SetBool, Trigger
 
-from fish_graph import (
-    COMMAND_QOS,
-    JOINT_NAMES,
-    SENSOR_QOS,
-    STATE_QOS,
-    StackEvents,
-    run_node,
-    topics,
-)
+from fish_graph import topics
+from fish_graph.events import StackEvents
+from fish_graph.joints import JOINT_NAMES
+from fish_graph.node_main import run_node
 from fish_graph.params import declare
+from fish_graph.qos import COMMAND_QOS, SENSOR_QOS, STATE_QOS
 from fish_msgs.msg import ServoCommand
 from fish_sim.core import ForceSwitches, load_vehicle, make_model
 

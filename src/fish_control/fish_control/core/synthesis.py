@@ -24,78 +24,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Callable, Union
+from typing import Callable
 
 import numpy as np
 from scipy.integrate import cumulative_trapezoid, trapezoid
 
+from fish_graph.bracket_text import Bracket, format_bracket, parse_bracket
+
 from .gaits import N_JOINTS, TWO_PI, Gait, Harmonic
 
-Bracket = Union[int, tuple["Bracket", "Bracket"]]
-"""Parsed bracket: an int (vector field index, 0 = drift) or a pair ``(a, b)`` = [a, b]."""
-
 _COS = math.pi / 2  # sin(x + pi/2) = cos(x)
-
-
-# -------------------------------------------------------------------- parsing
-def parse_bracket(text: str) -> Bracket:
-    """Parse a Lie bracket expression such as ``"[f1,[f0,f2]]"``.
-
-    Parameters
-    ----------
-    text : str
-        Expression of ``f<k>`` leaves and ``[a, b]`` brackets; whitespace is ignored.
-
-    Returns
-    -------
-    Bracket
-        Nested tuples of ints, e.g. ``(1, (0, 2))``.
-
-    Raises
-    ------
-    ValueError
-        Syntax error, with the position.
-    """
-    s = "".join(text.split())
-    pos = 0
-
-    def fail(msg: str) -> ValueError:
-        return ValueError(f"bad bracket {text!r}: {msg} at position {pos}")
-
-    def node() -> Bracket:
-        nonlocal pos
-        if pos < len(s) and s[pos] == "[":
-            pos += 1
-            left = node()
-            if pos >= len(s) or s[pos] != ",":
-                raise fail("expected ','")
-            pos += 1
-            right = node()
-            if pos >= len(s) or s[pos] != "]":
-                raise fail("expected ']'")
-            pos += 1
-            return (left, right)
-        if pos < len(s) and s[pos] in "fF":
-            pos += 1
-            start = pos
-            while pos < len(s) and s[pos].isdigit():
-                pos += 1
-            if start == pos:
-                raise fail("expected a vector field index after 'f'")
-            return int(s[start:pos])
-        raise fail("expected '[' or 'f<k>'")
-
-    tree = node()
-    if pos != len(s):
-        raise fail("trailing characters")
-    return tree
-
-
-def format_bracket(tree: Bracket) -> str:
-    """Inverse of :func:`parse_bracket`: ``(1, (0, 2))`` -> ``"[f1,[f0,f2]]"``."""
-    if isinstance(tree, int):
-        return f"f{tree}"
-    return f"[{format_bracket(tree[0])},{format_bracket(tree[1])}]"
 
 
 # ------------------------------------------------------------------- matching

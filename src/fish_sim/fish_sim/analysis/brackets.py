@@ -6,7 +6,7 @@ so a nested bracket is a nested forward-mode derivative of the simulator's own r
 side: exact to round-off, no finite differences. The derivative of a constant field is
 skipped (it is exactly zero).
 
-Bracket text is the grammar of ``fish_control.core.synthesis.parse_bracket``:
+Bracket text is the grammar of ``fish_graph.bracket_text``:
 ``f<k>`` leaves (f0 the drift, f1..f4 the joints) and ``[a, b]``, whitespace ignored.
 """
 
@@ -18,7 +18,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from fish_control.core.synthesis import Bracket, format_bracket, parse_bracket
+from fish_graph.bracket_text import Bracket, format_bracket, parse_bracket
 
 from .fields import VectorField
 

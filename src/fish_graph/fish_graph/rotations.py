@@ -1,0 +1,95 @@
+"""Rotations in the stack's frames: the one place that converts between their forms.
+
+Frames follow REP-103: ``base_link`` is x forward, y left, z up, the world is ENU, and an
+orientation is the rotation world <- body. Euler angles are the ZYX (yaw, pitch, roll)
+sequence, so ``R = Rz(yaw) Ry(pitch) Rx(roll)``, each a right-handed rotation in rad:
+positive roll lowers the right (starboard, -y) side, positive pitch lowers the nose,
+positive yaw turns the nose to the left (counter-clockwise seen from above, from east
+towards north). Quaternions are ``(x, y, z, w)``, as in ROS messages.
+
+The conversions are scipy's :class:`~scipy.spatial.transform.Rotation`; only the
+integrator's own quaternion algebra, which JAX must trace, stays in ``fish_sim.core.lie``.
+Every function takes one rotation or a stack of them (leading axes).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+
+def wrap_pi(angle):
+    """Wrap an angle (or an array of them), rad, into [-pi, pi)."""
+    wrapped = np.mod(np.asarray(angle, dtype=float) + math.pi, 2.0 * math.pi) - math.pi
+    return float(wrapped) if wrapped.ndim == 0 else wrapped
+
+
+def quaternion_from_rpy(rpy) -> np.ndarray:
+    """Quaternion ``(x, y, z, w)`` of ZYX Euler angles.
+
+    Parameters
+    ----------
+    rpy : array_like, shape (..., 3)
+        ``(roll, pitch, yaw)``, rad.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 4)
+        Unit quaternion with ``w >= 0`` (the one of the pair nearer the identity).
+    """
+    rpy = np.asarray(rpy, dtype=float)
+    q = Rotation.from_euler("ZYX", rpy[..., ::-1].reshape(-1, 3)).as_quat(canonical=True)
+    return q.reshape(rpy.shape[:-1] + (4,))
+
+
+def rpy_from_quaternion(q) -> np.ndarray:
+    """ZYX Euler angles of quaternion(s) ``(x, y, z, w)``, which need not be normalised.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 3)
+        ``(roll, pitch, yaw)`` in rad: pitch in [-pi/2, pi/2], roll and yaw in [-pi, pi].
+        NaN for a zero or non-finite quaternion (an unset message), so a caller can skip
+        it instead of failing.
+    """
+    q = np.asarray(q, dtype=float)
+    flat = q.reshape(-1, 4)
+    norm = np.linalg.norm(flat, axis=1)
+    valid = np.isfinite(norm) & (norm > 0.0)
+    rpy = np.full((flat.shape[0], 3), np.nan)
+    if valid.any():
+        with warnings.catch_warnings():
+            # At pitch = +-90 deg roll and yaw are one angle; scipy warns and sets roll to 0.
+            warnings.simplefilter("ignore", UserWarning)
+            ypr = Rotation.from_quat(flat[valid]).as_euler("ZYX")
+        rpy[valid] = ypr[:, ::-1]
+    return rpy.reshape(q.shape[:-1] + (3,))
+
+
+def yaw_from_quaternion(q) -> float:
+    """ENU yaw, rad in [-pi, pi], of one quaternion ``(x, y, z, w)``; NaN if it is invalid."""
+    return float(rpy_from_quaternion(q)[2])
+
+
+def rotation_from_rpy(rpy) -> np.ndarray:
+    """Rotation matrix ``Rz(yaw) Ry(pitch) Rx(roll)`` (body vectors -> world vectors).
+
+    Parameters
+    ----------
+    rpy : array_like, shape (..., 3)
+        ``(roll, pitch, yaw)``, rad.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 3, 3)
+    """
+    rpy = np.asarray(rpy, dtype=float)
+    matrix = Rotation.from_euler("ZYX", rpy[..., ::-1].reshape(-1, 3)).as_matrix()
+    return matrix.reshape(rpy.shape[:-1] + (3, 3))

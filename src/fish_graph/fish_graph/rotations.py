@@ -22,8 +22,8 @@ from scipy.spatial.transform import Rotation
 
 
 def wrap_pi(angle):
-    """Wrap an angle (or an array of them), rad, into [-pi, pi)."""
-    wrapped = np.mod(np.asarray(angle, dtype=float) + math.pi, 2.0 * math.pi) - math.pi
+    """Wrap an angle (or an array of them), rad, into (-pi, pi]."""
+    wrapped = math.pi - np.mod(math.pi - np.asarray(angle, dtype=float), 2.0 * math.pi)
     return float(wrapped) if wrapped.ndim == 0 else wrapped
 
 

@@ -3,11 +3,12 @@ SHELL := /bin/bash
 .DEFAULT_GOAL := help
 RUN_DIR ?= runs/$(shell date -u +%Y%m%dT%H%M%SZ)
 
-.PHONY: help build run test bench figures clean
+.PHONY: help build run test test-fast bench figures clean
 
 help:
 	@echo "make run    simulated depth-hold mission through the ROS graph, bag + plot in runs/"
 	@echo "make test   the whole test suite"
+	@echo "make test-fast  the quick loop: every test not marked slow (under a minute)"
 	@echo "make build  set-up only: .venv with pinned wheels, colcon build"
 	@echo "make bench  benchmarks (figures printed, one per line)"
 	@echo "make figures  regenerate the README's figures in docs/figures/"
@@ -21,6 +22,11 @@ run: build
 test: build
 	FISH_REQUIRE_ROS=1 ROS_HOME=$(abspath runs/test)/ros_home \
 		tools/with_env.sh python -m pytest -p no:cacheprovider
+
+# While changing code: the tests not marked slow (no ROS processes, JAX, fuzzing or long runs).
+test-fast: build
+	FISH_REQUIRE_ROS=1 ROS_HOME=$(abspath runs/test)/ros_home \
+		tools/with_env.sh python -m pytest -p no:cacheprovider -m "not slow"
 
 bench: build
 	tools/with_env.sh bash -c 'for b in bench/bench_*.py; do python "$$b" || exit 1; done'

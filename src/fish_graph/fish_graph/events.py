@@ -134,6 +134,8 @@ def take_queued(subscription, raw=False):
         ``(message, info)``; ``info`` is rmw's message info (``source_timestamp``,
         ``received_timestamp`` in ns).
     """
+    # Jazzy's Python API has no take outside an executor: this is the call rclpy's own
+    # executor and ``rclpy.wait_for_message`` make on the subscription's public handle.
     while (taken := subscription.handle.take_message(subscription.msg_type, raw)) is not None:
         yield taken
 

@@ -1,0 +1,268 @@
+"""The workspace's structure: one-way layering, no import circle, complete package.xml files.
+
+Imports are read with ``ast`` from every Python file of the packages (imports inside
+functions included), so a circle cannot hide behind a deferred import and a dependency that
+only one code path needs still has to be declared.
+"""
+
+import ast
+import re
+import sys
+import xml.etree.ElementTree as ElementTree
+from collections import defaultdict
+from pathlib import Path
+
+import pytest
+
+from graph_helpers import WORKSPACE
+
+SRC = WORKSPACE / "src"
+
+# Which of the workspace's packages each package may import: fish_msgs (interfaces) <-
+# fish_graph (the graph contract) <- fish_sim, fish_drivers, fish_control <- fish_bringup.
+ALLOWED = {
+    "fish_msgs": set(),
+    "fish_graph": {"fish_msgs"},
+    "fish_sim": {"fish_msgs", "fish_graph"},
+    "fish_drivers": {"fish_msgs", "fish_graph"},
+    "fish_control": {"fish_msgs", "fish_graph"},
+    "fish_bringup": {"fish_msgs", "fish_graph", "fish_sim", "fish_drivers", "fish_control"},
+}
+PYTHON_PACKAGES = [name for name in ALLOWED if name != "fish_msgs"]
+
+# Modules that must stay free of the ROS client library and of the wall clock: the cores.
+PURE = re.compile(r"^fish_\w+\.core(\.|$)|^fish_graph\.(joints|rotations|bracket_text)$")
+ROS_CLIENT = {"rclpy", "rosidl_runtime_py", "launch", "launch_ros"}
+WALL_CLOCK = {"time", "datetime"}
+
+# Import names that are not ROS packages, with their rosdep keys.
+ROSDEP_KEYS = {
+    "numpy": "python3-numpy",
+    "scipy": "python3-scipy",
+    "yaml": "python3-yaml",
+    "serial": "python3-serial",
+    "matplotlib": "python3-matplotlib",
+    "tqdm": "python3-tqdm",
+    "pydantic": "python3-pydantic",
+    "pytest": "python3-pytest",
+    "hypothesis": "python3-hypothesis",
+    "psutil": "python3-psutil",
+}
+# Import names with no rosdep key, by their PyPI distribution: package.xml names them in a
+# comment ``<!-- PyPI only (no rosdep key): NAME -->``.
+PYPI_ONLY = {
+    "jax": "jax",
+    "mcap": "mcap",
+    "mcap_ros2": "mcap-ros2-support",
+    "rosbags": "rosbags",
+    "foxglove": "foxglove-sdk",
+    "websockets": "websockets",
+}
+# ROS packages the workspace imports (the import name is the package name).
+ROS_PACKAGES = {
+    "rclpy", "rcl_interfaces", "lifecycle_msgs", "builtin_interfaces", "std_msgs", "std_srvs",
+    "sensor_msgs", "nav_msgs", "geometry_msgs", "diagnostic_msgs", "rosgraph_msgs",
+    "tf2_msgs", "ament_index_python", "launch", "launch_ros", "rosidl_runtime_py",
+    "rosbag2_py",
+} | set(ALLOWED)
+
+
+def _python_files(package):
+    root = SRC / package
+    return [p for p in sorted(root.rglob("*.py")) if p.name != "setup.py"]
+
+
+def _module_name(package, path):
+    parts = list(path.relative_to(SRC / package).with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts.pop()
+    return ".".join(parts)
+
+
+def _imports(path, module):
+    """Yield every absolute module name a file imports (relative imports resolved)."""
+    tree = ast.parse(path.read_text(), filename=str(path))
+    is_package = path.name == "__init__.py"
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            for alias in node.names:
+                yield alias.name
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = module.split(".")
+                if not is_package:
+                    base = base[:-1]
+                base = base[: len(base) - (node.level - 1)]
+                target = ".".join(base + ([node.module] if node.module else []))
+            else:
+                target = node.module
+            yield target
+            for alias in node.names:
+                yield f"{target}.{alias.name}"
+
+
+def _project_graph():
+    """Return ``{module: set of project modules it imports}`` and ``{module: path}``."""
+    paths = {}
+    for package in PYTHON_PACKAGES:
+        for path in _python_files(package):
+            if "test" in path.relative_to(SRC / package).parts[:1]:
+                continue
+            paths[_module_name(package, path)] = path
+    graph = {}
+    for module, path in paths.items():
+        graph[module] = {name for name in _imports(path, module)
+                         if name in paths and name != module}
+    return graph, paths
+
+
+def _cycles(graph):
+    """Strongly connected components with more than one module (Tarjan)."""
+    index, low, stack, on_stack, found = {}, {}, [], set(), []
+
+    def visit(node):
+        index[node] = low[node] = len(index)
+        stack.append(node)
+        on_stack.add(node)
+        for succ in graph[node]:
+            if succ not in index:
+                visit(succ)
+                low[node] = min(low[node], low[succ])
+            elif succ in on_stack:
+                low[node] = min(low[node], index[succ])
+        if low[node] == index[node]:
+            component = []
+            while True:
+                member = stack.pop()
+                on_stack.discard(member)
+                component.append(member)
+                if member == node:
+                    break
+            if len(component) > 1:
+                found.append(sorted(component))
+
+    for node in sorted(graph):
+        if node not in index:
+            visit(node)
+    return found
+
+
+def test_no_import_circle_counting_imports_inside_functions():
+    graph, _ = _project_graph()
+    assert len(graph) > 50, "the walk found too few modules to mean anything"
+    assert _cycles(graph) == []
+
+
+def test_the_cycle_finder_sees_a_circle():
+    # The check above is only worth something if a circle is found when there is one.
+    graph = {"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}
+    assert _cycles(graph) == [["a", "b", "c"]]
+
+
+@pytest.mark.parametrize("package", PYTHON_PACKAGES)
+def test_imports_only_go_down_the_layers(package):
+    upward = []
+    for path in _python_files(package):
+        module = _module_name(package, path)
+        for name in _imports(path, module):
+            top = name.split(".")[0]
+            if top in ALLOWED and top != package and top not in ALLOWED[package]:
+                upward.append(f"{path.relative_to(WORKSPACE)} imports {name}")
+    assert upward == []
+
+
+def test_fish_msgs_holds_interfaces_only():
+    assert list((SRC / "fish_msgs").rglob("*.py")) == []
+
+
+def test_pure_cores_never_reach_rclpy_or_the_wall_clock():
+    graph, paths = _project_graph()
+    pure = sorted(m for m in graph if PURE.search(m))
+    assert len(pure) > 10
+    problems = []
+    for module in pure:
+        seen, todo = set(), [module]
+        while todo:
+            current = todo.pop()
+            if current in seen:
+                continue
+            seen.add(current)
+            external = {n.split(".")[0] for n in _imports(paths[current], current)}
+            reached = external & ROS_CLIENT
+            if current == module:
+                reached |= external & WALL_CLOCK
+            if reached:
+                problems.append(f"{module} reaches {sorted(reached)} through {current}")
+            todo.extend(graph[current])
+    assert problems == []
+
+
+def _declared(package):
+    """Return the package.xml dependency names and the PyPI-only names of its comments."""
+    text = (SRC / package / "package.xml").read_text()
+    root = ElementTree.fromstring(text)
+    tags = ("depend", "exec_depend", "build_depend", "buildtool_depend", "test_depend")
+    runtime = {e.text.strip() for tag in tags[:4] for e in root.iter(tag)}
+    test = {e.text.strip() for e in root.iter("test_depend")}
+    pypi = set()
+    for line in re.findall(r"<!--\s*PyPI only \(no rosdep key\):(.*?)-->", text):
+        pypi |= {name.strip() for name in line.split(",") if name.strip()}
+    return runtime, test, pypi
+
+
+def _local_modules(package):
+    """Top-level names importable from the package's own test folders (test helpers)."""
+    names = {p.stem for p in (SRC / package / "test").glob("*.py")}
+    return names | {p.stem for p in (WORKSPACE / "tests").glob("*.py")}
+
+
+def _requirement(name):
+    if name in ROS_PACKAGES:
+        return name, False
+    if name in ROSDEP_KEYS:
+        return ROSDEP_KEYS[name], False
+    if name in PYPI_ONLY:
+        return PYPI_ONLY[name], True
+    return None, False
+
+
+@pytest.mark.parametrize("package", PYTHON_PACKAGES)
+def test_package_xml_declares_every_import(package):
+    runtime, test, pypi = _declared(package)
+    local = _local_modules(package)
+    missing, unknown = [], set()
+    for path in _python_files(package):
+        in_test = path.relative_to(SRC / package).parts[0] == "test"
+        module = _module_name(package, path)
+        for name in _imports(path, module):
+            top = name.split(".")[0]
+            if not top or top == package or top in sys.stdlib_module_names or top in local:
+                continue
+            key, pypi_only = _requirement(top)
+            if key is None:
+                unknown.add(top)
+            elif pypi_only:
+                if key not in pypi:
+                    missing.append(f"{key} (PyPI-only comment), imported by {module}")
+            elif key not in runtime and not (in_test and key in test):
+                kind = "test_depend" if in_test else "exec_depend"
+                missing.append(f"{kind} {key}, imported by {module}")
+    assert not unknown, f"classify these imports in {__name__}: {sorted(unknown)}"
+    assert sorted(set(missing)) == []
+
+
+def test_every_import_name_is_classified_once():
+    tables = [ROSDEP_KEYS, PYPI_ONLY, ROS_PACKAGES]
+    counts = defaultdict(int)
+    for table in tables:
+        for name in table:
+            counts[name] += 1
+    assert [name for name, count in counts.items() if count > 1] == []
+
+
+def test_launch_files_are_counted_with_their_package():
+    launch_files = list(SRC.glob("*/launch/*.launch.py"))
+    assert launch_files
+    for path in launch_files:
+        package = path.relative_to(SRC).parts[0]
+        assert path in _python_files(package)

@@ -52,7 +52,9 @@ from typing import Callable, Protocol
 
 import numpy as np
 
-from .gaits import CAUDAL, LEFT_PECTORAL, N_JOINTS, PEDUNCLE, RIGHT_PECTORAL
+from fish_graph.joints import NUM_JOINTS
+
+from .gaits import CAUDAL, LEFT_PECTORAL, PEDUNCLE, RIGHT_PECTORAL
 
 
 def wrap_angle(angle: float) -> float:
@@ -493,7 +495,7 @@ class CycleAveragedController:
         return changed
 
     def _report(self, t: float, updated: bool) -> ControllerOutput:
-        offsets = [0.0] * N_JOINTS
+        offsets = [0.0] * NUM_JOINTS
         for j in self.joints:
             offsets[j] = self._output
         return ControllerOutput(

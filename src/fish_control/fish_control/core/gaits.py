@@ -39,12 +39,13 @@ from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
-N_JOINTS = 4
-"""Number of joints: peduncle, caudal, right pectoral, left pectoral."""
+from fish_graph.joints import JOINT_NAMES, NUM_JOINTS
 
-PEDUNCLE, CAUDAL, RIGHT_PECTORAL, LEFT_PECTORAL = range(N_JOINTS)
-JOINT_NAMES = ("peduncle", "caudal", "pectoral_right", "pectoral_left")
-"""Joint names, as ``fish_graph.JOINT_NAMES`` (the graph contract)."""
+# Joint indices of the gait formulas, from the graph contract's one list of names.
+PEDUNCLE = JOINT_NAMES.index("peduncle")
+CAUDAL = JOINT_NAMES.index("caudal")
+RIGHT_PECTORAL = JOINT_NAMES.index("pectoral_right")
+LEFT_PECTORAL = JOINT_NAMES.index("pectoral_left")
 TWO_PI = 2.0 * math.pi
 
 DEFAULT_CYCLE_FREQUENCY = TWO_PI
@@ -56,8 +57,8 @@ _MAX_DENOMINATOR = 1000
 
 def _as_bias(bias: Sequence[float]) -> tuple[float, float, float, float]:
     values = tuple(float(b) for b in bias)
-    if len(values) != N_JOINTS:
-        raise ValueError(f"bias must have {N_JOINTS} entries, got {len(values)}")
+    if len(values) != NUM_JOINTS:
+        raise ValueError(f"bias must have {NUM_JOINTS} entries, got {len(values)}")
     if not all(math.isfinite(b) for b in values):
         raise ValueError(f"bias must be finite, got {values}")
     return values  # type: ignore[return-value]
@@ -106,8 +107,9 @@ class Harmonic:
 
     def __post_init__(self) -> None:
         """Check the joint index and that every number is finite."""
-        if not (isinstance(self.joint, (int, np.integer)) and 0 <= self.joint < N_JOINTS):
-            raise ValueError(f"joint must be an integer in [0, {N_JOINTS - 1}], got {self.joint}")
+        if not (isinstance(self.joint, (int, np.integer)) and 0 <= self.joint < NUM_JOINTS):
+            raise ValueError(
+                f"joint must be an integer in [0, {NUM_JOINTS - 1}], got {self.joint}")
         for name in ("amplitude", "frequency", "phase"):
             if not math.isfinite(float(getattr(self, name))):
                 raise ValueError(f"harmonic {name} must be finite")
@@ -239,7 +241,7 @@ class Gait:
             Angles, rad, shape ``np.shape(theta) + (4,)``.
         """
         th = np.asarray(theta, dtype=float)
-        out = np.empty(th.shape + (N_JOINTS,))
+        out = np.empty(th.shape + (NUM_JOINTS,))
         out[...] = self.bias
         for h, n in zip(self.harmonics, self.multiples, strict=True):
             out[..., h.joint] += h.amplitude * np.sin(n * th + h.phase)
@@ -248,7 +250,7 @@ class Gait:
     def rates_at_phase(self, theta: float | np.ndarray) -> np.ndarray:
         """Joint angle rates d u / d theta, rad/rad, shape ``np.shape(theta) + (4,)``."""
         th = np.asarray(theta, dtype=float)
-        out = np.zeros(th.shape + (N_JOINTS,))
+        out = np.zeros(th.shape + (NUM_JOINTS,))
         for h, n in zip(self.harmonics, self.multiples, strict=True):
             out[..., h.joint] += n * h.amplitude * np.cos(n * th + h.phase)
         return out
@@ -653,7 +655,7 @@ class GaitScheduler:
         self._ramp_fraction = float(offset_ramp_fraction)
         self._contributions: dict[str, np.ndarray] = {}
         self._pending_contributions: dict[str, tuple[np.ndarray, int]] = {}
-        self._ramp = _OffsetRamp(float(t0), np.zeros(N_JOINTS), np.zeros(N_JOINTS), 0.0)
+        self._ramp = _OffsetRamp(float(t0), np.zeros(NUM_JOINTS), np.zeros(NUM_JOINTS), 0.0)
 
     # ------------------------------------------------------------ properties
     @property
@@ -708,7 +710,7 @@ class GaitScheduler:
 
     def clear_contribution(self, source: str, t: float) -> None:
         """Remove a source's contribution (ramped to zero from the next boundary)."""
-        self.set_contribution(source, np.zeros(N_JOINTS), t)
+        self.set_contribution(source, np.zeros(NUM_JOINTS), t)
 
     # ------------------------------------------------------------- evaluation
     def step(self, t: float) -> JointCommand:

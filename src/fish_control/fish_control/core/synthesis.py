@@ -30,8 +30,9 @@ import numpy as np
 from scipy.integrate import cumulative_trapezoid, trapezoid
 
 from fish_graph.bracket_text import Bracket, format_bracket, parse_bracket
+from fish_graph.joints import NUM_JOINTS
 
-from .gaits import N_JOINTS, TWO_PI, Gait, Harmonic
+from .gaits import TWO_PI, Gait, Harmonic
 
 _COS = math.pi / 2  # sin(x + pi/2) = cos(x)
 
@@ -137,10 +138,10 @@ def classify_bracket(bracket: str | Bracket) -> BracketForm:
             continue
         idx, sign = found
         for name, value in idx.items():
-            if not 1 <= value <= N_JOINTS:
+            if not 1 <= value <= NUM_JOINTS:
                 raise ValueError(
                     f"bracket {format_bracket(tree)}: index {name} = {value} is not a joint "
-                    f"input (f1..f{N_JOINTS})"
+                    f"input (f1..f{NUM_JOINTS})"
                 )
         if lemma == "5.2" and idx["i"] == idx["j"]:
             raise ValueError(f"bracket {format_bracket(tree)} is identically zero ([X, X] = 0)")
@@ -281,7 +282,7 @@ def synthesize(
     harmonics = tuple(Harmonic(f - 1, a, n * omega, ph) for f, a, n, ph in terms)
     gait = Gait(
         f"synth{text}",
-        (0.0,) * N_JOINTS if bias is None else tuple(bias),
+        (0.0,) * NUM_JOINTS if bias is None else tuple(bias),
         harmonics,
         base_frequency=omega,
     )
@@ -327,7 +328,7 @@ def acceleration_to_angle(gait: Gait, angle_bias=None, name: str | None = None) 
         Harmonic(h.joint, -h.amplitude / h.frequency**2, h.frequency, h.phase)
         for h in gait.harmonics
     )
-    bias = (0.0,) * N_JOINTS if angle_bias is None else tuple(angle_bias)
+    bias = (0.0,) * NUM_JOINTS if angle_bias is None else tuple(angle_bias)
     return Gait(name or f"{gait.name}:angle", bias, harmonics, gait.base_frequency, gait.thrust)
 
 
@@ -340,7 +341,7 @@ def angle_to_acceleration(gait: Gait, name: str | None = None) -> Gait:
         Harmonic(h.joint, -h.amplitude * h.frequency**2, h.frequency, h.phase)
         for h in gait.harmonics
     )
-    return Gait(name or f"{gait.name}:accel", (0.0,) * N_JOINTS, harmonics,
+    return Gait(name or f"{gait.name}:accel", (0.0,) * NUM_JOINTS, harmonics,
                 gait.base_frequency, gait.thrust)
 
 
@@ -408,7 +409,7 @@ def averaging_conditions(
         if period is None:
             raise ValueError("period is required for a callable input")
         func = u
-    u0 = np.zeros(N_JOINTS) if bias is None else np.asarray(bias, dtype=float)
+    u0 = np.zeros(NUM_JOINTS) if bias is None else np.asarray(bias, dtype=float)
     t = t0 + np.linspace(0.0, period, samples + 1)
     y = np.asarray(func(t), dtype=float) - u0
     inner = cumulative_trapezoid(y, t, axis=0, initial=0.0)
@@ -432,8 +433,8 @@ def analytic_averaging_integrals(gait: Gait, t0: float = 0.0) -> tuple[np.ndarra
     tuple of ndarray
         (first, second), shape (4,) each.
     """
-    first = np.zeros(N_JOINTS)
-    second = np.zeros(N_JOINTS)
+    first = np.zeros(NUM_JOINTS)
+    second = np.zeros(NUM_JOINTS)
     for h in gait.harmonics:
         second[h.joint] += h.amplitude * gait.period * math.cos(h.frequency * t0 + h.phase) / (
             h.frequency

@@ -9,7 +9,11 @@ towards north). Quaternions are ``(x, y, z, w)``, as in ROS messages.
 
 The conversions are scipy's :class:`~scipy.spatial.transform.Rotation`; only the
 integrator's own quaternion algebra, which JAX must trace, stays in ``fish_sim.core.lie``.
-Every function takes one rotation or a stack of them (leading axes).
+Every function but :func:`yaw_from_quaternion` takes one rotation or a stack of them
+(leading axes), and returns arrays of the matching shape.
+
+Device conventions (a compass's clockwise heading from north, its nose-up pitch) are not
+here: each driver converts them at its edge (e.g. ``fish_drivers.core.orientation``).
 """
 
 from __future__ import annotations
@@ -18,16 +22,37 @@ import math
 import warnings
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.spatial.transform import Rotation
 
+__all__ = [
+    "quaternion_from_rpy",
+    "rotation_from_rpy",
+    "rpy_from_quaternion",
+    "wrap_pi",
+    "yaw_from_quaternion",
+]
 
-def wrap_pi(angle):
-    """Wrap an angle (or an array of them), rad, into (-pi, pi]."""
+
+def wrap_pi(angle: ArrayLike) -> float | np.ndarray:
+    """Wrap an angle, or an array of them, into (-pi, pi].
+
+    Parameters
+    ----------
+    angle : float or array_like
+        Angle(s), rad.
+
+    Returns
+    -------
+    float or numpy.ndarray
+        A float for a scalar, else an array of the input's shape; ``-pi`` maps to ``+pi``
+        and NaN stays NaN.
+    """
     wrapped = math.pi - np.mod(math.pi - np.asarray(angle, dtype=float), 2.0 * math.pi)
     return float(wrapped) if wrapped.ndim == 0 else wrapped
 
 
-def quaternion_from_rpy(rpy) -> np.ndarray:
+def quaternion_from_rpy(rpy: ArrayLike) -> np.ndarray:
     """Quaternion ``(x, y, z, w)`` of ZYX Euler angles.
 
     Parameters
@@ -45,40 +70,50 @@ def quaternion_from_rpy(rpy) -> np.ndarray:
     return q.reshape(rpy.shape[:-1] + (4,))
 
 
-def rpy_from_quaternion(q) -> np.ndarray:
+def rpy_from_quaternion(q: ArrayLike) -> np.ndarray:
     """ZYX Euler angles of quaternion(s) ``(x, y, z, w)``, which need not be normalised.
 
     Parameters
     ----------
     q : array_like, shape (..., 4)
+        Quaternion(s); ``q`` and ``-q`` give the same angles.
 
     Returns
     -------
     numpy.ndarray, shape (..., 3)
         ``(roll, pitch, yaw)`` in rad: pitch in [-pi/2, pi/2], roll and yaw in [-pi, pi].
         NaN for a zero or non-finite quaternion (an unset message), so a caller can skip
-        it instead of failing.
+        it instead of failing. At gimbal lock (pitch = +-pi/2) roll and yaw turn about the
+        same axis: roll is set to 0 and yaw carries the whole turn, silently.
     """
     q = np.asarray(q, dtype=float)
     flat = q.reshape(-1, 4)
-    norm = np.linalg.norm(flat, axis=1)
+    with np.errstate(over="ignore"):  # a norm too large for a float is invalid, not an error
+        norm = np.linalg.norm(flat, axis=1)
     valid = np.isfinite(norm) & (norm > 0.0)
-    rpy = np.full((flat.shape[0], 3), np.nan)
-    if valid.any():
-        with warnings.catch_warnings():
-            # At pitch = +-90 deg roll and yaw are one angle; scipy warns and sets roll to 0.
-            warnings.simplefilter("ignore", UserWarning)
-            ypr = Rotation.from_quat(flat[valid]).as_euler("ZYX")
-        rpy[valid] = ypr[:, ::-1]
+    if valid.all():
+        rpy = _ypr_of_quaternions(flat)[:, ::-1]
+    else:
+        rpy = np.full((flat.shape[0], 3), np.nan)
+        if valid.any():
+            rpy[valid] = _ypr_of_quaternions(flat[valid])[:, ::-1]
     return rpy.reshape(q.shape[:-1] + (3,))
 
 
-def yaw_from_quaternion(q) -> float:
+def _ypr_of_quaternions(flat: np.ndarray) -> np.ndarray:
+    """``(yaw, pitch, roll)`` rows of valid (finite, non-zero) quaternion rows."""
+    with warnings.catch_warnings():
+        # At gimbal lock scipy warns that it sets the third angle (roll) to 0; documented.
+        warnings.simplefilter("ignore", UserWarning)
+        return Rotation.from_quat(flat).as_euler("ZYX")
+
+
+def yaw_from_quaternion(q: ArrayLike) -> float:
     """ENU yaw, rad in [-pi, pi], of one quaternion ``(x, y, z, w)``; NaN if it is invalid."""
     return float(rpy_from_quaternion(q)[2])
 
 
-def rotation_from_rpy(rpy) -> np.ndarray:
+def rotation_from_rpy(rpy: ArrayLike) -> np.ndarray:
     """Rotation matrix ``Rz(yaw) Ry(pitch) Rx(roll)`` (body vectors -> world vectors).
 
     Parameters
@@ -89,6 +124,7 @@ def rotation_from_rpy(rpy) -> np.ndarray:
     Returns
     -------
     numpy.ndarray, shape (..., 3, 3)
+        Proper orthogonal matrices.
     """
     rpy = np.asarray(rpy, dtype=float)
     matrix = Rotation.from_euler("ZYX", rpy[..., ::-1].reshape(-1, 3)).as_matrix()

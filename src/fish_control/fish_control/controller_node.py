@@ -15,7 +15,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64
 
-from fish_control.core import validation as V
+from fish_control.core import validation
 from fish_control.core.replay import (
     DEFAULT_MAX_LAG,
     NS_PER_S,
@@ -63,7 +63,7 @@ class CycleControllerNode(StackEvents, Node):
                  setpoint_topic, command_topic, state_topic, **node_kwargs):
         super().__init__(node_name, **node_kwargs)
         self._loop = loop
-        ranges = V.user_ranges(loop)
+        ranges = validation.user_ranges(loop)
         values = {}
         for name, (default, description) in defaults.items():
             rng = ranges.get(name)
@@ -84,10 +84,10 @@ class CycleControllerNode(StackEvents, Node):
             self, "max_lag", DEFAULT_MAX_LAG,
             "Bound on the arrival lag between the gait-state and sensor streams, s of "
             "stamp time (the stamp-ordered merge waits at most this long)", (0.0, 10.0))
-        reason = V.validate_user_parameters(loop, values)
+        reason = validation.validate_user_parameters(loop, values)
         if reason:
             raise ValueError(f"{node_name}: {reason}")
-        self.controller = controller_class(**V.to_core_parameters(loop, values))
+        self.controller = controller_class(**validation.to_core_parameters(loop, values))
         self.front = ControllerReplay(self.controller, max_lag)
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
@@ -136,7 +136,7 @@ class CycleControllerNode(StackEvents, Node):
         for p in parameters:
             if p.name == "max_lag" and not (math.isfinite(p.value) and p.value >= 0.0):
                 return reject(f"max_lag must be >= 0 s, got {p.value}")
-        reason = V.validate_user_parameters(self._loop, values)
+        reason = validation.validate_user_parameters(self._loop, values)
         return reject(reason) if reason else accept()
 
     def _apply_parameters(self, parameters):
@@ -147,7 +147,7 @@ class CycleControllerNode(StackEvents, Node):
                 self.front.max_lag = float(p.value)
         if values:  # stamped with the streams' watermark (see fish_control.core.replay)
             self._publish(self.front.push("parameters", None,
-                                          V.to_core_parameters(self._loop, values)))
+                                          validation.to_core_parameters(self._loop, values)))
 
     # ---------------------------------------------------------------- output
     def _publish(self, outputs):

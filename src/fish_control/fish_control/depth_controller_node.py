@@ -15,18 +15,19 @@ the paper's printed law and converges on fish_sim with the paper's gains. The ti
 """
 
 from fish_control.controller_node import CycleControllerNode
-from fish_control.core import controllers as C
+from fish_control.core import controllers
 from fish_graph import topics
 from fish_graph.node_main import run_node
 from fish_msgs.msg import Depth
 
 DEFAULTS = {
-    "setpoint": (C.PAPER_TARGET_DEPTH, "Depth setpoint, m below the surface (paper 0.38)"),
+    "setpoint": (controllers.PAPER_TARGET_DEPTH,
+                 "Depth setpoint, m below the surface (paper 0.38)"),
     "kp": (78.7, "Proportional gain, deg fin per m error (paper 78.7)"),
     "ki": (7.87, "Integral gain, deg fin per (m s) of error integral (paper 7.87)"),
     "kd": (7.87, "Derivative gain, deg fin per (m/s) (paper 7.87)"),
     "fin_limit": (40.0, "Pectoral fin angle limit, deg (paper 40)"),
-    "integral_limit": (C.PAPER_DEPTH_INTEGRAL_LIMIT,
+    "integral_limit": (controllers.PAPER_DEPTH_INTEGRAL_LIMIT,
                        "Clamp of the error integral, m s (paper 0.15)"),
     "timeout": (0.5, "No depth reading for this long makes the output neutral, s"),
     "min_samples": (1, "Fewest depth readings in a cycle for it to be used"),
@@ -40,7 +41,7 @@ class DepthController(CycleControllerNode):
     def __init__(self, **node_kwargs):
         """Build the node; ``node_kwargs`` go to :class:`rclpy.node.Node` (e.g. ``context``)."""
         super().__init__(
-            "depth_controller", "depth", C.DepthController, DEFAULTS,
+            "depth_controller", "depth", controllers.DepthController, DEFAULTS,
             (Depth, topics.DEPTH), topics.DEPTH_SETPOINT, topics.DEPTH_COMMAND,
             topics.DEPTH_STATE, **node_kwargs)
 

@@ -17,15 +17,17 @@ import math
 from sensor_msgs.msg import Imu
 
 from fish_control.controller_node import CycleControllerNode
-from fish_control.core import controllers as C
+from fish_control.core import controllers
 from fish_graph import topics
 from fish_graph.node_main import run_node
+from fish_graph.rotations import wrap_pi, yaw_from_quaternion
 
 DEFAULTS = {
     "setpoint": (0.0, "Heading setpoint, ENU yaw (counter-clockwise from east), rad"),
-    "kp": (C.PAPER_HEADING_KP, "Proportional gain, deg tail bias per deg error (paper 0.32)"),
-    "ki": (C.PAPER_HEADING_KI, "Integral gain, deg bias per (deg s) (paper 0)"),
-    "kd": (C.PAPER_HEADING_KD, "Derivative gain, deg bias per (deg/s) (paper 0.08)"),
+    "kp": (controllers.PAPER_HEADING_KP,
+           "Proportional gain, deg tail bias per deg error (paper 0.32)"),
+    "ki": (controllers.PAPER_HEADING_KI, "Integral gain, deg bias per (deg s) (paper 0)"),
+    "kd": (controllers.PAPER_HEADING_KD, "Derivative gain, deg bias per (deg/s) (paper 0.08)"),
     "output_limit": (30.0, "Tail bias limit, deg (the paper gives none; assumed)"),
     "integral_limit": (60.0, "Clamp of the error integral, deg s (assumed)"),
     "timeout": (0.5, "No compass reading for this long makes the output neutral, s"),
@@ -40,7 +42,7 @@ class HeadingController(CycleControllerNode):
     def __init__(self, **node_kwargs):
         """Build the node; ``node_kwargs`` go to :class:`rclpy.node.Node` (e.g. ``context``)."""
         super().__init__(
-            "heading_controller", "heading", C.HeadingController, DEFAULTS,
+            "heading_controller", "heading", controllers.HeadingController, DEFAULTS,
             (Imu, topics.IMU), topics.HEADING_SETPOINT, topics.HEADING_COMMAND,
             topics.HEADING_STATE, **node_kwargs)
 
@@ -49,11 +51,11 @@ class HeadingController(CycleControllerNode):
         if msg.orientation_covariance[0] == -1.0:  # REP-145: no orientation estimate
             return math.nan
         q = msg.orientation
-        return C.yaw_from_quaternion(q.x, q.y, q.z, q.w)
+        return yaw_from_quaternion((q.x, q.y, q.z, q.w))
 
     def setpoint_from_topic(self, value):
         """Wrap a heading setpoint to (-pi, pi], rad."""
-        return C.wrap_angle(value)
+        return wrap_pi(value)
 
 
 def main(args=None):

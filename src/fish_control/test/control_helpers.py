@@ -6,8 +6,7 @@ to a cycle-averaged controller node through that probe. Nothing here imports rcl
 time, so the pure tests that use :func:`gait_ticks` run without the workspace.
 """
 
-from fish_control.core import gaits as G
-from fish_control.core import replay as R
+from fish_control.core import gaits, replay
 from graph_helpers import GraphProbe
 
 
@@ -28,12 +27,12 @@ def gait_ticks(t0_ns, t_end, rate):
     list of tuple
         ``("gait", stamp_ns, GaitTick)`` events in stamp order.
     """
-    scheduler = G.GaitScheduler(G.forward_experiment_gait(), t0=t0_ns / R.NS_PER_S)
+    scheduler = gaits.GaitScheduler(gaits.forward_experiment_gait(), t0=t0_ns / replay.NS_PER_S)
     events = []
     for i in range(int(t_end * rate)):
-        ns = t0_ns + i * R.NS_PER_S // rate
-        state = scheduler.step(ns / R.NS_PER_S).state
-        events.append(("gait", ns, R.GaitTick(state.cycle_index, state.period)))
+        ns = t0_ns + i * replay.NS_PER_S // rate
+        state = scheduler.step(ns / replay.NS_PER_S).state
+        events.append(("gait", ns, replay.GaitTick(state.cycle_index, state.period)))
     return events
 
 

@@ -7,16 +7,16 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from fish_control.core import controllers as C
-from fish_control.core import gaits as G
+from fish_control.core import controllers, gaits
+from fish_graph.rotations import wrap_pi, yaw_from_quaternion
 
 PERIOD = 2 * math.pi / 14.0
 N_PER_CYCLE = 20
 
 
 def gs(k, period=PERIOD):
-    return G.GaitState(t=k * period, phase=0.0, cycle_index=k, period=period,
-                       cycle_start=k * period, gait_name="forward_experiment")
+    return gaits.GaitState(t=k * period, phase=0.0, cycle_index=k, period=period,
+                           cycle_start=k * period, gait_name="forward_experiment")
 
 
 def feed(ctl, signal, cycles, t_start=0.0, k_start=0, n=N_PER_CYCLE, period=PERIOD):
@@ -36,36 +36,37 @@ def feed(ctl, signal, cycles, t_start=0.0, k_start=0, n=N_PER_CYCLE, period=PERI
      (1.5 * math.pi, -0.5 * math.pi), (-1.5 * math.pi, 0.5 * math.pi),
      (7.0, 7.0 - 2 * math.pi)],
 )
-def test_wrap_angle(a, w):
-    assert C.wrap_angle(a) == pytest.approx(w)
+def test_wrap_pi(a, w):
+    assert wrap_pi(a) == pytest.approx(w)
 
 
 @given(st.floats(-1e3, 1e3))
-def test_wrap_angle_range(a):
-    w = C.wrap_angle(a)
+def test_wrap_pi_range(a):
+    w = wrap_pi(a)
     assert -math.pi < w <= math.pi
     assert math.cos(w) == pytest.approx(math.cos(a), abs=1e-9)
 
 
 def test_pid_law_numbers():
-    pid = C.CycleAveragedPID(kp=2.0, ki=0.5, kd=0.25, output_limit=10.0, integral_limit=5.0)
+    pid = controllers.CycleAveragedPID(kp=2.0, ki=0.5, kd=0.25, output_limit=10.0,
+                                       integral_limit=5.0)
     s1 = pid.update(0.1, 0.5)
     assert s1.integral == pytest.approx(0.05) and s1.derivative == 0.0
     assert s1.output == pytest.approx(2.0 * 0.1 + 0.5 * 0.05)
     s2 = pid.update(0.3, 0.5)
     assert s2.derivative == pytest.approx(0.4)
     assert s2.output == pytest.approx(2.0 * 0.3 + 0.5 * 0.2 + 0.25 * 0.4)
-    neg = C.CycleAveragedPID(2.0, 0.0, 0.0, 10.0, 1.0, output_sign=-1.0)
+    neg = controllers.CycleAveragedPID(2.0, 0.0, 0.0, 10.0, 1.0, output_sign=-1.0)
     assert neg.update(0.1, 0.5).output == pytest.approx(-0.2)
     with pytest.raises(ValueError):
-        C.CycleAveragedPID(-1.0, 0, 0, 1.0, 1.0)
+        controllers.CycleAveragedPID(-1.0, 0, 0, 1.0, 1.0)
     with pytest.raises(ValueError):
-        C.CycleAveragedPID(1.0, 0, 0, 1.0, 1.0, output_sign=0.5)
+        controllers.CycleAveragedPID(1.0, 0, 0, 1.0, 1.0, output_sign=0.5)
 
 
 # ------------------------------------------------------- cycle-boundary updates
 def test_output_changes_only_at_cycle_boundaries():
-    ctl = C.DepthController()
+    ctl = controllers.DepthController()
     outs = feed(ctl, lambda t: 0.2 + 0.1 * math.sin(3.0 * t) + 0.05 * math.sin(14.0 * t), 12)
     values = [o.output for o in outs]
     boundaries = {i for i in range(len(outs)) if i % N_PER_CYCLE == 0 and i > 0}
@@ -83,7 +84,7 @@ def test_output_changes_only_at_cycle_boundaries():
 
 
 def test_cycle_average_removes_tail_frequency_oscillation():
-    ctl = C.DepthController(setpoint=0.38)
+    ctl = controllers.DepthController(setpoint=0.38)
     outs = feed(ctl, lambda t: 0.48 + 0.05 * math.sin(14.0 * t + 0.3), 4)
     last = outs[-N_PER_CYCLE]  # update at the start of cycle 3, from cycle 2
     assert last.updated
@@ -91,7 +92,7 @@ def test_cycle_average_removes_tail_frequency_oscillation():
 
 
 def test_depth_pid_values_in_paper_units():
-    ctl = C.DepthController(setpoint=0.38)
+    ctl = controllers.DepthController(setpoint=0.38)
     outs = feed(ctl, lambda t: 0.40, 4)  # 2 cm too deep
     u1 = outs[2 * N_PER_CYCLE]
     e = 0.02
@@ -104,13 +105,13 @@ def test_depth_pid_values_in_paper_units():
 
 
 def test_heading_pid_values_and_sign():
-    ctl = C.HeadingController(setpoint=math.radians(10.0))
+    ctl = controllers.HeadingController(setpoint=math.radians(10.0))
     outs = feed(ctl, lambda t: 0.0, 4)
     u = outs[2 * N_PER_CYCLE]
     assert math.degrees(u.output) == pytest.approx(-0.32 * 10.0)  # kd term 0 (first update)
     assert u.offsets == (u.output, u.output, 0.0, 0.0)
     # derivative in deg/s: error decreasing 1 deg per cycle
-    ctl = C.HeadingController(setpoint=0.0)
+    ctl = controllers.HeadingController(setpoint=0.0)
     outs = []
     for k in range(4):
         yaw = math.radians(-10.0 + k)
@@ -122,30 +123,30 @@ def test_heading_pid_values_and_sign():
 
 
 def test_anti_windup_clamps_integral():
-    ctl = C.DepthController()
+    ctl = controllers.DepthController()
     outs = feed(ctl, lambda t: 1.38, 30)  # 1 m too deep for 30 cycles
     assert max(o.integral for o in outs) == pytest.approx(0.15)
     assert outs[-1].integral == 0.15
     outs = feed(ctl, lambda t: 0.28, 3, t_start=30 * PERIOD, k_start=30)  # 0.1 m too shallow
     # unwinds at once from the clamp: 0.15 - 0.1 T per cycle
     assert outs[2 * N_PER_CYCLE].integral == pytest.approx(0.15 - 2 * 0.1 * PERIOD)
-    ctl = C.DepthController(integral_limit=0.05)
+    ctl = controllers.DepthController(integral_limit=0.05)
     assert feed(ctl, lambda t: -5.0, 10)[-1].integral == -0.05
 
 
 @pytest.mark.parametrize("depth,sign", [(2.0, -1.0), (-1.0, 1.0)])
 def test_fin_saturation_at_40_deg(depth, sign):
-    ctl = C.DepthController()
+    ctl = controllers.DepthController()
     outs = feed(ctl, lambda t: depth, 4)
     u = outs[-1]
     assert u.saturated
     assert math.degrees(u.output) == pytest.approx(sign * 40.0)
-    ok = feed(C.DepthController(), lambda t: 0.39, 4)[-1]
+    ok = feed(controllers.DepthController(), lambda t: 0.39, 4)[-1]
     assert not ok.saturated and abs(ok.output) < math.radians(40.0)
 
 
 def test_heading_error_wraps_across_pi():
-    ctl = C.HeadingController(setpoint=math.radians(-179.0))
+    ctl = controllers.HeadingController(setpoint=math.radians(-179.0))
     out = ctl.update(0.0, math.radians(179.0), gs(0))
     assert math.degrees(out.error) == pytest.approx(2.0)
     outs = feed(ctl, lambda t: math.radians(179.0), 4)
@@ -154,7 +155,7 @@ def test_heading_error_wraps_across_pi():
 
 
 def test_heading_cycle_mean_straddling_pi():
-    ctl = C.HeadingController(setpoint=0.0)
+    ctl = controllers.HeadingController(setpoint=0.0)
     # yaw alternates around +-180 deg: errors ~ +-(pi - 0.01); mean must be ~pi, not 0
     outs = feed(ctl, lambda t: math.pi - 0.01 if int(t * 1000) % 2 else -math.pi + 0.01, 4)
     assert abs(abs(outs[-1].averaged_error) - math.pi) < 0.011
@@ -164,7 +165,7 @@ def test_heading_cycle_mean_straddling_pi():
 
 # ----------------------------------------------------------- faults, resume
 def test_stale_data_goes_neutral_then_resumes_without_derivative_kick():
-    ctl = C.DepthController(timeout=0.3)
+    ctl = controllers.DepthController(timeout=0.3)
     outs = feed(ctl, lambda t: 0.48, 6)
     active = outs[-1]
     assert active.output < 0 and not active.stale
@@ -186,25 +187,25 @@ def test_stale_data_goes_neutral_then_resumes_without_derivative_kick():
     assert first.updated and first.status == "active"
     assert first.derivative == 0.0  # not computed across the gap
     assert first.integral == pytest.approx(integral_before - 0.1 * PERIOD)  # integral kept
-    assert first.output == pytest.approx(-(C.PAPER_DEPTH_KP * -0.1
-                                           + C.PAPER_DEPTH_KI * first.integral))
+    assert first.output == pytest.approx(-(controllers.PAPER_DEPTH_KP * -0.1
+                                           + controllers.PAPER_DEPTH_KI * first.integral))
 
 
 def test_nan_and_inf_go_neutral_at_once():
     for bad in (float("nan"), float("inf")):
-        ctl = C.HeadingController(setpoint=1.0)
+        ctl = controllers.HeadingController(setpoint=1.0)
         outs = feed(ctl, lambda t: 0.0, 4)
         assert outs[-1].output != 0.0
         o = ctl.update(4 * PERIOD, bad, gs(4))
         assert o.stale and o.status == "invalid" and o.output == 0.0 and o.updated
         o = ctl.update(4.1 * PERIOD, 0.0, gs(4))
         assert o.status == "resuming" and o.output == 0.0
-    ctl = C.DepthController()
+    ctl = controllers.DepthController()
     assert ctl.update(0.0, 0.5, gs(0), stamp=float("nan")).status == "invalid"
 
 
 def test_old_and_out_of_order_samples_are_ignored():
-    ctl = C.DepthController(timeout=0.5)
+    ctl = controllers.DepthController(timeout=0.5)
     ctl.update(1.0, 0.4, gs(0), stamp=1.0)
     o = ctl.update(1.1, 9.0, gs(0), stamp=0.9)  # older than the previous one
     assert o.error == pytest.approx(0.4 - 0.38)
@@ -213,8 +214,8 @@ def test_old_and_out_of_order_samples_are_ignored():
 
 
 def test_no_servo_jump_on_fault_and_resume():
-    sch = G.GaitScheduler(G.forward_experiment_gait())
-    ctl = C.DepthController()
+    sch = gaits.GaitScheduler(gaits.forward_experiment_gait())
+    ctl = controllers.DepthController()
     dt = 1e-3
     prev = None
     worst = 0.0
@@ -258,14 +259,14 @@ def test_replay_reproduces_outputs_exactly():
     def run(ctl):
         return [repr(ctl.update(*c)) for c in calls]
 
-    for make in (C.DepthController, lambda: C.HeadingController(setpoint=0.5)):
+    for make in (controllers.DepthController, lambda: controllers.HeadingController(setpoint=0.5)):
         first = run(make())
         assert first == run(make())
         assert len({s for s in first}) > 100
 
 
 def test_time_backwards_and_bad_period_rejected():
-    ctl = C.DepthController()
+    ctl = controllers.DepthController()
     ctl.update(1.0, 0.4, gs(0))
     with pytest.raises(ValueError, match="backwards"):
         ctl.update(0.5, 0.4, gs(0))
@@ -281,20 +282,20 @@ def test_yaw_from_quaternion_enu_with_roll_and_pitch(yaw):
     cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
     q = (sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy,
          cr * cp * sy - sr * sp * cy, cr * cp * cy + sr * sp * sy)
-    assert C.wrap_angle(C.yaw_from_quaternion(*q) - yaw) == pytest.approx(0.0, abs=1e-12)
-    assert C.yaw_from_quaternion(*(3.0 * v for v in q)) == pytest.approx(
-        C.yaw_from_quaternion(*q), abs=1e-12)  # scale does not matter
-    assert math.isnan(C.yaw_from_quaternion(0.0, 0.0, 0.0, 0.0))
-    assert math.isnan(C.yaw_from_quaternion(float("nan"), 0.0, 0.0, 1.0))
+    assert wrap_pi(yaw_from_quaternion(q) - yaw) == pytest.approx(0.0, abs=1e-12)
+    assert yaw_from_quaternion([3.0 * v for v in q]) == pytest.approx(
+        yaw_from_quaternion(q), abs=1e-12)  # scale does not matter
+    assert math.isnan(yaw_from_quaternion((0.0, 0.0, 0.0, 0.0)))
+    assert math.isnan(yaw_from_quaternion((float("nan"), 0.0, 0.0, 1.0)))
 
 
 def test_configure_keeps_state_and_validates_first():
-    ctl = C.DepthController()
+    ctl = controllers.DepthController()
     feed(ctl, lambda t: 0.6, 4)
     integral = ctl.pid.integral
     with pytest.raises(ValueError):
         ctl.configure(kp=1.0, output_sign=0.0)
-    assert ctl.pid.kp == C.PAPER_DEPTH_KP  # nothing changed
+    assert ctl.pid.kp == controllers.PAPER_DEPTH_KP  # nothing changed
     ctl.configure(kp=0.5, integral_limit=0.01, setpoint=0.5)
     assert ctl.pid.kp == 0.5 and ctl.setpoint == 0.5
     assert ctl.pid.integral == pytest.approx(min(integral, 0.01))

@@ -21,8 +21,8 @@ import math
 import numpy as np
 import pytest
 
-from fish_control.core import controllers as C
-from fish_control.core import gaits as G
+from fish_control.core import controllers, gaits
+from fish_graph.rotations import wrap_pi
 
 RHO = 1000.0
 V = 0.3
@@ -33,8 +33,8 @@ K_FIN = 2 * 0.5 * RHO * FIN_AREA * CL_ALPHA * V**2 / M_EFF  # m/s^2 per rad, ~0.
 
 
 def depth_loop(output_sign=-1.0, t_end=40.0, dt=0.005, weight=0.01, start=0.0, **kw):
-    sch = G.GaitScheduler(G.forward_experiment_gait())
-    ctl = C.DepthController(output_sign=output_sign, **kw)
+    sch = gaits.GaitScheduler(gaits.forward_experiment_gait())
+    ctl = controllers.DepthController(output_sign=output_sign, **kw)
     d, v = start, 0.0
     log = []
     for i in range(int(round(t_end / dt))):
@@ -55,15 +55,15 @@ def depth_loop(output_sign=-1.0, t_end=40.0, dt=0.005, weight=0.01, start=0.0, *
 
 def heading_loop(yaw0, target, output_sign=-1.0, t_end=40.0, dt=0.005, **kw):
     kb, tau = 1.0, 0.5
-    sch = G.GaitScheduler(G.forward_experiment_gait())
-    ctl = C.HeadingController(setpoint=target, output_sign=output_sign, **kw)
+    sch = gaits.GaitScheduler(gaits.forward_experiment_gait())
+    ctl = controllers.HeadingController(setpoint=target, output_sign=output_sign, **kw)
     psi, r = yaw0, 0.0
     log = []
     for i in range(int(round(t_end / dt))):
         t = i * dt
         cmd = sch.step(t)
         if i % 25 == 0:  # 8 Hz compass
-            out = ctl.update(t, C.wrap_angle(psi), cmd.state)
+            out = ctl.update(t, wrap_pi(psi), cmd.state)
             if out.updated:
                 sch.set_contribution("heading", out.offsets, t, effective_cycle=out.cycle_index)
             log.append((t, psi, out.output))
@@ -75,7 +75,7 @@ def heading_loop(yaw0, target, output_sign=-1.0, t_end=40.0, dt=0.005, **kw):
 def test_depth_loop_converges_with_paper_gains():
     log = depth_loop()
     t, d = log[:, 0], log[:, 1]
-    err = np.abs(d - C.PAPER_TARGET_DEPTH)
+    err = np.abs(d - controllers.PAPER_TARGET_DEPTH)
     late = t > 20.0
     assert err[late].max() < 0.02  # the paper: settled within 2 cm of 38 cm
     assert abs(d[-1] - 0.38) < 0.005
@@ -106,11 +106,11 @@ def test_heading_loop_converges_with_paper_gains():
 def test_heading_loop_turns_the_short_way_across_pi():
     log = heading_loop(math.radians(170.0), math.radians(-170.0), t_end=25.0)
     psi = log[:, 1]  # unwrapped by the plant
-    assert abs(C.wrap_angle(psi[-1] - math.radians(-170.0))) < math.radians(1.0)
+    assert abs(wrap_pi(psi[-1] - math.radians(-170.0))) < math.radians(1.0)
     assert psi[-1] == pytest.approx(math.radians(190.0), abs=math.radians(1.0))  # +20, not -340
     assert psi.min() > math.radians(165.0)
 
 
 def test_heading_loop_with_wrong_sign_runs_away():
     log = heading_loop(0.0, math.radians(30.0), output_sign=1.0, t_end=30.0)
-    assert abs(C.wrap_angle(log[-1, 1] - math.radians(30.0))) > 2.0
+    assert abs(wrap_pi(log[-1, 1] - math.radians(30.0))) > 2.0

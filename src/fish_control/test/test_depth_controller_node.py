@@ -10,11 +10,9 @@ import math
 import pytest
 
 from control_helpers import ControllerLink, gait_ticks
-from fish_control.core import controllers as C
-from fish_control.core import gaits as G
-from fish_control.core import replay as R
+from fish_control.core import controllers, gaits, replay
 
-NS = R.NS_PER_S
+NS = replay.NS_PER_S
 T0 = 1000 * NS  # stamp origin of the synthetic streams
 
 
@@ -53,7 +51,7 @@ def test_fin_commands_at_cycle_boundaries_masked_signed_and_as_the_replay(harnes
     node = make_node(harness)
     link = Link(harness, node)
     events = stream(3.0, lambda t: 0.50)  # 12 cm too deep
-    expected = R.replay(C.DepthController(), events)
+    expected = replay.replay(controllers.DepthController(), events)
     assert len(expected) == 5
     link.send(events)
     link.settle(len(expected))
@@ -68,14 +66,14 @@ def test_fin_commands_at_cycle_boundaries_masked_signed_and_as_the_replay(harnes
         assert cmd.angle[0] == cmd.angle[1] == 0.0
         assert cmd.angle[2] == cmd.angle[3] == out.output == state.output  # bit for bit
         assert out.output < 0.0  # too deep: leading edge up = negative right-handed angle
-        assert (R.header_stamp_ns(cmd) == R.header_stamp_ns(state) == exp.stamp_ns
+        assert (replay.header_stamp_ns(cmd) == replay.header_stamp_ns(state) == exp.stamp_ns
                 == first_tick[out.cycle_index])
         assert state.cycle_index == out.cycle_index
         assert state.averaged_error == out.averaged_error
         assert state.error == pytest.approx(0.12) and state.setpoint == 0.38
         assert state.measurement == 0.5 and not state.stale and not state.saturated
     # first update: the paper's law in deg, kd term 0, integral e * T
-    e, period = 0.12, G.forward_experiment_gait().period
+    e, period = 0.12, gaits.forward_experiment_gait().period
     assert math.degrees(link.states[0].output) == pytest.approx(-(78.7 * e + 7.87 * e * period))
 
 
@@ -83,7 +81,7 @@ def test_saturates_at_40_deg_and_goes_neutral_with_stale_flag(harness):
     node = make_node(harness)
     link = Link(harness, node)
     events = stream(4.0, lambda t: 2.0, stop=2.5)  # 1.6 m too deep, then the sensor stops
-    expected = R.replay(C.DepthController(), events)
+    expected = replay.replay(controllers.DepthController(), events)
     link.send(events)
     link.settle(len(expected))
     assert [s.output for s in link.states] == [e.output.output for e in expected]
@@ -95,7 +93,7 @@ def test_saturates_at_40_deg_and_goes_neutral_with_stale_flag(harness):
     cmd, state = stale[0]
     assert cmd.angle[2] == cmd.angle[3] == state.output == 0.0 and not state.saturated
     last_depth = max(ns for kind, ns, _ in events if kind == "measurement")
-    assert 0.5 * NS < R.header_stamp_ns(state) - last_depth <= 0.5 * NS + NS // 50
+    assert 0.5 * NS < replay.header_stamp_ns(state) - last_depth <= 0.5 * NS + NS // 50
 
 
 def test_setpoint_topic_and_parameter_validation(harness):

@@ -9,7 +9,7 @@ from itertools import pairwise
 
 import pytest
 
-from fish_control.core import replay as R
+from fish_control.core import replay
 
 A1, A2, W = math.radians(24.0), math.radians(36.0), 14.0  # the node's default gait
 PERIOD = 2 * math.pi / W
@@ -35,14 +35,14 @@ class Recorder:
                             and self.depth_pub.get_subscription_count() > 0)
 
     def pairs(self):
-        by_stamp = {R.header_stamp_ns(s): s for s in self.states}
-        stamped = ((R.header_stamp_ns(c), c) for c in self.servo)
+        by_stamp = {replay.header_stamp_ns(s): s for s in self.states}
+        stamped = ((replay.header_stamp_ns(c), c) for c in self.servo)
         return [(ns, c, by_stamp[ns]) for ns, c in stamped if ns in by_stamp]
 
 
 def origin(ns, state):
     """Time origin (phase 0 of cycle 0) implied by one gait state, s."""
-    return R.ns_to_seconds(ns) - state.cycle_index * state.period - state.phase / W
+    return replay.ns_to_seconds(ns) - state.cycle_index * state.period - state.phase / W
 
 
 def make_node(harness, **parameters):
@@ -65,8 +65,8 @@ def test_publishes_forward_gait_at_rate_with_angles_at_the_stamps(harness):
     assert len(pairs) >= 40
     stamps = [ns for ns, _, _ in pairs]
     steps = sorted(b - a for a, b in pairwise(stamps))
-    assert steps[len(steps) // 2] == pytest.approx(0.02 * R.NS_PER_S, abs=2e6)  # 50 Hz
-    span = (stamps[-1] - stamps[0]) / R.NS_PER_S
+    assert steps[len(steps) // 2] == pytest.approx(0.02 * replay.NS_PER_S, abs=2e6)  # 50 Hz
+    span = (stamps[-1] - stamps[0]) / replay.NS_PER_S
     assert len(stamps) - 1 == pytest.approx(50 * span, abs=3)
     t0 = origin(*pairs[0][::2])
     assert pairs[-1][2].cycle_index >= 1
@@ -74,15 +74,15 @@ def test_publishes_forward_gait_at_rate_with_angles_at_the_stamps(harness):
         assert list(cmd.mask) == [True] * 4
         assert state.gait_name == "forward" and state.period == pytest.approx(PERIOD)
         assert origin(ns, state) == pytest.approx(t0, abs=1e-6)
-        expected = forward(R.ns_to_seconds(ns) - t0)
+        expected = forward(replay.ns_to_seconds(ns) - t0)
         assert list(cmd.angle) == pytest.approx(expected, abs=1e-5)
     # the rate is a run-time parameter too (the timer is restarted)
     assert node.set_parameters([Parameter("rate", value=100.0)])[0].successful
     n = len(rec.servo)
     harness.spin_for(0.5)
-    stamps = [R.header_stamp_ns(c) for c in rec.servo[n + 1:]]
+    stamps = [replay.header_stamp_ns(c) for c in rec.servo[n + 1:]]
     steps = sorted(b - a for a, b in pairwise(stamps))
-    assert steps[len(steps) // 2] == pytest.approx(0.01 * R.NS_PER_S, abs=2e6)
+    assert steps[len(steps) // 2] == pytest.approx(0.01 * replay.NS_PER_S, abs=2e6)
     assert not node.set_parameters([Parameter("rate", value=0.0)])[0].successful
 
 
@@ -91,7 +91,7 @@ def test_applies_masked_contribution_then_clears_a_silent_source(harness):
 
     make_node(harness, contribution_timeout=1.0)  # one silent cycle
     rec = Recorder(harness, None)
-    t0 = origin(R.header_stamp_ns(rec.states[-1]), rec.states[-1])
+    t0 = origin(replay.header_stamp_ns(rec.states[-1]), rec.states[-1])
     rec.depth_pub.publish(ServoCommand(angle=[5.0, 5.0, -0.2, -0.2],
                                        mask=[False, False, True, True]))
     n = len(rec.servo)
@@ -100,7 +100,7 @@ def test_applies_masked_contribution_then_clears_a_silent_source(harness):
     assert len(rec.servo) > n
     for cmd in late:
         assert cmd.angle[2] == pytest.approx(-0.2, abs=1e-12) == cmd.angle[3]
-        tau = R.ns_to_seconds(R.header_stamp_ns(cmd)) - t0
+        tau = replay.ns_to_seconds(replay.header_stamp_ns(cmd)) - t0
         assert list(cmd.angle[:2]) == pytest.approx(forward(tau)[:2], abs=1e-5)  # unmasked
     # silent for a cycle: cleared, ramped back to 0 from the next boundary
     assert harness.spin_until(lambda: rec.servo[-1].angle[2] == 0.0, timeout=3.0)
@@ -128,11 +128,11 @@ def test_rejects_invalid_gait_parameters_and_switches_at_a_cycle_boundary(harnes
         Parameter("gait", value="dolphin"), Parameter("amplitudes", value=[0.1]),
         Parameter("frequency", value=10.0)])
     assert result.successful, result.reason
-    set_at = R.header_stamp_ns(rec.states[-1])
+    set_at = replay.header_stamp_ns(rec.states[-1])
     assert harness.spin_until(lambda: any(s.gait_name == "dolphin" for s in rec.states),
                               timeout=3.0)
     harness.spin_for(2 * math.pi / 10.0 + 0.1)  # through the transition cycle
-    states = [s for s in rec.states if R.header_stamp_ns(s) >= set_at]
+    states = [s for s in rec.states if replay.header_stamp_ns(s) >= set_at]
     k = next(i for i, s in enumerate(states) if s.gait_name == "dolphin")
     before, first = states[k - 1], states[k]
     assert before.gait_name == "forward" and before.period == pytest.approx(PERIOD)

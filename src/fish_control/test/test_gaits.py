@@ -8,13 +8,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
-from fish_control.core import gaits as G
+from fish_control.core import gaits
 
 T = np.linspace(-3.0, 7.0, 1001)
 
 
 def test_forward_gait_is_paper_equation():
-    u = G.forward_gait().angles(T)
+    u = gaits.forward_gait().angles(T)
     assert u.shape == (T.size, 4)
     assert_allclose(u[:, 0], 0.4 * np.sin(8.0 * T), atol=1e-15)
     assert_allclose(u[:, 1], 0.4 * np.cos(8.0 * T), atol=1e-15)
@@ -22,13 +22,13 @@ def test_forward_gait_is_paper_equation():
 
 
 def test_forward_gait_overrides():
-    u = G.make_gait("forward", a1=0.1, a2=0.3, w=5.0).angles(T)
+    u = gaits.make_gait("forward", a1=0.1, a2=0.3, w=5.0).angles(T)
     assert_allclose(u[:, 0], 0.1 * np.sin(5.0 * T), atol=1e-15)
     assert_allclose(u[:, 1], 0.3 * np.cos(5.0 * T), atol=1e-15)
 
 
 def test_tail_yaw_gait_is_paper_equation():
-    g = G.tail_yaw_gait()
+    g = gaits.tail_yaw_gait()
     u = g.angles(T)
     assert_allclose(u[:, 0], 0.4 * np.cos(3.5 * T), atol=1e-15)
     assert_allclose(u[:, 1], 0.4 * np.cos(7.0 * T), atol=1e-15)
@@ -37,28 +37,28 @@ def test_tail_yaw_gait_is_paper_equation():
 
 
 def test_tail_yaw_experiment_in_degrees():
-    u = G.make_gait("tail_yaw_experiment").angles(T)
+    u = gaits.make_gait("tail_yaw_experiment").angles(T)
     assert_allclose(np.degrees(u[:, 0]), 48.0 * np.cos(5.0 * T), atol=1e-12)
     assert_allclose(np.degrees(u[:, 1]), 48.0 * np.cos(10.0 * T), atol=1e-12)
 
 
 def test_forward_experiment_gait_of_section_6_2():
-    u = G.make_gait("forward_experiment").angles(T)
+    u = gaits.make_gait("forward_experiment").angles(T)
     assert_allclose(np.degrees(u[:, 0]), 24.0 * np.sin(14.0 * T), atol=1e-12)
     assert_allclose(np.degrees(u[:, 1]), 36.0 * np.cos(14.0 * T), atol=1e-12)
 
 
 def test_rudder_turn_is_forward_plus_common_bias():
-    u = G.rudder_turn_gait(gamma=0.15).angles(T)
-    f = G.forward_gait().angles(T)
+    u = gaits.rudder_turn_gait(gamma=0.15).angles(T)
+    f = gaits.forward_gait().angles(T)
     assert_allclose(u[:, :2], f[:, :2] + 0.15, atol=1e-15)
     assert_allclose(u[:, 2:], 0.0)
 
 
 @pytest.mark.parametrize("angle", [0.1, 0.2])
 def test_pitch_and_roll_biases(angle):
-    p = G.pitch_gait(angle)
-    r = G.roll_gait(angle)
+    p = gaits.pitch_gait(angle)
+    r = gaits.roll_gait(angle)
     assert_allclose(p.angles(T)[:, 2:], angle)
     assert_allclose(r.angles(T)[:, 2], angle)
     assert_allclose(r.angles(T)[:, 3], -angle)
@@ -67,9 +67,9 @@ def test_pitch_and_roll_biases(angle):
 
 
 def test_pectoral_gaits_are_paper_equations():
-    d = G.dolphin_gait().angles(T)
-    k = G.kicking_gait().angles(T)
-    y = G.pectoral_yaw_gait().angles(T)
+    d = gaits.dolphin_gait().angles(T)
+    k = gaits.kicking_gait().angles(T)
+    y = gaits.pectoral_yaw_gait().angles(T)
     s = 0.1 * np.sin(10.0 * T)
     assert_allclose(d[:, 2], s, atol=1e-15)
     assert_allclose(d[:, 3], s, atol=1e-15)
@@ -82,19 +82,19 @@ def test_pectoral_gaits_are_paper_equations():
 
 
 def test_dolphin_experiment():
-    u = G.make_gait("dolphin_experiment").angles(T)
+    u = gaits.make_gait("dolphin_experiment").angles(T)
     assert_allclose(np.degrees(u[:, 2]), 10.0 * np.sin(12.0 * T), atol=1e-12)
 
 
 def test_rates_are_derivative_of_angles():
-    g = G.tail_yaw_gait() + G.pectoral_yaw_gait(w=7.0)
+    g = gaits.tail_yaw_gait() + gaits.pectoral_yaw_gait(w=7.0)
     h = 1e-6
     fd = (g.angles(T + h) - g.angles(T - h)) / (2 * h)
     assert_allclose(g.rates(T), fd, atol=1e-6)
 
 
 def test_period_phase_cycle_index():
-    g = G.forward_gait(w=8.0)
+    g = gaits.forward_gait(w=8.0)
     period = 2 * math.pi / 8.0
     assert g.period == pytest.approx(period)
     assert g.cycle_index(0.0) == 0 and g.phase(0.0) == 0.0
@@ -107,7 +107,7 @@ def test_period_phase_cycle_index():
 @settings(max_examples=200, deadline=None)
 @given(t=st.floats(-1e4, 1e4), w=st.floats(0.1, 30.0))
 def test_phase_in_range_and_reconstructs_time(t, w):
-    g = G.forward_gait(w=w)
+    g = gaits.forward_gait(w=w)
     k, ph = g.cycle_index(t), g.phase(t)
     assert 0.0 <= ph < 2 * math.pi
     assert (k + ph / (2 * math.pi)) * g.period == pytest.approx(t, abs=1e-9 * max(1, abs(t)))
@@ -116,16 +116,17 @@ def test_phase_in_range_and_reconstructs_time(t, w):
 
 
 def test_superposition_sums_and_finds_common_cycle():
-    a = G.forward_gait(w=8.0)
-    b = G.tail_yaw_gait(w=4.0)
+    a = gaits.forward_gait(w=8.0)
+    b = gaits.tail_yaw_gait(w=4.0)
     c = a + b
     assert c.base_frequency == pytest.approx(4.0)
     assert c.multiples == (2, 2, 1, 2)
     assert_allclose(c.angles(T), a.angles(T) + b.angles(T), atol=1e-14)
-    d = G.superpose(G.forward_gait(), G.dolphin_gait(), G.pitch_gait(0.05))
+    d = gaits.superpose(gaits.forward_gait(), gaits.dolphin_gait(), gaits.pitch_gait(0.05))
     assert_allclose(
         d.angles(T),
-        G.forward_gait().angles(T) + G.dolphin_gait().angles(T) + 0.05 * np.array([0, 0, 1, 1]),
+        gaits.forward_gait().angles(T) + gaits.dolphin_gait().angles(T)
+        + 0.05 * np.array([0, 0, 1, 1]),
         atol=1e-14,
     )
     assert d.base_frequency == pytest.approx(2.0)  # gcd(8, 10); pitch has no cycle of its own
@@ -133,24 +134,24 @@ def test_superposition_sums_and_finds_common_cycle():
 
 
 def test_bias_only_gait_does_not_set_the_cycle():
-    g = G.pitch_gait() + G.forward_gait(w=8.0)
+    g = gaits.pitch_gait() + gaits.forward_gait(w=8.0)
     assert g.base_frequency == pytest.approx(8.0)
 
 
 def test_incommensurate_superposition_rejected():
     with pytest.raises(ValueError, match="commensurate"):
-        G.forward_gait(w=8.0) + G.dolphin_gait(w=8.0 * math.sqrt(2))
+        gaits.forward_gait(w=8.0) + gaits.dolphin_gait(w=8.0 * math.sqrt(2))
 
 
 def test_explicit_base_must_divide_harmonics():
     with pytest.raises(ValueError, match="integer multiple"):
-        G.Gait("bad", harmonics=(G.Harmonic(0, 0.1, 5.0),), base_frequency=2.0)
-    g = G.Gait("ok", harmonics=(G.Harmonic(0, 0.1, 6.0),), base_frequency=2.0)
+        gaits.Gait("bad", harmonics=(gaits.Harmonic(0, 0.1, 5.0),), base_frequency=2.0)
+    g = gaits.Gait("ok", harmonics=(gaits.Harmonic(0, 0.1, 6.0),), base_frequency=2.0)
     assert g.multiples == (3,) and g.period == pytest.approx(math.pi)
 
 
 def test_time_shift_and_frequency_change():
-    g = G.tail_yaw_gait()
+    g = gaits.tail_yaw_gait()
     assert_allclose(g.time_shifted(0.3).angles(T), g.angles(T + 0.3), atol=1e-12)
     h = g.with_base_frequency(5.0)
     assert_allclose(h.angles_at_phase(T), g.angles_at_phase(T), atol=1e-15)
@@ -160,14 +161,14 @@ def test_time_shift_and_frequency_change():
 
 def test_bad_inputs():
     with pytest.raises(ValueError):
-        G.Harmonic(4, 0.1, 1.0)
+        gaits.Harmonic(4, 0.1, 1.0)
     with pytest.raises(ValueError):
-        G.Harmonic(0, 0.1, 0.0)
+        gaits.Harmonic(0, 0.1, 0.0)
     with pytest.raises(ValueError):
-        G.Harmonic(0, float("nan"), 1.0)
+        gaits.Harmonic(0, float("nan"), 1.0)
     with pytest.raises(ValueError, match="unknown gait"):
-        G.make_gait("moonwalk")
+        gaits.make_gait("moonwalk")
     with pytest.raises(ValueError, match="bad parameters"):
-        G.make_gait("forward", amplitude=1.0)
+        gaits.make_gait("forward", amplitude=1.0)
     with pytest.raises(ValueError):
-        G.Gait("b", bias=(0.0, 0.0, 0.0))
+        gaits.Gait("b", bias=(0.0, 0.0, 0.0))

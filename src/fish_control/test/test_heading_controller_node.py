@@ -9,10 +9,10 @@ import math
 import pytest
 
 from control_helpers import ControllerLink, gait_ticks
-from fish_control.core import controllers as C
-from fish_control.core import replay as R
+from fish_control.core import controllers, replay
+from fish_graph.rotations import yaw_from_quaternion
 
-NS = R.NS_PER_S
+NS = replay.NS_PER_S
 T0 = 2000 * NS
 
 
@@ -36,7 +36,7 @@ def stream(t_end, yaw, gait_rate=50, imu_rate=8):
 
 def as_core(events):
     """Return the stream with the yaw the node extracts (the core replay's input)."""
-    return [(k, ns, C.yaw_from_quaternion(*v) if k == "measurement" else v)
+    return [(k, ns, yaw_from_quaternion(v) if k == "measurement" else v)
             for k, ns, v in events]
 
 
@@ -70,7 +70,7 @@ def test_tail_bias_masked_to_joints_0_1_with_the_paper_sign_and_as_the_replay(ha
     node = make_node(harness, setpoint=0.5)
     link = Link(harness, node)
     events = stream(3.0, lambda t: quaternion(0.05, -0.1, 0.0))  # heading 0, target 0.5 rad
-    expected = R.replay(C.HeadingController(setpoint=0.5), as_core(events))
+    expected = replay.replay(controllers.HeadingController(setpoint=0.5), as_core(events))
     assert len(expected) == 5
     link.send(events)
     link.settle(len(expected))
@@ -98,7 +98,7 @@ def test_orientation_not_provided_goes_neutral_with_stale_flag(harness):
     assert len(stale) == 1
     cmd, state = stale[0]
     assert cmd.angle[0] == cmd.angle[1] == state.output == 0.0
-    assert R.header_stamp_ns(state) == min(bad)
+    assert replay.header_stamp_ns(state) == min(bad)
     assert node.controller.output == 0.0
 
 

@@ -6,10 +6,9 @@ import numpy as np
 import pytest
 
 from control_helpers import gait_ticks
-from fish_control.core import controllers as C
-from fish_control.core import replay as R
+from fish_control.core import controllers, replay
 
-NS = R.NS_PER_S
+NS = replay.NS_PER_S
 
 
 def streams(t_end=6.0, rate_gait=50, rate_meas=20, depth=lambda t: 0.45 + 0.01 * t,
@@ -45,19 +44,20 @@ def key(outs):
 
 def test_outputs_do_not_depend_on_arrival_interleaving():
     gaits, meas = streams()
-    reference = key(R.replay(C.DepthController(), sorted(gaits + meas, key=lambda e: e[1])))
+    reference = key(replay.replay(controllers.DepthController(),
+                                  sorted(gaits + meas, key=lambda e: e[1])))
     updates = [o for o in reference if "updated=True" in o[3]]
     assert len(updates) >= 10
     rng = np.random.default_rng(3)
     for _ in range(20):
         events = interleave(gaits, meas, rng, max_skew_ns=80_000_000)  # up to 80 ms late
-        assert key(R.replay(C.DepthController(), events)) == reference
+        assert key(replay.replay(controllers.DepthController(), events)) == reference
 
 
 def test_update_is_triggered_by_first_gait_state_of_the_next_cycle():
     gaits, meas = streams(t_end=3.0)
-    outs = R.replay(C.DepthController(), interleave(gaits, meas, np.random.default_rng(1),
-                                                    max_skew_ns=50_000_000))
+    outs = replay.replay(controllers.DepthController(),
+                         interleave(gaits, meas, np.random.default_rng(1), max_skew_ns=50_000_000))
     ticks = {ns: tick for _, ns, tick in gaits}
     first_of_cycle = {}
     for ns in sorted(ticks):
@@ -75,7 +75,7 @@ def test_update_is_triggered_by_first_gait_state_of_the_next_cycle():
 def test_same_result_as_calling_the_core_by_the_rule():
     gaits, meas = streams(t_end=3.0)
     merged = sorted(gaits + meas, key=lambda e: (e[1], e[0] != "gait"))
-    ctl = C.DepthController()
+    ctl = controllers.DepthController()
     expected = []
     tick = None
     for kind, ns, value in merged:
@@ -86,7 +86,7 @@ def test_same_result_as_calling_the_core_by_the_rule():
             out = ctl.update(ns / NS, value, tick, stamp=ns / NS)
         if out.updated:
             expected.append(repr(out))
-    got = [repr(o.output) for o in R.replay(C.DepthController(), merged)]
+    got = [repr(o.output) for o in replay.replay(controllers.DepthController(), merged)]
     assert got == expected
 
 
@@ -94,7 +94,8 @@ def test_stale_on_gait_states_when_measurements_stop():
     gaits, meas = streams(t_end=4.0)
     t_stop = gaits[0][1] + 2 * NS
     meas = [m for m in meas if m[1] < t_stop]
-    outs = R.replay(C.DepthController(timeout=0.5), sorted(gaits + meas, key=lambda e: e[1]))
+    outs = replay.replay(controllers.DepthController(timeout=0.5),
+                         sorted(gaits + meas, key=lambda e: e[1]))
     stale = [o for o in outs if o.output.stale]
     assert stale, "no stale output"
     first = stale[0]
@@ -111,44 +112,46 @@ def test_setpoint_events_apply_in_stamp_order():
     t_mid = gaits[0][1] + int(1.5 * NS)
     events = sorted(gaits + meas, key=lambda e: e[1])
     change = ("setpoint", t_mid, 0.6)
-    b = R.replay(C.DepthController(setpoint=0.38), sorted(events + [change], key=lambda e: e[1]))
+    b = replay.replay(controllers.DepthController(setpoint=0.38),
+                      sorted(events + [change], key=lambda e: e[1]))
     before = [o for o in b if o.stamp_ns < t_mid]
     after = [o for o in b if o.stamp_ns > t_mid + NS]
     assert all(o.setpoint == 0.38 for o in before) and after[-1].setpoint == 0.6
     assert before[-1].output.output < 0 < after[-1].output.output  # too deep -> too shallow
     # pushed early (before the events stamped ahead of it arrive): waits for its stamp
-    early = R.replay(C.DepthController(setpoint=0.38), [change] + events)
+    early = replay.replay(controllers.DepthController(setpoint=0.38), [change] + events)
     assert key(early) == key(b)
 
 
 def test_parameters_event_reconfigures_in_place():
     gaits, meas = streams(t_end=3.0, depth=lambda t: 2.0)
     events = sorted(gaits + meas, key=lambda e: e[1])
-    outs = R.replay(C.DepthController(),
-                    [("parameters", 0, {"output_limit": math.radians(20.0)})] + events)
+    outs = replay.replay(controllers.DepthController(),
+                         [("parameters", 0, {"output_limit": math.radians(20.0)})] + events)
     assert outs[-1].output.saturated
     assert outs[-1].output.output == pytest.approx(-math.radians(20.0))
     with pytest.raises(ValueError):
-        C.DepthController().configure(kp=-1.0)
+        controllers.DepthController().configure(kp=-1.0)
     with pytest.raises(ValueError, match="unknown"):
-        C.DepthController().configure(gain=1.0)
+        controllers.DepthController().configure(gain=1.0)
 
 
 def test_measurements_before_any_gait_state_are_dropped_and_clock_reset_restarts():
-    front = R.ControllerReplay(C.DepthController())
+    front = replay.ControllerReplay(controllers.DepthController())
     assert front.push("measurement", 0, 0.4) == []
     gaits, meas = streams(t_end=2.0, t0_ns=10 * NS)
     for ev in sorted(gaits + meas, key=lambda e: e[1]):
         front.push(*ev)
     assert front.controller.output != 0.0
     # the simulation restarts at t = 0: gait stamps jump back
-    front.push("gait", 0, R.GaitTick(0, 0.45))
+    front.push("gait", 0, replay.GaitTick(0, 0.45))
     assert front.controller.output == 0.0
     assert front.controller.pid.integral == 0.0
 
 
 def test_unknown_kind_and_stamp_helpers():
     with pytest.raises(ValueError, match="kind"):
-        R.ControllerReplay(C.DepthController()).push("imu", 0, 1.0)
-    assert R.stamp_ns(3, 5) == 3 * NS + 5
-    assert R.ns_to_seconds(R.stamp_ns(1_700_000_000, 123_456_789)) == 1_700_000_000.123456789
+        replay.ControllerReplay(controllers.DepthController()).push("imu", 0, 1.0)
+    assert replay.stamp_ns(3, 5) == 3 * NS + 5
+    seconds = replay.ns_to_seconds(replay.stamp_ns(1_700_000_000, 123_456_789))
+    assert seconds == 1_700_000_000.123456789

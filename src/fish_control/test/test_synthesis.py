@@ -7,8 +7,7 @@ import pytest
 from numpy.testing import assert_allclose
 from scipy.integrate import solve_ivp
 
-from fish_control.core import gaits as G
-from fish_control.core import synthesis as S
+from fish_control.core import gaits, synthesis
 
 TT = np.linspace(0.0, 5.0, 2001)
 COS = math.pi / 2
@@ -33,14 +32,14 @@ def terms(gait):
     ],
 )
 def test_parse_and_format(text, tree):
-    assert S.parse_bracket(text) == tree
-    assert S.parse_bracket(S.format_bracket(tree)) == tree
+    assert synthesis.parse_bracket(text) == tree
+    assert synthesis.parse_bracket(synthesis.format_bracket(tree)) == tree
 
 
 @pytest.mark.parametrize("bad", ["[f1,f2", "[f1 f2]", "[g1,f2]", "[f1,[f0,f2]]]", "", "[f,f0]"])
 def test_parse_errors(bad):
     with pytest.raises(ValueError, match="bad bracket"):
-        S.parse_bracket(bad)
+        synthesis.parse_bracket(bad)
 
 
 @pytest.mark.parametrize(
@@ -62,7 +61,7 @@ def test_parse_errors(bad):
     ],
 )
 def test_classify(text, lemma, idx, orientation):
-    form = S.classify_bracket(text)
+    form = synthesis.classify_bracket(text)
     assert (form.lemma, form.indices, form.orientation) == (lemma, idx, orientation)
 
 
@@ -71,33 +70,33 @@ def test_classify(text, lemma, idx, orientation):
 )
 def test_classify_rejects(text):
     with pytest.raises(ValueError):
-        S.classify_bracket(text)
+        synthesis.classify_bracket(text)
 
 
 # -------------------------------------------------------------- lemma forms
 def test_lemma_5_1_sin_and_cos_forms():
-    r = S.synthesize("[f1,[f0,f2]]", 8.0, amplitude=0.7)
+    r = synthesis.synthesize("[f1,[f0,f2]]", 8.0, amplitude=0.7)
     assert terms(r.acceleration_gait) == {0: [(0.7, 1, 0.0)], 1: [(1.0, 1, 0.0)]}
     assert r.free_joint == 0
-    r = S.synthesize("[f1,[f0,f2]]", 8.0, amplitude=0.7, variant="cos")
+    r = synthesis.synthesize("[f1,[f0,f2]]", 8.0, amplitude=0.7, variant="cos")
     assert terms(r.acceleration_gait) == {0: [(0.7, 1, COS)], 1: [(1.0, 1, COS)]}
     u = r.acceleration_gait.angles(TT)
     assert_allclose(u[:, 0], 0.7 * np.cos(8 * TT), atol=1e-14)
     assert_allclose(u[:, 1], np.cos(8 * TT), atol=1e-14)
     # antisymmetry carried by the free amplitude
-    r = S.synthesize("[[f0,f2],f1]", 8.0, amplitude=0.7)
+    r = synthesis.synthesize("[[f0,f2],f1]", 8.0, amplitude=0.7)
     assert terms(r.acceleration_gait)[0] == [(-0.7, 1, 0.0)]
 
 
 def test_lemma_5_1_equal_indices_and_irreversibility():
-    r = S.synthesize("[f3,[f0,f3]]", 10.0, amplitude=0.2)
+    r = synthesis.synthesize("[f3,[f0,f3]]", 10.0, amplitude=0.2)
     assert terms(r.acceleration_gait) == {2: [(0.2, 1, 0.0)]}
     with pytest.raises(ValueError, match="cannot be generated"):
-        S.synthesize("[[f0,f3],f3]", 10.0)
+        synthesis.synthesize("[[f0,f3],f3]", 10.0)
 
 
 def test_lemma_5_2_cos_sin():
-    r = S.synthesize("[[f3,f0],[f4,f0]]", 10.0, amplitude=0.5, unit=2.0)
+    r = synthesis.synthesize("[[f3,f0],[f4,f0]]", 10.0, amplitude=0.5, unit=2.0)
     assert terms(r.acceleration_gait) == {2: [(0.5, 1, COS)], 3: [(2.0, 1, 0.0)]}
     u = r.acceleration_gait.angles(TT)
     assert_allclose(u[:, 2], 0.5 * np.cos(10 * TT), atol=1e-14)
@@ -106,16 +105,16 @@ def test_lemma_5_2_cos_sin():
 
 def test_lemma_5_3_cases():
     w = 3.0
-    a = S.synthesize("[f2,[f0,[f2,[f0,f2]]]]", w, amplitude=0.3)
+    a = synthesis.synthesize("[f2,[f0,[f2,[f0,f2]]]]", w, amplitude=0.3)
     assert terms(a.acceleration_gait) == {1: [(0.3, 1, COS)]}
-    b = S.synthesize("[f1,[f0,[f1,[f0,f2]]]]", w, amplitude=0.3)
+    b = synthesis.synthesize("[f1,[f0,[f1,[f0,f2]]]]", w, amplitude=0.3)
     assert terms(b.acceleration_gait) == {0: [(1.0, 1, COS)], 1: [(0.3, 2, COS)]}
     assert b.free_joint == 1
-    b_ik = S.synthesize("[f1,[f0,[f2,[f0,f1]]]]", w, amplitude=0.3)
+    b_ik = synthesis.synthesize("[f1,[f0,[f2,[f0,f1]]]]", w, amplitude=0.3)
     assert terms(b_ik.acceleration_gait) == {0: [(1.0, 1, COS)], 1: [(0.3, 2, COS)]}
-    b_jk = S.synthesize("[f2,[f0,[f1,[f0,f1]]]]", w, amplitude=0.3)
+    b_jk = synthesis.synthesize("[f2,[f0,[f1,[f0,f1]]]]", w, amplitude=0.3)
     assert terms(b_jk.acceleration_gait) == {0: [(1.0, 1, COS)], 1: [(0.3, 2, COS)]}
-    c = S.synthesize("[f1,[f0,[f2,[f0,f3]]]]", w, amplitude=0.3)
+    c = synthesis.synthesize("[f1,[f0,[f2,[f0,f3]]]]", w, amplitude=0.3)
     assert terms(c.acceleration_gait) == {0: [(0.3, 3, COS)], 1: [(1.0, 2, COS)],
                                           2: [(1.0, 1, COS)]}
     u = c.acceleration_gait.angles(TT)
@@ -135,9 +134,9 @@ ALL_FORMS = [
 
 @pytest.mark.parametrize("text,variant", ALL_FORMS)
 def test_averaging_conditions_of_every_form(text, variant):
-    g = S.synthesize(text, 6.0, amplitude=0.8, variant=variant).acceleration_gait
-    check = S.averaging_conditions(g)
-    first, second = S.analytic_averaging_integrals(g)
+    g = synthesis.synthesize(text, 6.0, amplitude=0.8, variant=variant).acceleration_gait
+    check = synthesis.averaging_conditions(g)
+    first, second = synthesis.analytic_averaging_integrals(g)
     assert check.first_ok  # zero mean: every form
     assert_allclose(check.first, first, atol=1e-12)
     assert_allclose(check.second, second, atol=1e-8)
@@ -148,8 +147,8 @@ def test_averaging_conditions_of_every_form(text, variant):
 
 
 def test_second_condition_fails_by_the_closed_form_for_a_sine():
-    g = G.Gait("s", harmonics=(G.Harmonic(0, 2.0, 5.0),))
-    check = S.averaging_conditions(g)
+    g = gaits.Gait("s", harmonics=(gaits.Harmonic(0, 2.0, 5.0),))
+    check = synthesis.averaging_conditions(g)
     assert not check.second_ok
     assert check.second[0] == pytest.approx(2.0 * g.period / 5.0, rel=1e-7)
 
@@ -159,7 +158,7 @@ def test_averaging_of_callable_and_bias():
         return np.stack([0.3 + np.cos(4 * t), np.zeros_like(t), np.sin(4 * t) ** 2,
                          np.zeros_like(t)], axis=-1)
 
-    check = S.averaging_conditions(u, period=math.pi / 2, bias=[0.3, 0, 0, 0])
+    check = synthesis.averaging_conditions(u, period=math.pi / 2, bias=[0.3, 0, 0, 0])
     assert check.first[0] == pytest.approx(0.0, abs=1e-12)
     assert not check.first_ok  # sin^2 has mean 1/2, not zero
     assert check.first[2] == pytest.approx(0.5 * math.pi / 2, rel=1e-6)
@@ -178,8 +177,9 @@ def test_second_condition_means_no_shape_drift_from_rest():
 
 # --------------------------------------------------- acceleration <-> angle
 def test_acceleration_to_angle_is_periodic_solution():
-    acc = S.synthesize("[f1,[f0,[f2,[f0,f3]]]]", 4.0, amplitude=-3.0, unit=2.0).acceleration_gait
-    ang = S.acceleration_to_angle(acc)
+    acc = synthesis.synthesize("[f1,[f0,[f2,[f0,f3]]]]", 4.0, amplitude=-3.0,
+                               unit=2.0).acceleration_gait
+    ang = synthesis.acceleration_to_angle(acc)
     h = 1e-4
     r = ang.angles
     second = (r(TT + h) - 2 * r(TT) + r(TT - h)) / h**2
@@ -187,29 +187,29 @@ def test_acceleration_to_angle_is_periodic_solution():
     for h_acc, h_ang in zip(acc.harmonics, ang.harmonics, strict=True):
         assert h_ang.amplitude == pytest.approx(-h_acc.amplitude / h_acc.frequency**2)
         assert h_ang.phase == h_acc.phase
-    back = S.angle_to_acceleration(ang)
+    back = synthesis.angle_to_acceleration(ang)
     assert_allclose(back.angles(TT), acc.angles(TT), atol=1e-12)
 
 
 def test_acceleration_bias_has_no_angle():
-    g = G.Gait("b", bias=(0.1, 0, 0, 0), harmonics=(G.Harmonic(0, 1.0, 2.0),))
+    g = gaits.Gait("b", bias=(0.1, 0, 0, 0), harmonics=(gaits.Harmonic(0, 1.0, 2.0),))
     with pytest.raises(ValueError, match="no periodic angle"):
-        S.acceleration_to_angle(g)
-    a = S.acceleration_to_angle(G.Gait("z", harmonics=(G.Harmonic(0, 1.0, 2.0),)),
-                                angle_bias=(0.2, 0.2, 0, 0))
+        synthesis.acceleration_to_angle(g)
+    a = synthesis.acceleration_to_angle(gaits.Gait("z", harmonics=(gaits.Harmonic(0, 1.0, 2.0),)),
+                                        angle_bias=(0.2, 0.2, 0, 0))
     assert a.bias == (0.2, 0.2, 0.0, 0.0)
 
 
 # ------------------------------------------------- the paper's gait identities
 def test_forward_gait_is_lemma_5_2_of_section_4_1_bracket():
     w, a1, a2 = 8.0, 0.4, 0.4
-    paper = G.forward_gait(a1, a2, w)
-    r = S.synthesize("[[f0,f1],[f0,f2]]", w, amplitude=a1 * w**2, unit=-a2 * w**2)
+    paper = gaits.forward_gait(a1, a2, w)
+    r = synthesis.synthesize("[[f0,f1],[f0,f2]]", w, amplitude=a1 * w**2, unit=-a2 * w**2)
     angles = r.angle_gait()
     # same quadrature pair: u2 leads u1 by a quarter period, in angles as in accelerations
-    assert S.relative_phase(paper, 0, 1) == pytest.approx(math.pi / 2)
-    assert S.relative_phase(angles, 0, 1) == pytest.approx(math.pi / 2)
-    assert S.relative_phase(r.acceleration_gait, 0, 1) == pytest.approx(math.pi / 2)
+    assert synthesis.relative_phase(paper, 0, 1) == pytest.approx(math.pi / 2)
+    assert synthesis.relative_phase(angles, 0, 1) == pytest.approx(math.pi / 2)
+    assert synthesis.relative_phase(r.acceleration_gait, 0, 1) == pytest.approx(math.pi / 2)
     # exactly the paper's a1 sin wt, a2 cos wt after a quarter-period time shift
     shifted = angles.time_shifted(paper.period / 4)
     assert_allclose(shifted.angles(TT), paper.angles(TT), atol=1e-14)
@@ -219,15 +219,16 @@ def test_lemma_5_1_for_the_printed_bracket_is_not_quadrature():
     # The paper prints [f1,[f0,f2]] for the forward gait; its Lemma 5.1 gives in-phase
     # inputs (sin/sin or cos/cos), not the sin/cos pair it uses (see CONTROL.md).
     for variant in ("sin", "cos"):
-        r = S.synthesize("[f1,[f0,f2]]", 8.0, variant=variant)
-        assert S.relative_phase(r.angle_gait(), 0, 1) == pytest.approx(0.0)
-    assert S.PAPER_GAIT_BRACKETS["forward"]["reproducing_lemma"] == "5.2"
+        r = synthesis.synthesize("[f1,[f0,f2]]", 8.0, variant=variant)
+        assert synthesis.relative_phase(r.angle_gait(), 0, 1) == pytest.approx(0.0)
+    assert synthesis.PAPER_GAIT_BRACKETS["forward"]["reproducing_lemma"] == "5.2"
 
 
 def test_tail_yaw_gait_is_lemma_5_3_case_b():
     w, a1, a2 = 3.5, 0.4, 0.4
-    paper = G.tail_yaw_gait(a1, a2, w)
-    r = S.synthesize("[f1,[f0,[f1,[f0,f2]]]]", w, amplitude=-4 * a2 * w**2, unit=-a1 * w**2)
+    paper = gaits.tail_yaw_gait(a1, a2, w)
+    r = synthesis.synthesize("[f1,[f0,[f1,[f0,f2]]]]", w, amplitude=-4 * a2 * w**2,
+                             unit=-a1 * w**2)
     assert r.form.lemma == "5.3b"
     assert_allclose(r.angle_gait().angles(TT), paper.angles(TT), atol=1e-14)
     # in accelerations the same cos wt / cos 2wt relation, with the opposite signs
@@ -238,16 +239,16 @@ def test_tail_yaw_gait_is_lemma_5_3_case_b():
 
 def test_dolphin_and_kicking_are_superposed_lemma_5_1():
     w, a = 10.0, 0.1
-    s3 = S.synthesize("[f3,[f0,f3]]", w, amplitude=-a * w**2).angle_gait()
-    s4 = S.synthesize("[f4,[f0,f4]]", w, amplitude=-a * w**2).angle_gait()
-    assert_allclose((s3 + s4).angles(TT), G.dolphin_gait(a, w).angles(TT), atol=1e-14)
-    s4k = S.synthesize("[f4,[f0,f4]]", w, amplitude=a * w**2).angle_gait()
-    assert_allclose((s3 + s4k).angles(TT), G.kicking_gait(a, w).angles(TT), atol=1e-14)
+    s3 = synthesis.synthesize("[f3,[f0,f3]]", w, amplitude=-a * w**2).angle_gait()
+    s4 = synthesis.synthesize("[f4,[f0,f4]]", w, amplitude=-a * w**2).angle_gait()
+    assert_allclose((s3 + s4).angles(TT), gaits.dolphin_gait(a, w).angles(TT), atol=1e-14)
+    s4k = synthesis.synthesize("[f4,[f0,f4]]", w, amplitude=a * w**2).angle_gait()
+    assert_allclose((s3 + s4k).angles(TT), gaits.kicking_gait(a, w).angles(TT), atol=1e-14)
 
 
 def test_pectoral_yaw_is_lemma_5_2_shifted():
     w, a = 10.0, 0.1
-    paper = G.pectoral_yaw_gait(a, w)
-    r = S.synthesize("[[f3,f0],[f4,f0]]", w, amplitude=a * w**2, unit=-a * w**2)
+    paper = gaits.pectoral_yaw_gait(a, w)
+    r = synthesis.synthesize("[[f3,f0],[f4,f0]]", w, amplitude=a * w**2, unit=-a * w**2)
     shifted = r.angle_gait().time_shifted(paper.period / 4)
     assert_allclose(shifted.angles(TT), paper.angles(TT), atol=1e-14)

@@ -14,6 +14,7 @@ with ``PID(e_k) = kp e_k + ki I_k + kd D_k`` on the cycle means ``e_k``;
 ``I_k = clip(I_{k-1} + e_k T_k, +-integral_limit)`` (anti-windup clamp on the integral of
 the error); ``D_k = (e_k - e_{k-1}) / T_k`` (wrapped for heading), 0 when there is no
 previous valid cycle; the output is clipped to +-output_limit and flagged as saturated.
+``wrap`` is :func:`fish_graph.rotations.wrap_pi`, into (-pi, pi].
 
 Signs (REP-103, ENU yaw counter-clockwise, depth positive down). Every joint angle is a
 right-handed rotation about its joint axis (``fish_msgs/ServoCommand``, fish_sim):
@@ -53,37 +54,9 @@ from typing import Callable, Protocol
 import numpy as np
 
 from fish_graph.joints import NUM_JOINTS
+from fish_graph.rotations import wrap_pi
 
 from .gaits import CAUDAL, LEFT_PECTORAL, PEDUNCLE, RIGHT_PECTORAL
-
-
-def wrap_angle(angle: float) -> float:
-    """Wrap an angle to (-pi, pi], rad."""
-    return math.pi - ((math.pi - float(angle)) % (2.0 * math.pi))
-
-
-def yaw_from_quaternion(x: float, y: float, z: float, w: float) -> float:
-    """ENU yaw (rotation about world +z, counter-clockwise from east) of a quaternion.
-
-    Parameters
-    ----------
-    x, y, z, w : float
-        Orientation world <- base_link (``sensor_msgs/Imu`` order); need not be unit.
-
-    Returns
-    -------
-    float
-        Yaw of the ZYX (yaw, pitch, roll) decomposition, rad in (-pi, pi]; NaN when the
-        quaternion is not finite or has zero norm (the controller treats it as invalid).
-    """
-    q = (float(x), float(y), float(z), float(w))
-    if not all(math.isfinite(v) for v in q):
-        return float("nan")
-    n2 = sum(v * v for v in q)
-    if n2 < 1e-12:
-        return float("nan")
-    x, y, z, w = q
-    return wrap_angle(math.atan2(2.0 * (w * z + x * y), n2 - 2.0 * (y * y + z * z)))
 
 
 class CycleInfo(Protocol):
@@ -570,22 +543,22 @@ class HeadingController(CycleAveragedController):
         reset_integral_on_fault: bool = False,
     ) -> None:
         pid = CycleAveragedPID(kp, ki, kd, output_limit, integral_limit, output_sign,
-                               difference=lambda a, b: wrap_angle(a - b))
-        super().__init__(pid, (PEDUNCLE, CAUDAL), wrap_angle(setpoint), timeout, min_samples,
+                               difference=lambda a, b: wrap_pi(a - b))
+        super().__init__(pid, (PEDUNCLE, CAUDAL), wrap_pi(setpoint), timeout, min_samples,
                          reset_integral_on_fault)
 
     def set_setpoint(self, setpoint: float) -> None:
         """Change the desired yaw, rad (wrapped)."""
-        super().set_setpoint(wrap_angle(setpoint))
+        super().set_setpoint(wrap_pi(setpoint))
 
     def error_of(self, value: float) -> float:
         """Heading error wrap(yaw_d - yaw), rad in (-pi, pi]."""
-        return wrap_angle(self.setpoint - value)
+        return wrap_pi(self.setpoint - value)
 
     def mean_error(self, errors: list[float]) -> float:
         """Mean of angle errors unwrapped around the first one, wrapped to (-pi, pi]."""
         first = errors[0]
-        return wrap_angle(first + float(np.mean([wrap_angle(e - first) for e in errors])))
+        return wrap_pi(first + float(np.mean([wrap_pi(e - first) for e in errors])))
 
 
 # -------------------------------------------------------------------- depth

@@ -88,7 +88,7 @@ class CycleControllerNode(StackEvents, Node):
         if reason:
             raise ValueError(f"{node_name}: {reason}")
         self.controller = controller_class(**validation.to_core_parameters(loop, values))
-        self.front = ControllerReplay(self.controller, max_lag)
+        self.controller_replay = ControllerReplay(self.controller, max_lag)
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
 
@@ -111,16 +111,16 @@ class CycleControllerNode(StackEvents, Node):
 
     # ---------------------------------------------------------------- callbacks
     def _on_measurement(self, msg):
-        self._publish(self.front.push("measurement", header_stamp_ns(msg),
-                                      self.measurement_of(msg)))
+        self._publish(self.controller_replay.push("measurement", header_stamp_ns(msg),
+                                                  self.measurement_of(msg)))
 
     def _on_gait_state(self, msg):
         if not (math.isfinite(msg.period) and msg.period > 0.0):
             self.get_logger().warning(f"ignoring gait state with period {msg.period}",
                                       throttle_duration_sec=5.0)
             return
-        self._publish(self.front.push("gait", header_stamp_ns(msg),
-                                      GaitTick(msg.cycle_index, msg.period)))
+        self._publish(self.controller_replay.push("gait", header_stamp_ns(msg),
+                                                  GaitTick(msg.cycle_index, msg.period)))
 
     def _on_setpoint(self, msg):
         value = float(msg.data)
@@ -144,10 +144,10 @@ class CycleControllerNode(StackEvents, Node):
                   if p.name not in _NODE_ONLY and p.name != "use_sim_time"}
         for p in parameters:
             if p.name == "max_lag":
-                self.front.max_lag = float(p.value)
+                self.controller_replay.max_lag = float(p.value)
         if values:  # stamped with the streams' watermark (see fish_control.core.replay)
-            self._publish(self.front.push("parameters", None,
-                                          validation.to_core_parameters(self._loop, values)))
+            core_values = validation.to_core_parameters(self._loop, values)
+            self._publish(self.controller_replay.push("parameters", None, core_values))
 
     # ---------------------------------------------------------------- output
     def _publish(self, outputs):

@@ -1,8 +1,9 @@
 """HMR3300 compass driver node: heading/pitch/roll -> ``sensor_msgs/Imu`` orientation (REP-145).
 
-Parsing, mode detection and the mode-switch decision are in :mod:`fish_drivers.core.hmr3300`;
-the lifecycle, transports and diagnostics are in :mod:`fish_drivers.driver_node`. This node
-only turns records into messages:
+Parsing and mode detection are in :mod:`fish_drivers.core.hmr3300`, the mode-switch decision
+in :mod:`fish_drivers.core.hmr3300_mode_switch`, the simulated device in
+:mod:`fish_drivers.core.hmr3300_emulator`; the lifecycle, transports and diagnostics are in
+:mod:`fish_drivers.driver_node`. This node only turns records into messages:
 
 - heading-mode records -> ``sensor_msgs/Imu`` on ``imu`` (:data:`fish_graph.topics.IMU`):
   orientation of ``base_link`` (FLU) in ENU, ZYX quaternion from
@@ -30,18 +31,14 @@ from sensor_msgs.msg import Imu, MagneticField
 from fish_drivers.core.hmr3300 import (
     REJECTION_REASONS,
     HeadingRecord,
-    HMR3300Emulator,
     HMR3300Framer,
     MagRecord,
     Mode,
-    ModeSwitchPolicy,
     ReplyRecord,
 )
-from fish_drivers.core.orientation import (
-    compass_to_rep103,
-    orientation_covariance,
-    quaternion_from_rpy,
-)
+from fish_drivers.core.hmr3300_emulator import HMR3300Emulator
+from fish_drivers.core.hmr3300_mode_switch import ModeSwitchPolicy
+from fish_drivers.core.orientation import compass_to_quaternion, orientation_covariance
 from fish_drivers.driver_node import SensorDriver, stamp_to_msg
 from fish_graph import topics
 from fish_graph.node_main import run_node
@@ -183,10 +180,9 @@ class Hmr3300Driver(SensorDriver):
 
     def imu_message(self, record: HeadingRecord) -> Imu:
         """``sensor_msgs/Imu`` with only the orientation of a heading record."""
-        roll, pitch, yaw = compass_to_rep103(
+        q = compass_to_quaternion(
             record.heading_deg, record.pitch_deg, record.roll_deg, self.declination_deg,
             **self.signs)
-        q = quaternion_from_rpy(roll, pitch, yaw)
         message = Imu()
         message.header.stamp = stamp_to_msg(record.stamp)
         message.header.frame_id = self.frame_id

@@ -23,10 +23,10 @@ from sensor_msgs.msg import FluidPressure
 from fish_drivers.core.pdcr4010 import (
     ATM_PA,
     REJECTION_REASONS,
-    PDCR4010Emulator,
     PDCR4010Framer,
     PDCRCalibration,
 )
+from fish_drivers.core.pdcr4010_emulator import PDCR4010Emulator
 from fish_drivers.driver_node import SensorDriver, stamp_to_msg
 from fish_graph import topics
 from fish_graph.node_main import run_node

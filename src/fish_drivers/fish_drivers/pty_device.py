@@ -24,6 +24,9 @@ import threading
 import time
 import tty
 
+from fish_drivers.core.hmr3300_emulator import HMR3300Emulator
+from fish_drivers.core.pdcr4010_emulator import PDCR4010Emulator
+
 __all__ = ["PtyDevice"]
 
 
@@ -142,17 +145,8 @@ def main(argv=None) -> int:
         print("usage: python -m fish_drivers.pty_device {hmr3300|pdcr4010} LINK",
               file=sys.stderr)
         return 2
-    if argv[0] == "hmr3300":
-        from fish_drivers.core.hmr3300 import HMR3300Emulator
-
-        def make(t):
-            return HMR3300Emulator(start_time=t)
-    else:
-        from fish_drivers.core.pdcr4010 import PDCR4010Emulator
-
-        def make(t):
-            return PDCR4010Emulator(start_time=t)
-    with PtyDevice(make, argv[1]) as device:
+    emulator_class = {"hmr3300": HMR3300Emulator, "pdcr4010": PDCR4010Emulator}[argv[0]]
+    with PtyDevice(lambda t: emulator_class(start_time=t), argv[1]) as device:
         print(f"{argv[0]} emulator on {device.plug()} via {argv[1]}; Ctrl-C to stop")
         try:
             while True:

@@ -6,7 +6,8 @@ import pathlib
 
 import pytest
 
-MODULES = ["framing", "timing", "orientation", "hmr3300", "pdcr4010"]
+MODULES = ["framing", "timing", "orientation", "hmr3300", "hmr3300_mode_switch",
+           "hmr3300_emulator", "pdcr4010", "pdcr4010_emulator"]
 
 
 @pytest.mark.parametrize("name", MODULES)

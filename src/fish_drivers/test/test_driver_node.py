@@ -7,9 +7,10 @@ import numpy as np
 import pytest
 
 from driver_helpers import header_stamps
-from fish_drivers.core.hmr3300 import HMR3300Emulator
-from fish_drivers.core.orientation import quaternion_from_rpy
+from fish_drivers.core.hmr3300 import Mode
+from fish_drivers.core.hmr3300_emulator import HMR3300Emulator
 from fish_drivers.pty_device import PtyDevice
+from fish_graph.rotations import quaternion_from_rpy
 
 
 @pytest.fixture
@@ -122,7 +123,7 @@ def test_sim_time_drives_stamps_and_the_device_schedule(context):
         sim_time[0] += 0.02
         clock_pub.publish(Clock(clock=Time(seconds=sim_time[0]).to_msg()))
         truth = Imu()
-        q = quaternion_from_rpy(0.0, 0.0, 1.0)
+        q = quaternion_from_rpy((0.0, 0.0, 1.0))
         truth.orientation.x, truth.orientation.y = float(q[0]), float(q[1])
         truth.orientation.z, truth.orientation.w = float(q[2]), float(q[3])
         truth_pub.publish(truth)
@@ -204,7 +205,6 @@ def test_nodes_and_transports_never_read_the_wall_clock():
 def test_compass_that_ignores_the_mode_command_is_reported_not_hammered(context, tmp_path):
     from diagnostic_msgs.msg import DiagnosticStatus
 
-    from fish_drivers.core.hmr3300 import Mode
     from fish_drivers.hmr3300_node import Hmr3300Driver
 
     ctx, nodes = context

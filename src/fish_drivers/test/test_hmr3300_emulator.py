@@ -1,4 +1,4 @@
-"""HMR3300 device model -> bytes -> parser round trips, commands and the mode-switch policy."""
+"""HMR3300 device model -> bytes -> parser round trips, device commands, magnetometer mode."""
 
 import math
 
@@ -12,16 +12,14 @@ from fish_drivers.core.hmr3300 import (
     CMD_START_STOP,
     HEADING_ROLL_PITCH,
     HeadingRecord,
-    HMR3300Emulator,
     HMR3300Framer,
     MagRecord,
     Mode,
-    ModeSwitchPolicy,
     encode_command,
-    heading_from_magnetometer,
-    mode_switch_command,
 )
-from fish_drivers.core.orientation import quaternion_from_rpy, wrap_pi
+from fish_drivers.core.hmr3300_emulator import HMR3300Emulator
+from fish_drivers.core.orientation import heading_from_magnetometer
+from fish_graph.rotations import quaternion_from_rpy, wrap_pi
 
 RES = 0.05 + 1e-9  # half the 0.1 deg resolution
 
@@ -90,7 +88,7 @@ def test_round_trip_rep103_truth():
         if k % 2:
             emu.set_orientation_rpy(roll, pitch, yaw, decl)
         else:
-            emu.set_orientation_quaternion(quaternion_from_rpy(roll, pitch, yaw), decl)
+            emu.set_orientation_quaternion(quaternion_from_rpy((roll, pitch, yaw)), decl)
         rec = one_reading(emu, f, k / 8.0)
         r, p, y = rec.rpy(decl)
         tol = math.radians(RES)
@@ -195,58 +193,3 @@ def test_encode_command():
         HMR3300Emulator(mode=Mode.UNKNOWN)
     with pytest.raises(ValueError):
         HMR3300Emulator(heading_noise_deg=-1.0)
-
-
-def test_mode_switch_command_function():
-    assert mode_switch_command(Mode.HEADING, Mode.HEADING) == b""
-    assert mode_switch_command(Mode.MAGNETOMETER, Mode.MAGNETOMETER) == b""
-    assert mode_switch_command(Mode.UNKNOWN, Mode.HEADING) == b""  # never on a guess
-    assert mode_switch_command(Mode.MAGNETOMETER, Mode.HEADING) == b"*H\r\n"
-    assert mode_switch_command(Mode.HEADING, Mode.MAGNETOMETER) == b"*M\r\n"
-
-
-def closed_loop(device_mode, wanted, seconds=20.0, retry=3.0):
-    """Driver loop at 50 Hz: read the device, let the policy decide, write its command."""
-    emu = HMR3300Emulator(mode=device_mode)
-    f = HMR3300Framer()
-    policy = ModeSwitchPolicy(wanted, retry_interval_s=retry)
-    sent = []
-    for i in range(int(seconds * 50)):
-        t = i / 50.0
-        f.feed(emu.output(t), t)
-        command = policy.update(f.mode, t)
-        if command:
-            sent.append(command)
-            f.feed(emu.handle_command(command), t)
-    return emu, f, sent
-
-
-@pytest.mark.parametrize("mode", [Mode.HEADING, Mode.MAGNETOMETER])
-def test_policy_sends_nothing_when_the_stream_shows_the_wanted_mode(mode):
-    emu, f, sent = closed_loop(mode, mode)
-    assert sent == []
-    assert emu.nvm_writes == 0 and emu.commands == []
-    assert f.mode is mode
-
-
-@pytest.mark.parametrize(
-    ("device", "wanted", "command"),
-    [(Mode.MAGNETOMETER, Mode.HEADING, b"*H\r\n"), (Mode.HEADING, Mode.MAGNETOMETER, b"*M\r\n")],
-)
-def test_policy_sends_exactly_one_switch_when_the_mode_is_wrong(device, wanted, command):
-    emu, f, sent = closed_loop(device, wanted)
-    assert sent == [command]
-    assert emu.nvm_writes == 1
-    assert emu.mode is wanted and f.mode is wanted
-
-
-def test_policy_retries_at_most_max_attempts_when_ignored():
-    policy = ModeSwitchPolicy(Mode.HEADING, retry_interval_s=2.0, max_attempts=3)
-    sent = [policy.update(Mode.MAGNETOMETER, i / 10.0) for i in range(200)]  # 20 s
-    assert [i for i, c in enumerate(sent) if c] == [0, 20, 40]
-    assert policy.gave_up and policy.commands_sent == 3
-    assert policy.update(Mode.HEADING, 21.0) == b"" and not policy.gave_up
-    assert policy.update(Mode.UNKNOWN, 22.0) == b""
-    assert policy.update(Mode.MAGNETOMETER, 22.0) == b"*H\r\n"
-    with pytest.raises(ValueError):
-        ModeSwitchPolicy(Mode.UNKNOWN)

@@ -8,11 +8,11 @@ from hypothesis import strategies as st
 from fish_drivers.core.hmr3300 import (
     REJECTION_REASONS,
     HeadingRecord,
-    HMR3300Emulator,
     HMR3300Framer,
     MagRecord,
     Mode,
 )
+from fish_drivers.core.hmr3300_emulator import HMR3300Emulator
 from parser_helpers import (
     FUZZ,
     TERMINATORS,

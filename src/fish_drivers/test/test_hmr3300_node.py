@@ -14,16 +14,17 @@ from driver_helpers import (
     start_driver,
     status_values,
 )
-from fish_drivers.core.hmr3300 import HMR3300Emulator, Mode
-from fish_drivers.core.orientation import quaternion_from_rpy, rpy_from_quaternion
+from fish_drivers.core.hmr3300 import Mode
+from fish_drivers.core.hmr3300_emulator import HMR3300Emulator
 from fish_drivers.pty_device import PtyDevice
+from fish_graph.rotations import quaternion_from_rpy, rpy_from_quaternion
 
 NODE = "hmr3300_driver"
 
 
 def _rpy(message):
     q = message.orientation
-    return rpy_from_quaternion((q.x, q.y, q.z, q.w))
+    return tuple(rpy_from_quaternion((q.x, q.y, q.z, q.w)))
 
 
 def _compass(tmp_path, **kwargs):
@@ -229,7 +230,7 @@ def test_sim_transport_follows_truth_at_the_device_rate(graph):
 
     def publish_truth():
         message = Imu()
-        q = quaternion_from_rpy(*true_rpy)
+        q = quaternion_from_rpy(true_rpy)
         message.orientation.x, message.orientation.y = float(q[0]), float(q[1])
         message.orientation.z, message.orientation.w = float(q[2]), float(q[3])
         truth.publish(message)

@@ -1,10 +1,11 @@
-"""Tests of compass <-> REP-103 conversions and quaternions."""
+"""Tests of compass <-> REP-103 conversions (the generic rotations: fish_graph's tests)."""
 
 import math
 
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
+from scipy.spatial.transform import Rotation
 
 from fish_drivers.core.orientation import (
     compass_to_quaternion,
@@ -12,28 +13,14 @@ from fish_drivers.core.orientation import (
     enu_yaw_to_heading,
     heading_to_enu_yaw,
     orientation_covariance,
-    quaternion_from_rpy,
     rep103_to_compass,
-    rotation_from_rpy,
-    rpy_from_quaternion,
     wrap_360,
-    wrap_pi,
 )
+from fish_graph.rotations import rotation_from_rpy
 
 # NED -> ENU swaps x/y and flips z; FLU -> FRD flips y and z.
 T_ENU_NED = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
 F_FRD_FLU = np.diag([1.0, -1.0, -1.0])
-
-
-def quat_to_matrix(q):
-    x, y, z, w = q
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ]
-    )
 
 
 @pytest.mark.parametrize(
@@ -58,11 +45,7 @@ def test_wraps():
     assert wrap_360(-0.1) == pytest.approx(359.9)
     assert wrap_360(-1e-17) == 0.0  # 360 - 1e-17 rounds to 360.0, which must wrap
     assert math.copysign(1.0, wrap_360(-0.0)) == 1.0
-    assert wrap_pi(math.pi) == pytest.approx(math.pi)
-    assert wrap_pi(-math.pi) == pytest.approx(math.pi)
-    assert wrap_pi(3 * math.pi / 2) == pytest.approx(-math.pi / 2)
     for a in np.linspace(-20, 20, 101):
-        assert -math.pi < wrap_pi(a) <= math.pi
         assert 0.0 <= wrap_360(math.degrees(a)) < 360.0
 
 
@@ -73,13 +56,14 @@ def test_compass_euler_is_the_same_rotation_as_rep103_euler():
         pitch, roll = rng.uniform(-60, 60, 2)
         decl = rng.uniform(-30, 30)
         r_ned_frd = rotation_from_rpy(
-            math.radians(roll), math.radians(pitch), math.radians(heading + decl)
+            (math.radians(roll), math.radians(pitch), math.radians(heading + decl))
         )
         expected = T_ENU_NED @ r_ned_frd @ F_FRD_FLU
         roll_r, pitch_r, yaw_r = compass_to_rep103(heading, pitch, roll, decl)
-        assert_allclose(rotation_from_rpy(roll_r, pitch_r, yaw_r), expected, atol=1e-12)
+        assert_allclose(rotation_from_rpy((roll_r, pitch_r, yaw_r)), expected, atol=1e-12)
         q = compass_to_quaternion(heading, pitch, roll, decl)
-        assert_allclose(quat_to_matrix(q), expected, atol=1e-12)
+        assert np.linalg.norm(q) == pytest.approx(1.0) and q[3] >= 0.0
+        assert_allclose(Rotation.from_quat(q).as_matrix(), expected, atol=1e-12)
         back = rep103_to_compass(roll_r, pitch_r, yaw_r, decl)
         assert back[0] == pytest.approx(heading, abs=1e-9)
         assert back[1:] == pytest.approx((pitch, roll), abs=1e-9)
@@ -87,12 +71,12 @@ def test_compass_euler_is_the_same_rotation_as_rep103_euler():
 
 def test_sign_conventions_physically():
     # Nose up 10 deg on the compass: body x (forward) points upwards in ENU.
-    r = rotation_from_rpy(*compass_to_rep103(90.0, 10.0, 0.0))
+    r = rotation_from_rpy(compass_to_rep103(90.0, 10.0, 0.0))
     forward = r @ [1.0, 0.0, 0.0]
     assert forward[2] == pytest.approx(math.sin(math.radians(10)))
     assert forward[0] > 0.9  # heading 90 = east = ENU +x
     # Right side down 10 deg: body y (left) points upwards.
-    r = rotation_from_rpy(*compass_to_rep103(0.0, 0.0, 10.0))
+    r = rotation_from_rpy(compass_to_rep103(0.0, 0.0, 10.0))
     left = r @ [0.0, 1.0, 0.0]
     assert left[2] == pytest.approx(math.sin(math.radians(10)))
     # A device with the opposite tilt conventions is handled by the flags.
@@ -104,29 +88,10 @@ def test_sign_conventions_physically():
     assert rep103_to_compass(*a, pitch_nose_up_positive=False) == pytest.approx((0.0, -5.0, -7.0))
 
 
-def test_quaternion_from_rpy_matches_matrix_and_inverts():
-    rng = np.random.default_rng(5)
-    for _ in range(200):
-        roll, yaw = rng.uniform(-math.pi, math.pi, 2)
-        pitch = rng.uniform(-1.5, 1.5)
-        q = quaternion_from_rpy(roll, pitch, yaw)
-        assert np.linalg.norm(q) == pytest.approx(1.0)
-        assert q[3] >= 0.0
-        assert_allclose(quat_to_matrix(q), rotation_from_rpy(roll, pitch, yaw), atol=1e-12)
-        assert_allclose(rpy_from_quaternion(q), (roll, pitch, yaw), atol=1e-9)
-        assert_allclose(rpy_from_quaternion(-3.0 * q), (roll, pitch, yaw), atol=1e-9)
-
-
-def test_degenerate_quaternion_gives_nan_not_an_exception():
-    for q in ([0, 0, 0, 0], [float("nan"), 0, 0, 1], [float("inf"), 0, 0, 1]):
-        assert all(math.isnan(a) for a in rpy_from_quaternion(q))
-
-
 def test_quaternion_examples():
-    assert_allclose(quaternion_from_rpy(0, 0, 0), [0, 0, 0, 1])
     s = math.sqrt(0.5)
-    assert_allclose(quaternion_from_rpy(0, 0, math.pi / 2), [0, 0, s, s], atol=1e-15)
     assert_allclose(compass_to_quaternion(0.0, 0.0, 0.0), [0, 0, s, s], atol=1e-15)
+    assert_allclose(compass_to_quaternion(90.0, 0.0, 0.0), [0, 0, 0, 1], atol=1e-15)
 
 
 def test_orientation_covariance():

@@ -7,12 +7,12 @@ from hypothesis import strategies as st
 
 from fish_drivers.core.pdcr4010 import (
     REJECTION_REASONS,
-    PDCR4010Emulator,
     PDCR4010Framer,
     PDCRCalibration,
     encode_line,
     encode_sentence,
 )
+from fish_drivers.core.pdcr4010_emulator import PDCR4010Emulator
 from parser_helpers import (
     FUZZ,
     TERMINATORS,

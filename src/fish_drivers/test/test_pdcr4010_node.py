@@ -11,12 +11,8 @@ from driver_helpers import (
     start_driver,
     status_values,
 )
-from fish_drivers.core.pdcr4010 import (
-    ATM_PA,
-    PDCR4010Emulator,
-    PDCRCalibration,
-    encode_line,
-)
+from fish_drivers.core.pdcr4010 import ATM_PA, PDCRCalibration, encode_line
+from fish_drivers.core.pdcr4010_emulator import PDCR4010Emulator
 from fish_drivers.pty_device import PtyDevice
 
 NODE = "pdcr4010_driver"

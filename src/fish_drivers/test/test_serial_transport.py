@@ -6,7 +6,8 @@ import time
 
 import pytest
 
-from fish_drivers.core.pdcr4010 import PDCR4010Emulator, PDCR4010Framer
+from fish_drivers.core.pdcr4010 import PDCR4010Framer
+from fish_drivers.core.pdcr4010_emulator import PDCR4010Emulator
 from fish_drivers.pty_device import PtyDevice
 from fish_drivers.transports import SerialTransport, TransportError
 

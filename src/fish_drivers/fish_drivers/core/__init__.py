@@ -8,13 +8,20 @@ framing
 timing
     Fixed-rate sample clock used by the device emulators (time is always an argument).
 orientation
-    Compass heading <-> ENU yaw, HMR3300 tilt <-> REP-103 roll/pitch, ZYX quaternions.
+    Compass heading <-> ENU yaw, HMR3300 tilt <-> REP-103 roll/pitch, tilt-compensated
+    heading from the magnetometer (the generic rotations are :mod:`fish_graph.rotations`).
 hmr3300
-    Honeywell HMR3300 compass: commands, stream parser, mode detection and mode-switch
-    policy, byte-exact device emulator.
+    Honeywell HMR3300 compass protocol: constants, commands, records, stream parser and the
+    mode the stream shows.
+hmr3300_mode_switch
+    When the host sends ``*H`` / ``*M`` (they write the compass's non-volatile memory).
+hmr3300_emulator
+    Byte-exact HMR3300 device model: truth in, device bytes out, commands answered.
 pdcr4010
     Druck PDCR4010 pressure transducer behind the ADC bridge: line protocol, calibration,
-    stream parser (Pa, depth), byte-exact bridge emulator.
+    stream parser (Pa, depth).
+pdcr4010_emulator
+    Byte-exact ADC bridge model: truth pressure in, numbered lines out.
 
 Nothing here raises on bad input bytes: malformed input is rejected and counted. Invalid
 *configuration* (a negative span, an impossible field order) raises ``ValueError`` at

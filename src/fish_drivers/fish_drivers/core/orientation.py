@@ -33,8 +33,9 @@ descriptions of the same attitude are related exactly by::
 (``R_enu_flu = T R_ned_frd F`` with ``T`` the NED->ENU axis swap and ``F = diag(1, -1, -1)``
 the FLU->FRD flip; the tests check this identity numerically.)
 
-Quaternions are ``(x, y, z, w)`` numpy arrays (ROS ``geometry_msgs/Quaternion`` order),
-unit norm, ``w >= 0``, rotating body-frame vectors into the world frame.
+The generic conversions (ZYX angles <-> quaternions ``(x, y, z, w)`` <-> matrices, angle
+wrapping) are :mod:`fish_graph.rotations`, shared by the whole stack; this module keeps only
+what is the compass's own: its heading and tilt conventions and its magnetometer frame.
 """
 
 from __future__ import annotations
@@ -42,31 +43,20 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike
+
+from fish_graph.rotations import quaternion_from_rpy, rotation_from_rpy, wrap_pi
 
 __all__ = [
-    "compass_to_rep103",
     "compass_to_quaternion",
+    "compass_to_rep103",
     "enu_yaw_to_heading",
+    "heading_from_magnetometer",
     "heading_to_enu_yaw",
     "orientation_covariance",
-    "quaternion_from_rpy",
     "rep103_to_compass",
-    "rotation_from_rpy",
-    "rpy_from_quaternion",
     "wrap_360",
-    "wrap_pi",
 ]
-
-_TWO_PI = 2.0 * math.pi
-
-
-def wrap_pi(angle_rad: float) -> float:
-    """Wrap an angle to (-pi, pi] rad."""
-    a = math.fmod(float(angle_rad) + math.pi, _TWO_PI)
-    if a <= 0.0:
-        a += _TWO_PI
-    return a - math.pi
-
 
 def wrap_360(angle_deg: float) -> float:
     """Wrap an angle to [0, 360) deg (so 360.0 -> 0.0 and -0.1 -> 359.9)."""
@@ -210,85 +200,6 @@ def rep103_to_compass(
     return enu_yaw_to_heading(yaw_rad, declination_deg), pitch_deg, roll_deg
 
 
-def quaternion_from_rpy(roll_rad: float, pitch_rad: float, yaw_rad: float) -> np.ndarray:
-    """Quaternion of the ZYX Euler rotation ``Rz(yaw) Ry(pitch) Rx(roll)``.
-
-    Parameters
-    ----------
-    roll_rad, pitch_rad, yaw_rad : float
-        Rotation angles, rad, about the x, y, z axes (right-handed).
-
-    Returns
-    -------
-    numpy.ndarray
-        ``(x, y, z, w)``, unit norm, ``w >= 0``.
-    """
-    cr, sr = math.cos(0.5 * roll_rad), math.sin(0.5 * roll_rad)
-    cp, sp = math.cos(0.5 * pitch_rad), math.sin(0.5 * pitch_rad)
-    cy, sy = math.cos(0.5 * yaw_rad), math.sin(0.5 * yaw_rad)
-    q = np.array(
-        [
-            sr * cp * cy - cr * sp * sy,
-            cr * sp * cy + sr * cp * sy,
-            cr * cp * sy - sr * sp * cy,
-            cr * cp * cy + sr * sp * sy,
-        ]
-    )
-    q /= np.linalg.norm(q)
-    return -q if q[3] < 0.0 else q
-
-
-def rpy_from_quaternion(q_xyzw) -> tuple[float, float, float]:
-    """ZYX Euler angles of a quaternion (inverse of :func:`quaternion_from_rpy`).
-
-    Parameters
-    ----------
-    q_xyzw : array_like, shape (4,)
-        Quaternion ``(x, y, z, w)``; need not be normalised.
-
-    Returns
-    -------
-    tuple of float
-        ``(roll, pitch, yaw)`` in rad; pitch in [-pi/2, pi/2], roll and yaw in (-pi, pi].
-        All NaN for a zero or non-finite quaternion (e.g. an unset message), so callers
-        such as the emulator can skip it instead of crashing.
-    """
-    x, y, z, w = (float(v) for v in q_xyzw)
-    n = math.sqrt(x * x + y * y + z * z + w * w)
-    if not (math.isfinite(n) and n > 0.0):
-        return math.nan, math.nan, math.nan
-    x, y, z, w = x / n, y / n, z / n, w / n
-    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    pitch = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
-    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return roll, pitch, yaw
-
-
-def rotation_from_rpy(roll_rad: float, pitch_rad: float, yaw_rad: float) -> np.ndarray:
-    """Rotation matrix ``Rz(yaw) Ry(pitch) Rx(roll)`` (body vectors -> world vectors).
-
-    Parameters
-    ----------
-    roll_rad, pitch_rad, yaw_rad : float
-        ZYX Euler angles, rad.
-
-    Returns
-    -------
-    numpy.ndarray, shape (3, 3)
-        Proper orthogonal matrix.
-    """
-    cr, sr = math.cos(roll_rad), math.sin(roll_rad)
-    cp, sp = math.cos(pitch_rad), math.sin(pitch_rad)
-    cy, sy = math.cos(yaw_rad), math.sin(yaw_rad)
-    return np.array(
-        [
-            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-            [-sp, cp * sr, cp * cr],
-        ]
-    )
-
-
 def compass_to_quaternion(
     heading_deg: float, pitch_deg: float, roll_deg: float, declination_deg: float = 0.0, **signs
 ) -> np.ndarray:
@@ -307,11 +218,32 @@ def compass_to_quaternion(
     Returns
     -------
     numpy.ndarray
-        ``(x, y, z, w)``.
+        ``(x, y, z, w)``, unit norm, ``w >= 0``.
     """
     return quaternion_from_rpy(
-        *compass_to_rep103(heading_deg, pitch_deg, roll_deg, declination_deg, **signs)
+        compass_to_rep103(heading_deg, pitch_deg, roll_deg, declination_deg, **signs)
     )
+
+
+def heading_from_magnetometer(mag_frd: ArrayLike, pitch_deg: float, roll_deg: float) -> float:
+    """Tilt-compensated magnetic heading from a magnetometer vector.
+
+    Parameters
+    ----------
+    mag_frd : array_like, shape (3,)
+        Field in the device frame (x forward, y right, z down), any unit.
+    pitch_deg, roll_deg : float
+        Compass tilt (pitch nose up, roll right side down), deg.
+
+    Returns
+    -------
+    float
+        Heading, deg clockwise from magnetic north, [0, 360).
+    """
+    # The compass's own ZYX angles level the FRD field into the magnetic NED frame.
+    tilt = rotation_from_rpy((math.radians(roll_deg), math.radians(pitch_deg), 0.0))
+    level = tilt @ np.asarray(mag_frd, dtype=float)
+    return wrap_360(math.degrees(math.atan2(-level[1], level[0])))
 
 
 def orientation_covariance(heading_std_deg: float = 1.0, tilt_std_deg: float = 0.4) -> np.ndarray:

@@ -1,13 +1,17 @@
 """Helpers of the fish_control tests: synthetic gait-tick streams and the node harness.
 
-:class:`NodeHarness` spins the nodes under test and a probe node on one executor of a
-private context (the ``harness`` fixture of ``conftest.py``); :class:`ControllerLink` talks
-to a cycle-averaged controller node through that probe. Nothing here imports rclpy at import
-time, so the pure tests that use :func:`gait_ticks` run without the workspace.
+The node tests call the nodes' own subscription callbacks with constructed messages and
+record what the nodes publish, in the test's process: no message crosses DDS, so what a
+node outputs for given inputs does not depend on the machine's load (a best-effort sample
+dropped by a busy executor made exact comparisons flaky). Time is injected the same way:
+a node on ``use_sim_time`` has its ROS time set by :class:`SimClock`, which then runs the
+node's timers through the executor. Only the installed-process tests exercise the transport.
+
+Nothing here imports rclpy at import time, so the pure tests that use :func:`gait_ticks` run
+without the workspace.
 """
 
 from fish_control.core import gaits, replay
-from graph_helpers import GraphProbe
 
 
 def gait_ticks(t0_ns, t_end, rate):
@@ -27,7 +31,8 @@ def gait_ticks(t0_ns, t_end, rate):
     list of tuple
         ``("gait", stamp_ns, GaitTick)`` events in stamp order.
     """
-    scheduler = gaits.GaitScheduler(gaits.forward_experiment_gait(), t0=t0_ns / replay.NS_PER_S)
+    scheduler = gaits.GaitScheduler(gaits.forward_experiment_gait(),
+                                    t0=t0_ns / replay.NS_PER_S)
     events = []
     for i in range(int(t_end * rate)):
         ns = t0_ns + i * replay.NS_PER_S // rate
@@ -36,8 +41,46 @@ def gait_ticks(t0_ns, t_end, rate):
     return events
 
 
-class NodeHarness(GraphProbe):
-    """A probe node and the nodes under test on one executor of a private context.
+def deliver(node, topic, msg):
+    """Hand ``msg`` to the callback of ``node``'s subscription on ``topic``, as its executor would.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The node under test.
+    topic : str
+        Topic name, as the node subscribed to it (relative names are taken from the root).
+    msg
+        The message.
+    """
+    name = "/" + topic.lstrip("/")
+    subscriptions = [s for s in node.subscriptions if s.topic_name == name]
+    assert len(subscriptions) == 1, f"{node.get_name()} has no one subscription on {name}"
+    subscriptions[0].callback(msg)
+
+
+def record(node, topic):
+    """Return a list that collects every message ``node`` publishes on ``topic``, in order.
+
+    The node's publisher still publishes; the list sees the message objects themselves.
+    """
+    name = "/" + topic.lstrip("/")
+    publishers = [p for p in node.publishers if p.topic_name == name]
+    assert len(publishers) == 1, f"{node.get_name()} has no one publisher on {name}"
+    publisher = publishers[0]
+    published = []
+    send = publisher.publish
+
+    def publish(msg):
+        published.append(msg)
+        send(msg)
+
+    publisher.publish = publish
+    return published
+
+
+class NodeHarness:
+    """The nodes under test on a private context and one executor.
 
     Parameters
     ----------
@@ -46,21 +89,25 @@ class NodeHarness(GraphProbe):
 
     Attributes
     ----------
-    probe : rclpy.node.Node
-        The probe node, which publishes the inputs and records the outputs.
+    context : rclpy.Context
+        The private context.
+    executor : rclpy.executors.SingleThreadedExecutor
+        Runs the nodes' timers when :class:`SimClock` advances their time.
     nodes : list of rclpy.node.Node
         The nodes made by :meth:`add_node`; :meth:`close` destroys them.
     """
 
-    poll_interval = 0.01
-
     def __init__(self, domain_id):
-        super().__init__(domain_id, name="probe")
-        self.probe = self.node
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.executor = SingleThreadedExecutor(context=self.context)
         self.nodes = []
 
     def add_node(self, node_class, **parameters):
-        """Make a node on the private context with parameter overrides and spin it too.
+        """Make a node on the private context with parameter overrides, on the executor.
 
         Parameters
         ----------
@@ -83,70 +130,117 @@ class NodeHarness(GraphProbe):
         return node
 
     def close(self):
-        """Destroy the nodes under test, then the probe node and the private context."""
+        """Destroy the nodes under test, the executor and the private context."""
+        import rclpy
+
         for node in self.nodes:
             self.executor.remove_node(node)
             node.destroy_node()
-        super().close()
+        self.executor.shutdown()
+        rclpy.shutdown(context=self.context)
 
 
-class ControllerLink:
-    """Publishers of a cycle-averaged controller node's inputs and recorders of its outputs.
+class SimClock:
+    """The ROS time of a node running on ``use_sim_time``, set by the test.
 
-    The constructor waits until the node and the probe are connected both ways; subclasses
-    say how a measurement event becomes a message (:meth:`measurement_message`).
+    :meth:`advance` moves the time from one due timer call to the next and lets the
+    executor run each call, so a timer fires exactly at its scheduled instants whatever the
+    machine's load. Nobody publishes ``/clock`` on the test's private domain; every step
+    checks that the node's clock reads the time set.
 
     Parameters
     ----------
     harness : NodeHarness
-        Harness of the node; the link lives on its probe.
+        The harness whose executor runs the node.
+    node : rclpy.node.Node
+        A node of the harness made with ``use_sim_time=True``.
+    start_ns : int
+        ROS time to start at, ns.
+    """
+
+    max_calls = 100_000
+    """Bound on the executor passes of one :meth:`advance` (a stuck timer fails the test)."""
+
+    def __init__(self, harness, node, start_ns):
+        self.harness, self.node = harness, node
+        self.now_ns = None
+        self._set(int(start_ns))
+
+    def _set(self, ns):
+        from rclpy.clock import ClockType
+        from rclpy.time import Time
+
+        clock = self.node.get_clock()
+        clock.set_ros_time_override(Time(nanoseconds=ns, clock_type=ClockType.ROS_TIME))
+        assert clock.now().nanoseconds == ns, "the node's clock is not on the injected time"
+        self.now_ns = ns
+
+    def _next_due_ns(self):
+        waits = [timer.time_until_next_call() for timer in self.node.timers
+                 if not timer.is_canceled()]
+        waits = [w for w in waits if w is not None]
+        return self.now_ns + max(0, min(waits)) if waits else None
+
+    def advance(self, seconds, until=None):
+        """Run the node's timers for ``seconds`` of ROS time, or until ``until()`` is true.
+
+        Parameters
+        ----------
+        seconds : float
+            ROS time to advance by, s.
+        until : callable, optional
+            Checked after every timer call; the clock stops at the first call that makes it
+            true.
+
+        Returns
+        -------
+        bool
+            ``until()`` at the end (True when no condition is given).
+        """
+        target = self.now_ns + round(seconds * replay.NS_PER_S)
+        for _ in range(self.max_calls):
+            if until is not None and until():
+                return True
+            due = self._next_due_ns()
+            if due is None or due > target:
+                self._set(target)
+                return until() if until is not None else True
+            if due > self.now_ns:
+                self._set(due)
+            self.harness.executor.spin_once(timeout_sec=0.0)
+        raise AssertionError(f"timers still due after {self.max_calls} executor passes")
+
+
+class ControllerFeed:
+    """A cycle-averaged controller node fed through its callbacks, its outputs recorded.
+
+    Subclasses say how a measurement event becomes a message (:meth:`measurement_message`).
+
+    Parameters
+    ----------
     node : fish_control.controller_node.CycleControllerNode
         The controller node.
-    measurement : tuple
-        (message type, topic) of the node's measurement input.
-    setpoint_topic, command_topic, state_topic : str
-        The node's other topics.
+    measurement_topic, setpoint_topic, command_topic, state_topic : str
+        The node's topics.
 
     Attributes
     ----------
-    gait_pub, measurement_pub, setpoint_pub : rclpy.publisher.Publisher
-        Publishers of the node's inputs.
     commands, states : list
-        ``ServoCommand`` and ``ControllerState`` messages received, in arrival order.
+        ``ServoCommand`` and ``ControllerState`` messages the node published, in order.
     """
 
-    def __init__(self, harness, node, measurement, setpoint_topic, command_topic,
-                 state_topic):
-        from std_msgs.msg import Float64
-
-        from fish_graph import topics
-        from fish_graph.qos import COMMAND_QOS, SENSOR_QOS, STATE_QOS
-        from fish_msgs.msg import ControllerState, GaitState, ServoCommand
-
-        self.harness, self.node = harness, node
-        self.GaitState = GaitState
-        self.measurement_type, measurement_topic = measurement
-        probe = harness.probe
-        self.gait_pub = probe.create_publisher(GaitState, topics.GAIT_STATE, STATE_QOS)
-        self.measurement_pub = probe.create_publisher(self.measurement_type, measurement_topic,
-                                                      SENSOR_QOS)
-        self.setpoint_pub = probe.create_publisher(Float64, setpoint_topic, COMMAND_QOS)
-        self.commands, self.states = [], []
-        probe.create_subscription(ServoCommand, command_topic, self.commands.append,
-                                  COMMAND_QOS)
-        probe.create_subscription(ControllerState, state_topic, self.states.append,
-                                  STATE_QOS)
-        pubs = (self.gait_pub, self.measurement_pub, self.setpoint_pub)
-        assert harness.spin_until(lambda: all(x.get_subscription_count() > 0 for x in pubs)
-                                  and node.count_subscribers(command_topic) > 0
-                                  and node.count_subscribers(state_topic) > 0)
+    def __init__(self, node, measurement_topic, setpoint_topic, command_topic, state_topic):
+        self.node = node
+        self.measurement_topic, self.setpoint_topic = measurement_topic, setpoint_topic
+        self.commands = record(node, command_topic)
+        self.states = record(node, state_topic)
 
     def measurement_message(self, ns, value, **options):
         """Return the unstamped measurement message of the event (``ns``, ``value``)."""
         raise NotImplementedError
 
     def send(self, events, **options):
-        """Publish stamped events, spinning the executor a little after each one.
+        """Deliver stamped events to the node's callbacks, in the order given.
 
         Parameters
         ----------
@@ -157,22 +251,22 @@ class ControllerLink:
             Passed to :meth:`measurement_message`.
         """
         from fish_control.controller_node import time_msg
+        from fish_graph import topics
+        from fish_msgs.msg import GaitState
 
         for kind, ns, value in events:
             if kind == "gait":
-                msg = self.GaitState(gait_name="forward_experiment", phase=0.0,
-                                     cycle_index=value.cycle_index, period=value.period)
-                publisher = self.gait_pub
+                msg = GaitState(gait_name="forward_experiment", phase=0.0,
+                                cycle_index=value.cycle_index, period=value.period)
+                topic = topics.GAIT_STATE
             else:
                 msg = self.measurement_message(ns, value, **options)
-                publisher = self.measurement_pub
+                topic = self.measurement_topic
             msg.header.stamp = time_msg(ns)
-            publisher.publish(msg)
-            for _ in range(3):
-                self.harness.executor.spin_once(timeout_sec=0.002)
+            deliver(self.node, topic, msg)
 
-    def settle(self, count):
-        """Spin until ``count`` commands and states arrived, then 0.1 s more."""
-        assert self.harness.spin_until(lambda: len(self.commands) >= count
-                                       and len(self.states) >= count)
-        self.harness.spin_for(0.1)
+    def send_setpoint(self, value):
+        """Deliver a ``std_msgs/Float64`` setpoint to the node's setpoint callback."""
+        from std_msgs.msg import Float64
+
+        deliver(self.node, self.setpoint_topic, Float64(data=value))

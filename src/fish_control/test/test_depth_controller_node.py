@@ -1,15 +1,17 @@
-"""depth_controller node: private-context graph tests and one test of the installed process.
+"""depth_controller node: its callbacks fed with stamped messages, and the installed process.
 
-A probe node publishes GaitState and Depth messages with synthetic header stamps (the node
-uses stamps only, never its receive time), and the published commands and states are
-compared with the core replay of the same stream, which must agree exactly.
+GaitState and Depth messages with synthetic header stamps go straight to the node's
+subscription callbacks (the node uses stamps only, never its receive time), and the
+commands and states it publishes are compared with the core replay of the same stream,
+which must agree exactly. The installed-process test is the one that crosses DDS.
 """
 
 import math
+import time
 
 import pytest
 
-from control_helpers import ControllerLink, gait_ticks
+from control_helpers import ControllerFeed, gait_ticks
 from fish_control.core import controllers, gaits, replay
 
 NS = replay.NS_PER_S
@@ -27,18 +29,19 @@ def stream(t_end, depth, gait_rate=50, depth_rate=20, start=0.0, stop=None):
     return sorted(events, key=lambda e: (e[1], e[0] != "gait"))
 
 
-class Link(ControllerLink):
-    """The depth controller's link: Depth measurements, depth topics."""
+class Feed(ControllerFeed):
+    """The depth controller's feed: Depth measurements, depth topics."""
 
-    def __init__(self, harness, node):
+    def __init__(self, node):
         from fish_graph import topics
-        from fish_msgs.msg import Depth
 
-        super().__init__(harness, node, (Depth, topics.DEPTH), topics.DEPTH_SETPOINT,
-                         topics.DEPTH_COMMAND, topics.DEPTH_STATE)
+        super().__init__(node, topics.DEPTH, topics.DEPTH_SETPOINT, topics.DEPTH_COMMAND,
+                         topics.DEPTH_STATE)
 
     def measurement_message(self, ns, value):
-        return self.measurement_type(depth=float(value))
+        from fish_msgs.msg import Depth
+
+        return Depth(depth=float(value))
 
 
 def make_node(harness, **parameters):
@@ -48,19 +51,17 @@ def make_node(harness, **parameters):
 
 
 def test_fin_commands_at_cycle_boundaries_masked_signed_and_as_the_replay(harness):
-    node = make_node(harness)
-    link = Link(harness, node)
+    feed = Feed(make_node(harness))
     events = stream(3.0, lambda t: 0.50)  # 12 cm too deep
     expected = replay.replay(controllers.DepthController(), events)
     assert len(expected) == 5
-    link.send(events)
-    link.settle(len(expected))
-    assert len(link.commands) == len(expected) == len(link.states)
+    feed.send(events)
+    assert len(feed.commands) == len(expected) == len(feed.states)
     first_tick = {}
     for kind, ns, tick in events:
         if kind == "gait":
             first_tick.setdefault(tick.cycle_index, ns)
-    for cmd, state, exp in zip(link.commands, link.states, expected, strict=True):
+    for cmd, state, exp in zip(feed.commands, feed.states, expected, strict=True):
         out = exp.output
         assert list(cmd.mask) == [False, False, True, True]
         assert cmd.angle[0] == cmd.angle[1] == 0.0
@@ -74,21 +75,19 @@ def test_fin_commands_at_cycle_boundaries_masked_signed_and_as_the_replay(harnes
         assert state.measurement == 0.5 and not state.stale and not state.saturated
     # first update: the paper's law in deg, kd term 0, integral e * T
     e, period = 0.12, gaits.forward_experiment_gait().period
-    assert math.degrees(link.states[0].output) == pytest.approx(-(78.7 * e + 7.87 * e * period))
+    assert math.degrees(feed.states[0].output) == pytest.approx(-(78.7 * e + 7.87 * e * period))
 
 
 def test_saturates_at_40_deg_and_goes_neutral_with_stale_flag(harness):
-    node = make_node(harness)
-    link = Link(harness, node)
+    feed = Feed(make_node(harness))
     events = stream(4.0, lambda t: 2.0, stop=2.5)  # 1.6 m too deep, then the sensor stops
     expected = replay.replay(controllers.DepthController(), events)
-    link.send(events)
-    link.settle(len(expected))
-    assert [s.output for s in link.states] == [e.output.output for e in expected]
-    active = [s for s in link.states if not s.stale]
+    feed.send(events)
+    assert [s.output for s in feed.states] == [e.output.output for e in expected]
+    active = [s for s in feed.states if not s.stale]
     assert active and all(s.saturated for s in active)
     assert all(math.degrees(s.output) == pytest.approx(-40.0) for s in active)
-    stale = [(c, s) for c, s in zip(link.commands, link.states, strict=True) if s.stale]
+    stale = [(c, s) for c, s in zip(feed.commands, feed.states, strict=True) if s.stale]
     assert len(stale) == 1
     cmd, state = stale[0]
     assert cmd.angle[2] == cmd.angle[3] == state.output == 0.0 and not state.saturated
@@ -98,15 +97,13 @@ def test_saturates_at_40_deg_and_goes_neutral_with_stale_flag(harness):
 
 def test_setpoint_topic_and_parameter_validation(harness):
     from rclpy.parameter import Parameter
-    from std_msgs.msg import Float64
 
     node = make_node(harness)
-    link = Link(harness, node)
-    link.setpoint_pub.publish(Float64(data=0.6))
-    assert harness.spin_until(lambda: node.get_parameter("setpoint").value == 0.6)
-    link.setpoint_pub.publish(Float64(data=-1.0))  # above the surface: rejected
-    link.setpoint_pub.publish(Float64(data=float("nan")))
-    harness.spin_for(0.3)
+    feed = Feed(node)
+    feed.send_setpoint(0.6)
+    assert node.get_parameter("setpoint").value == 0.6
+    feed.send_setpoint(-1.0)  # above the surface: rejected
+    feed.send_setpoint(float("nan"))
     assert node.get_parameter("setpoint").value == 0.6
     result = node.set_parameters([Parameter("fin_limit", value=0.0)])[0]
     assert not result.successful and "fin_limit" in result.reason and "deg" in result.reason
@@ -117,34 +114,53 @@ def test_setpoint_topic_and_parameter_validation(harness):
     assert node.set_parameters([Parameter("fin_limit", value=20.0)])[0].successful
     # the change reaches the core as a stamped configuration event
     events = stream(3.0, lambda t: 2.0)
-    link.send(events)
-    link.settle(1)
-    assert math.degrees(link.states[-1].output) == pytest.approx(-20.0)
-    assert link.states[-1].setpoint == 0.6
+    feed.send(events)
+    assert feed.states
+    assert math.degrees(feed.states[-1].output) == pytest.approx(-20.0)
+    assert feed.states[-1].setpoint == 0.6
     assert node.controller.pid.output_limit == pytest.approx(math.radians(20.0))
 
 
+@pytest.mark.slow  # starts the installed node process
 def test_installed_process_with_defaults_answers_depth_and_gait_states(ros, env, domain_id,
                                                                         tmp_path):
     from fish_control.controller_node import time_msg
     from fish_graph import topics
     from fish_graph.qos import COMMAND_QOS, SENSOR_QOS, STATE_QOS
-    from fish_msgs.msg import Depth, GaitState, ServoCommand
+    from fish_msgs.msg import ControllerState, Depth, GaitState, ServoCommand
     from graph_helpers import executable, graph_probe, process_group
 
     with process_group(env, tmp_path) as group, graph_probe(domain_id) as probe:
         group.start("depth", [executable("fish_control", "depth_controller")])
-        commands = []
-        probe.node.create_subscription(ServoCommand, topics.DEPTH_COMMAND, commands.append,
-                                       COMMAND_QOS)
+        commands, states = [], []
+        command_sub = probe.node.create_subscription(ServoCommand, topics.DEPTH_COMMAND,
+                                                     commands.append, COMMAND_QOS)
+        state_sub = probe.node.create_subscription(ControllerState, topics.DEPTH_STATE,
+                                                   states.append, STATE_QOS)
         gait_pub = probe.node.create_publisher(GaitState, topics.GAIT_STATE, STATE_QOS)
         depth_pub = probe.node.create_publisher(Depth, topics.DEPTH, SENSOR_QOS)
         assert probe.spin_until(
             lambda: gait_pub.get_subscription_count() > 0
             and depth_pub.get_subscription_count() > 0
-            and probe.node.count_publishers(topics.DEPTH_COMMAND) > 0, timeout=20.0), \
-            group.log_tail("depth")
-        for kind, ns, value in stream(3.0, lambda t: 0.6):
+            and command_sub.get_publisher_count() > 0
+            and state_sub.get_publisher_count() > 0, timeout=60.0), group.log_tail("depth")
+
+        def first_update():
+            """Return the first command that carries a cycle update, with its state, or None."""
+            by_stamp = {replay.header_stamp_ns(s): s for s in states}
+            for command in commands:
+                state = by_stamp.get(replay.header_stamp_ns(command))
+                if state is not None and not state.stale and state.output != 0.0:
+                    return command, state
+            return None
+
+        # The depth samples are best effort, so a loaded machine may drop some (a gap makes
+        # the loop stale first): the stream goes on until the node has answered with a cycle
+        # update, within a generous deadline, instead of for a fixed number of spins.
+        deadline = time.monotonic() + 60.0
+        for kind, ns, value in stream(120.0, lambda t: 0.6):
+            if first_update() is not None or time.monotonic() > deadline:
+                break
             if kind == "gait":
                 msg = GaitState(gait_name="forward", cycle_index=value.cycle_index,
                                 period=value.period)
@@ -155,7 +171,12 @@ def test_installed_process_with_defaults_answers_depth_and_gait_states(ros, env,
                 msg.header.stamp = time_msg(ns)
                 depth_pub.publish(msg)
             probe.executor.spin_once(timeout_sec=0.003)
-        assert probe.spin_until(lambda: commands, timeout=10.0), group.log_tail("depth")
-        assert list(commands[0].mask) == [False, False, True, True]
-        assert commands[0].angle[2] == commands[0].angle[3] < 0.0  # too deep: leading edge up
+        assert probe.spin_until(lambda: first_update() is not None, timeout=30.0), \
+            group.log_tail("depth")
+        command, state = first_update()
+        if not any(s.stale for s in states):
+            assert command is commands[0]  # nothing lost: the first command is the update
+        assert all(list(c.mask) == [False, False, True, True] for c in commands)
+        # too deep: leading edge up
+        assert command.angle[2] == command.angle[3] == state.output < 0.0
         assert group.interrupt("depth") == 0, group.log_tail("depth")

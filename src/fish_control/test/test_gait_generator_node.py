@@ -1,7 +1,9 @@
-"""gait_generator node: rate, forward-gait angles, contributions, parameters (private context).
+"""gait_generator node: rate, forward-gait angles, contributions, parameters.
 
-The node runs on the ROS clock (system time here; sim time works the same way); every check
-is made at the header stamps it publishes.
+The node runs on ``use_sim_time`` with its ROS time injected by
+:class:`control_helpers.SimClock`, which runs its timer at exactly the scheduled instants, so
+the checks do not depend on the machine's load; contributions go straight to the node's
+subscription callbacks. Every check is made at the header stamps it publishes.
 """
 
 import math
@@ -9,30 +11,29 @@ from itertools import pairwise
 
 import pytest
 
+from control_helpers import SimClock, deliver, record
 from fish_control.core import replay
 
 A1, A2, W = math.radians(24.0), math.radians(36.0), 14.0  # the node's default gait
 PERIOD = 2 * math.pi / W
+T0 = 1000 * replay.NS_PER_S  # ROS time at which the tests start the node's clock
 
 
-class Recorder:
-    """Servo commands and gait states of the generator, paired by stamp."""
+class Generator:
+    """A gait generator on injected ROS time, its servo commands and gait states recorded.
 
-    def __init__(self, h, node):
+    The constructor runs the node's timer until its first command and state are out.
+    """
+
+    def __init__(self, harness, **parameters):
+        from fish_control.gait_generator_node import GaitGenerator
         from fish_graph import topics
-        from fish_graph.qos import COMMAND_QOS, STATE_QOS
-        from fish_msgs.msg import GaitState, ServoCommand
 
-        self.h = h
-        self.servo, self.states = [], []
-        h.probe.create_subscription(ServoCommand, topics.SERVO_COMMAND, self.servo.append,
-                                    COMMAND_QOS)
-        h.probe.create_subscription(GaitState, topics.GAIT_STATE, self.states.append,
-                                    STATE_QOS)
-        self.depth_pub = h.probe.create_publisher(ServoCommand, topics.DEPTH_COMMAND,
-                                                  COMMAND_QOS)
-        assert h.spin_until(lambda: self.servo and self.states
-                            and self.depth_pub.get_subscription_count() > 0)
+        self.node = harness.add_node(GaitGenerator, use_sim_time=True, **parameters)
+        self.servo = record(self.node, topics.SERVO_COMMAND)
+        self.states = record(self.node, topics.GAIT_STATE)
+        self.clock = SimClock(harness, self.node, T0)
+        assert self.clock.advance(1.0, until=lambda: self.servo and self.states)
 
     def pairs(self):
         by_stamp = {replay.header_stamp_ns(s): s for s in self.states}
@@ -45,12 +46,6 @@ def origin(ns, state):
     return replay.ns_to_seconds(ns) - state.cycle_index * state.period - state.phase / W
 
 
-def make_node(harness, **parameters):
-    from fish_control.gait_generator_node import GaitGenerator
-
-    return harness.add_node(GaitGenerator, **parameters)
-
-
 def forward(tau):
     return [A1 * math.sin(W * tau), A2 * math.cos(W * tau), 0.0, 0.0]
 
@@ -58,9 +53,9 @@ def forward(tau):
 def test_publishes_forward_gait_at_rate_with_angles_at_the_stamps(harness):
     from rclpy.parameter import Parameter
 
-    node = make_node(harness)
-    rec = Recorder(harness, None)
-    harness.spin_for(1.2)
+    rec = Generator(harness)
+    node = rec.node
+    rec.clock.advance(1.2)
     pairs = rec.pairs()
     assert len(pairs) >= 40
     stamps = [ns for ns, _, _ in pairs]
@@ -79,7 +74,7 @@ def test_publishes_forward_gait_at_rate_with_angles_at_the_stamps(harness):
     # the rate is a run-time parameter too (the timer is restarted)
     assert node.set_parameters([Parameter("rate", value=100.0)])[0].successful
     n = len(rec.servo)
-    harness.spin_for(0.5)
+    rec.clock.advance(0.5)
     stamps = [replay.header_stamp_ns(c) for c in rec.servo[n + 1:]]
     steps = sorted(b - a for a, b in pairwise(stamps))
     assert steps[len(steps) // 2] == pytest.approx(0.01 * replay.NS_PER_S, abs=2e6)
@@ -87,15 +82,15 @@ def test_publishes_forward_gait_at_rate_with_angles_at_the_stamps(harness):
 
 
 def test_applies_masked_contribution_then_clears_a_silent_source(harness):
+    from fish_graph import topics
     from fish_msgs.msg import ServoCommand
 
-    make_node(harness, contribution_timeout=1.0)  # one silent cycle
-    rec = Recorder(harness, None)
+    rec = Generator(harness, contribution_timeout=1.0)  # one silent cycle
     t0 = origin(replay.header_stamp_ns(rec.states[-1]), rec.states[-1])
-    rec.depth_pub.publish(ServoCommand(angle=[5.0, 5.0, -0.2, -0.2],
-                                       mask=[False, False, True, True]))
+    deliver(rec.node, topics.DEPTH_COMMAND, ServoCommand(angle=[5.0, 5.0, -0.2, -0.2],
+                                                         mask=[False, False, True, True]))
     n = len(rec.servo)
-    harness.spin_for(0.4)  # the ramp takes a quarter cycle (0.11 s)
+    rec.clock.advance(0.4)  # the ramp takes a quarter cycle (0.11 s)
     late = rec.servo[-5:]
     assert len(rec.servo) > n
     for cmd in late:
@@ -103,7 +98,7 @@ def test_applies_masked_contribution_then_clears_a_silent_source(harness):
         tau = replay.ns_to_seconds(replay.header_stamp_ns(cmd)) - t0
         assert list(cmd.angle[:2]) == pytest.approx(forward(tau)[:2], abs=1e-5)  # unmasked
     # silent for a cycle: cleared, ramped back to 0 from the next boundary
-    assert harness.spin_until(lambda: rec.servo[-1].angle[2] == 0.0, timeout=3.0)
+    assert rec.clock.advance(3.0, until=lambda: rec.servo[-1].angle[2] == 0.0)
     fins = [c.angle[2] for c in rec.servo]
     assert max(abs(b - a) for a, b in pairwise(fins)) < 0.1  # ramped, no jump
 
@@ -111,8 +106,8 @@ def test_applies_masked_contribution_then_clears_a_silent_source(harness):
 def test_rejects_invalid_gait_parameters_and_switches_at_a_cycle_boundary(harness):
     from rclpy.parameter import Parameter
 
-    node = make_node(harness)
-    rec = Recorder(harness, None)
+    rec = Generator(harness)
+    node = rec.node
     for params, words in (
         ([Parameter("amplitudes", value=[0.1])], "2 amplitude"),
         ([Parameter("gait", value="moonwalk")], "unknown gait"),
@@ -123,15 +118,15 @@ def test_rejects_invalid_gait_parameters_and_switches_at_a_cycle_boundary(harnes
         result = node.set_parameters_atomically(params)
         assert not result.successful and words in result.reason, result.reason
     assert node.get_parameter("gait").value == "forward"
-    harness.spin_for(0.1)
+    rec.clock.advance(0.1)
     result = node.set_parameters_atomically([
         Parameter("gait", value="dolphin"), Parameter("amplitudes", value=[0.1]),
         Parameter("frequency", value=10.0)])
     assert result.successful, result.reason
     set_at = replay.header_stamp_ns(rec.states[-1])
-    assert harness.spin_until(lambda: any(s.gait_name == "dolphin" for s in rec.states),
-                              timeout=3.0)
-    harness.spin_for(2 * math.pi / 10.0 + 0.1)  # through the transition cycle
+    assert rec.clock.advance(3.0, until=lambda: any(s.gait_name == "dolphin"
+                                                    for s in rec.states))
+    rec.clock.advance(2 * math.pi / 10.0 + 0.1)  # through the transition cycle
     states = [s for s in rec.states if replay.header_stamp_ns(s) >= set_at]
     k = next(i for i, s in enumerate(states) if s.gait_name == "dolphin")
     before, first = states[k - 1], states[k]

@@ -1,14 +1,15 @@
-"""heading_controller node: private-context graph tests (tail bias on joints 0 and 1).
+"""heading_controller node: its callbacks fed with stamped messages (tail bias on joints 0, 1).
 
-A probe node publishes GaitState and Imu messages with synthetic header stamps; the node's
-commands and states are compared with the core replay of the same stream (exactly).
+GaitState and Imu messages with synthetic header stamps go straight to the node's
+subscription callbacks; the commands and states it publishes are compared with the core
+replay of the same stream (exactly).
 """
 
 import math
 
 import pytest
 
-from control_helpers import ControllerLink, gait_ticks
+from control_helpers import ControllerFeed, gait_ticks
 from fish_control.core import controllers, replay
 from fish_graph.rotations import yaw_from_quaternion
 
@@ -40,20 +41,20 @@ def as_core(events):
             for k, ns, v in events]
 
 
-class Link(ControllerLink):
-    """The heading controller's link: Imu measurements, heading topics."""
+class Feed(ControllerFeed):
+    """The heading controller's feed: Imu measurements, heading topics."""
 
-    def __init__(self, harness, node):
-        from sensor_msgs.msg import Imu
-
+    def __init__(self, node):
         from fish_graph import topics
 
-        super().__init__(harness, node, (Imu, topics.IMU), topics.HEADING_SETPOINT,
-                         topics.HEADING_COMMAND, topics.HEADING_STATE)
+        super().__init__(node, topics.IMU, topics.HEADING_SETPOINT, topics.HEADING_COMMAND,
+                         topics.HEADING_STATE)
 
     def measurement_message(self, ns, value, no_orientation=()):
         """Return an Imu of the (x, y, z, w) quaternion; "not provided" at ``no_orientation``."""
-        msg = self.measurement_type()
+        from sensor_msgs.msg import Imu
+
+        msg = Imu()
         msg.orientation.x, msg.orientation.y, msg.orientation.z, msg.orientation.w = value
         if ns in no_orientation:
             msg.orientation_covariance[0] = -1.0  # REP-145: not provided
@@ -67,34 +68,31 @@ def make_node(harness, **parameters):
 
 
 def test_tail_bias_masked_to_joints_0_1_with_the_paper_sign_and_as_the_replay(harness):
-    node = make_node(harness, setpoint=0.5)
-    link = Link(harness, node)
+    feed = Feed(make_node(harness, setpoint=0.5))
     events = stream(3.0, lambda t: quaternion(0.05, -0.1, 0.0))  # heading 0, target 0.5 rad
     expected = replay.replay(controllers.HeadingController(setpoint=0.5), as_core(events))
     assert len(expected) == 5
-    link.send(events)
-    link.settle(len(expected))
-    assert len(link.commands) == len(expected) == len(link.states)
-    for cmd, state, exp in zip(link.commands, link.states, expected, strict=True):
+    feed.send(events)
+    assert len(feed.commands) == len(expected) == len(feed.states)
+    for cmd, state, exp in zip(feed.commands, feed.states, expected, strict=True):
         assert list(cmd.mask) == [True, True, False, False]
         assert cmd.angle[0] == cmd.angle[1] == state.output == exp.output.output
         assert cmd.angle[2] == cmd.angle[3] == 0.0
         assert state.output < 0.0  # target counter-clockwise: negative bias (turns CCW)
         assert state.error == pytest.approx(0.5) and state.measurement == pytest.approx(0.0)
         assert state.cycle_index == exp.output.cycle_index and not state.stale
-    assert link.states[0].output == pytest.approx(-0.32 * 0.5)  # kd term 0 at first update
+    assert feed.states[0].output == pytest.approx(-0.32 * 0.5)  # kd term 0 at first update
 
 
 def test_orientation_not_provided_goes_neutral_with_stale_flag(harness):
     node = make_node(harness, setpoint=-0.4)
-    link = Link(harness, node)
+    feed = Feed(node)
     events = stream(3.0, lambda t: quaternion(0.0, 0.0, 0.2))
     bad = {ns for k, ns, _ in events if k == "measurement" and ns - T0 > 2 * NS}
-    link.send(events, no_orientation=bad)
-    assert harness.spin_until(lambda: any(s.stale for s in link.states))
-    harness.spin_for(0.1)
-    assert link.states[0].output > 0.0  # target clockwise: positive bias
-    stale = [(c, s) for c, s in zip(link.commands, link.states, strict=True) if s.stale]
+    feed.send(events, no_orientation=bad)
+    assert any(s.stale for s in feed.states)
+    assert feed.states[0].output > 0.0  # target clockwise: positive bias
+    stale = [(c, s) for c, s in zip(feed.commands, feed.states, strict=True) if s.stale]
     assert len(stale) == 1
     cmd, state = stale[0]
     assert cmd.angle[0] == cmd.angle[1] == state.output == 0.0
@@ -104,12 +102,9 @@ def test_orientation_not_provided_goes_neutral_with_stale_flag(harness):
 
 def test_setpoint_topic_wraps_and_invalid_parameters_are_rejected(harness):
     from rclpy.parameter import Parameter
-    from std_msgs.msg import Float64
 
     node = make_node(harness)
-    link = Link(harness, node)
-    link.setpoint_pub.publish(Float64(data=7.0))
-    assert harness.spin_until(lambda: node.get_parameter("setpoint").value != 0.0)
+    Feed(node).send_setpoint(7.0)
     assert node.get_parameter("setpoint").value == pytest.approx(7.0 - 2 * math.pi)
     result = node.set_parameters([Parameter("output_limit", value=0.0)])[0]
     assert not result.successful and "output_limit" in result.reason

@@ -213,6 +213,7 @@ def test_old_and_out_of_order_samples_are_ignored():
     assert o.stale and o.status == "stale"
 
 
+@pytest.mark.slow  # 12 s of scheduler and loop at 1 kHz
 def test_no_servo_jump_on_fault_and_resume():
     sch = gaits.GaitScheduler(gaits.forward_experiment_gait())
     ctl = controllers.DepthController()
@@ -239,6 +240,7 @@ def test_no_servo_jump_on_fault_and_resume():
     assert worst < 0.012
 
 
+@pytest.mark.slow  # 3000 random calls, twice
 def test_replay_reproduces_outputs_exactly():
     rng = np.random.default_rng(7)
     calls = []

@@ -24,6 +24,8 @@ import pytest
 from fish_control.core import controllers, gaits
 from fish_graph.rotations import wrap_pi
 
+pytestmark = pytest.mark.slow  # closed-loop simulations of many gait cycles
+
 RHO = 1000.0
 V = 0.3
 FIN_AREA = 0.069 * 0.078

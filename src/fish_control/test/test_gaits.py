@@ -104,6 +104,7 @@ def test_period_phase_cycle_index():
     assert g.phase(-0.25 * period) == pytest.approx(1.5 * math.pi)
 
 
+@pytest.mark.slow  # 200 hypothesis examples
 @settings(max_examples=200, deadline=None)
 @given(t=st.floats(-1e4, 1e4), w=st.floats(0.1, 30.0))
 def test_phase_in_range_and_reconstructs_time(t, w):

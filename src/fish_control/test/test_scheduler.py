@@ -52,6 +52,7 @@ def test_switch_waits_for_boundary_then_blends_then_is_new_gait():
     assert_allclose(u, new.angles(after - tb), atol=1e-11)
 
 
+@pytest.mark.slow  # dense time series through each switch
 @pytest.mark.parametrize(
     "old,new",
     [
@@ -155,6 +156,7 @@ def test_contributions_of_sources_add_and_clear():
     assert_allclose(s.step(2.5).angles, [0.0, 0.0, -0.2, -0.2], atol=1e-12)
 
 
+@pytest.mark.slow  # 16,000 steps of random requests
 def test_offsets_never_jump_under_random_requests():
     rng = np.random.default_rng(3)
     g = gaits.forward_experiment_gait()

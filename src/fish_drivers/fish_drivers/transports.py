@@ -65,6 +65,11 @@ class SerialTransport:
     serial_factory : callable, optional
         ``serial_factory(port, baud, timeout, write_timeout) -> serial.Serial``-like object;
         default opens pyserial with ``exclusive=True``.
+    stop_event : threading.Event, optional
+        The event that :meth:`close` sets to stop the reader. Its ``wait(seconds)`` is also
+        the reader's pause between reopen attempts, so :meth:`close` cuts a pause short; a
+        test passes an event that records the pauses instead of sleeping them. Default: a
+        new event.
 
     Attributes
     ----------
@@ -94,6 +99,7 @@ class SerialTransport:
         reconnect_max_delay: float = 8.0,
         queue_limit: int = 1000,
         serial_factory=None,
+        stop_event: threading.Event | None = None,
     ) -> None:
         if not port:
             raise TransportError("serial port path is empty")
@@ -116,7 +122,7 @@ class SerialTransport:
         self._queue_limit = int(queue_limit)
         self._lock = threading.Lock()  # guards the queue and the serial object reference
         self._serial = None
-        self._stop = threading.Event()
+        self._stop = stop_event if stop_event is not None else threading.Event()
         self._thread: threading.Thread | None = None
         self.connected = False
         self.disconnects = 0

@@ -1,4 +1,8 @@
-"""SerialTransport on real pseudo-terminals, without ROS: reads, writes, loss, backoff."""
+"""SerialTransport without ROS: real pseudo-terminals, and scripted ports with no timing.
+
+Reads, writes and the loss of the device run on ptys; the reopen backoff and the queue limit
+run on scripted ports, with every pause recorded instead of timed.
+"""
 
 import os
 import threading
@@ -41,6 +45,64 @@ class Inbox:
             if predicate():
                 return True
         return predicate()
+
+
+class RecordedPauses(threading.Event):
+    """A transport's stop event that records the reader's pauses instead of sleeping them.
+
+    After ``count`` pauses the reader is parked until :meth:`SerialTransport.close` sets
+    the event, so what it did is fixed by the script, not by the machine's speed.
+    """
+
+    def __init__(self, count, log):
+        super().__init__()
+        self.count = count
+        self.log = log
+        self.pauses = []
+        self.parked = threading.Event()
+
+    def wait(self, timeout=None):
+        if timeout is None or len(self.pauses) >= self.count:
+            self.parked.set()
+            return super().wait()
+        self.pauses.append(timeout)
+        self.log.append(timeout)
+        return self.is_set()
+
+
+class FailingPort:
+    """An open port whose every read fails, as when the device has gone."""
+
+    in_waiting = 0
+
+    def read(self, n):
+        raise OSError(5, "Input/output error")
+
+    def close(self):
+        pass
+
+
+class ScriptedPort:
+    """An open port whose reads return the given chunks, one each, then a quiet line."""
+
+    def __init__(self, chunks):
+        self.chunks = list(chunks)
+        self.all_read = threading.Event()
+        self._closed = threading.Event()
+
+    @property
+    def in_waiting(self):
+        return len(self.chunks[0]) if self.chunks else 0
+
+    def read(self, n):
+        if self.chunks:
+            return self.chunks.pop(0)
+        self.all_read.set()
+        self._closed.wait(0.05)  # the read timeout of a quiet line
+        return b""
+
+    def close(self):
+        self._closed.set()
 
 
 def _transport(port, inbox, **kwargs):
@@ -102,8 +164,9 @@ def test_unplug_and_replug_reconnects_and_marks_the_stream(bridge):
         bridge.unplug()
         assert inbox.wait_for(transport, lambda: transport.disconnects == 1, 3.0)
         assert not transport.connected and transport.read_errors == 1
-        time.sleep(0.3)  # a few failed reopen attempts on the dangling link
-        assert transport.failed_attempts >= 1 and transport.reconnects == 0
+        # Reopen attempts on the dangling link fail until the device is plugged again.
+        assert inbox.wait_for(transport, lambda: transport.failed_attempts >= 1, 3.0)
+        assert transport.reconnects == 0
         before = len(inbox.chunks)
         bridge.plug()
         assert inbox.wait_for(
@@ -133,45 +196,64 @@ def test_vanished_port_is_a_disconnect(bridge):
 
 
 def test_reopen_backoff_doubles_up_to_the_maximum(tmp_path):
+    events = []  # "open" per attempt, the pause length per pause, in order
     attempts = []
 
     def factory(port, baud, timeout, write_timeout):
-        attempts.append(time.monotonic())
+        attempts.append(port)
+        events.append("open")
         if len(attempts) == 1:
-            return FlakyPort()
+            return FailingPort()
         raise OSError(2, "No such file or directory")
 
-    class FlakyPort:
-        in_waiting = 0
-
-        def read(self, n):
-            raise OSError(5, "Input/output error")
-
-        def close(self):
-            pass
-
+    pauses = RecordedPauses(5, events)
     transport = _transport(tmp_path / "x", Inbox(), serial_factory=factory,
-                           reconnect_min_delay=0.05, reconnect_max_delay=0.2)
+                           reconnect_min_delay=0.05, reconnect_max_delay=0.2,
+                           stop_event=pauses)
     transport.open()
-    time.sleep(1.0)
+    assert pauses.parked.wait(5.0)
     transport.close()
-    gaps = [b - a for a, b in zip(attempts[1:], attempts[2:], strict=False)]
-    assert len(gaps) >= 4
-    # 0.05, 0.1, 0.2, 0.2, ... (each gap is the wait plus a little scheduling).
-    for gap, expected in zip(gaps, (0.05, 0.1, 0.2, 0.2, 0.2), strict=False):
-        assert expected - 0.005 <= gap < expected + 0.08
+    # The first reopen follows the loss at once; then 0.05, 0.1, 0.2, 0.2, ... s between
+    # attempts.
+    assert pauses.pauses == [0.05, 0.1, 0.2, 0.2, 0.2]
+    assert events == ["open", "open", 0.05, "open", 0.1, "open", 0.2, "open", 0.2,
+                      "open", 0.2, "open"]
     assert transport.disconnects == 1 and transport.failed_attempts == len(attempts) - 1
 
 
-def test_a_busy_executor_loses_the_oldest_chunks_counted(bridge):
+def test_a_successful_reopen_resets_the_backoff(tmp_path):
+    script = [FailingPort(), None, None, None, FailingPort(), None, None]
+
+    def factory(port, baud, timeout, write_timeout):
+        port = script.pop(0) if script else None
+        if port is None:
+            raise OSError(2, "No such file or directory")
+        return port
+
+    pauses = RecordedPauses(5, [])
     inbox = Inbox()
-    transport = _transport(bridge.link, inbox, queue_limit=2)
+    transport = _transport(tmp_path / "x", inbox, serial_factory=factory,
+                           reconnect_min_delay=0.05, reconnect_max_delay=0.4,
+                           stop_event=pauses)
+    transport.open()
+    assert pauses.parked.wait(5.0)
+    transport.close()
+    assert pauses.pauses == [0.05, 0.1, 0.2, 0.05, 0.1]
+    assert transport.disconnects == 2 and transport.reconnects == 1
+
+
+def test_a_busy_executor_loses_the_oldest_chunks_counted(tmp_path):
+    (tmp_path / "tty").touch()  # the path exists, so the quiet line is no disconnect
+    port = ScriptedPort([b"one", b"two", b"three", b"four", b"five"])
+    inbox = Inbox()
+    transport = _transport(tmp_path / "tty", inbox, queue_limit=2,
+                           serial_factory=lambda *args: port)
     transport.open()
     try:
-        time.sleep(0.5)  # ~10 lines arrive in separate reads; nobody drains
-        assert transport.dropped_chunks >= 1
+        assert port.all_read.wait(5.0)  # five separate reads; nobody drains
+        assert transport.dropped_chunks == 3
         inbox.drain(transport)
-        assert len(inbox.chunks) == 2
+        assert [data for data, _ in inbox.chunks] == [b"four", b"five"]
     finally:
         transport.close()
 

@@ -82,10 +82,13 @@ class ProcessGroup:
         self.processes[label] = process
         return process
 
+    def log(self, label):
+        """Return everything a process wrote so far."""
+        return (self.log_dir / f"{label}.log").read_text(errors="replace")
+
     def log_tail(self, label, lines=30):
         """Return the last lines a process wrote, for assertion messages."""
-        text = (self.log_dir / f"{label}.log").read_text(errors="replace")
-        return "\n".join(text.splitlines()[-lines:])
+        return "\n".join(self.log(label).splitlines()[-lines:])
 
     def interrupt(self, label, timeout=5.0):
         """Send SIGINT and return the exit status, or None if it did not exit in time."""
@@ -162,6 +165,41 @@ class GraphProbe:
     def wait_for_node(self, fq_name, timeout=15.0):
         """Wait until a node appears in the graph; return whether it did."""
         return self.spin_until(lambda: fq_name in self.node_names(), timeout)
+
+    def _call(self, service_type, service_name, timeout):
+        """Call a service with an empty request; return the response, or None if none came."""
+        deadline = time.monotonic() + timeout
+        client = self.node.create_client(service_type, service_name)
+        try:
+            if not self.spin_until(client.service_is_ready, timeout):
+                return None
+            future = client.call_async(service_type.Request())
+            if not self.spin_until(future.done, max(0.0, deadline - time.monotonic())):
+                return None
+            return future.result()
+        finally:
+            self.node.destroy_client(client)
+
+    def wait_until_spinning(self, fq_name, timeout=60.0):
+        """Wait until a node answers its ``list_parameters`` service; return whether it did.
+
+        rclpy creates the parameter services with the node but answers them only from the
+        executor, so an answer means the node's constructor has returned and it spins: its
+        start-up is over.
+        """
+        from rcl_interfaces.srv import ListParameters
+
+        return self._call(ListParameters, f"{fq_name}/list_parameters", timeout) is not None
+
+    def lifecycle_state(self, fq_name, timeout=60.0):
+        """Return the label of a lifecycle node's current state ("active", ...), or None.
+
+        Answered from the node's executor, so a label also means the node spins.
+        """
+        from lifecycle_msgs.srv import GetState
+
+        response = self._call(GetState, f"{fq_name}/get_state", timeout)
+        return None if response is None else response.current_state.label
 
     def close(self):
         """Destroy the node and shut the private context down."""

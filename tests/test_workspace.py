@@ -22,6 +22,8 @@ NODES = {
     ("fish_control", "depth_controller"): "/depth_controller",
     ("fish_bringup", "recorder"): "/recorder",
 }
+# Lifecycle drivers: configured and activated by their constructor (autostart).
+LIFECYCLE = {("fish_drivers", "hmr3300_driver"), ("fish_drivers", "pdcr4010_driver")}
 
 
 def console_scripts(package):
@@ -60,6 +62,7 @@ def test_every_node_executable_is_declared_and_installed(ros):
         assert executable(package, script).is_file(), f"{package}/{script} not installed"
 
 
+@pytest.mark.slow
 def test_fish_cli_starts(ros, env):
     result = subprocess.run(
         [executable("fish_bringup", "fish"), "--help"], env=env, capture_output=True, timeout=60
@@ -89,7 +92,7 @@ def test_messages_serialise_round_trip(ros):
 PUBLISHER = """
 import sys, time, rclpy
 from fish_msgs.msg import ServoCommand
-from fish_graph import COMMAND_QOS
+from fish_graph.qos import COMMAND_QOS
 rclpy.init()
 node = rclpy.create_node("fixture_publisher")
 pub = node.create_publisher(ServoCommand, "servo_command", COMMAND_QOS)
@@ -102,6 +105,7 @@ rclpy.try_shutdown()
 """
 
 
+@pytest.mark.slow
 def test_servo_command_crosses_two_processes(ros, env, domain_id, tmp_path):
     from fish_graph.qos import COMMAND_QOS
     from fish_msgs.msg import ServoCommand
@@ -112,28 +116,51 @@ def test_servo_command_crosses_two_processes(ros, env, domain_id, tmp_path):
             ServoCommand, "servo_command", received.append, COMMAND_QOS
         )
         group.start("publisher", [sys.executable, "-c", PUBLISHER])
-        assert probe.spin_until(lambda: received, timeout=20.0), group.log_tail("publisher")
+        assert probe.spin_until(lambda: received, timeout=60.0), group.log_tail("publisher")
     message = received[0]
     assert list(message.angle) == [0.25, -0.5, 0.125, -0.0625]
     assert list(message.mask) == [True, False, True, False]
 
 
+def wait_until_started(probe, group, package, script):
+    """Wait until a node is in the graph and its start-up is over, however loaded the machine.
+
+    A signal that arrives while the node is still being built is a different case (the
+    nodes' handling of it is not what these tests check), so the signal waits for: the node
+    in the graph, then, for a lifecycle driver, its "active" state, and for every other node
+    an answer of its parameter service, which rclpy gives only once the constructor has
+    returned (subscriptions, publishers, services and timers made) and the node spins.
+    """
+    name = NODES[(package, script)]
+    assert probe.wait_for_node(name, timeout=60.0), group.log_tail(script)
+    if (package, script) in LIFECYCLE:
+        state = probe.lifecycle_state(name, timeout=60.0)
+        assert state == "active", f"lifecycle state {state}\n{group.log_tail(script)}"
+    else:
+        assert probe.wait_until_spinning(name, timeout=60.0), group.log_tail(script)
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize("package,script", sorted(NODES))
 def test_node_starts_joins_graph_and_stops_on_signal(ros, env, domain_id, tmp_path, package,
                                                      script):
     with process_group(env, tmp_path) as group, graph_probe(domain_id) as probe:
         process = group.start(script, [executable(package, script)])
-        assert probe.wait_for_node(NODES[(package, script)]), group.log_tail(script)
+        wait_until_started(probe, group, package, script)
         assert process.poll() is None, group.log_tail(script)
         started = time.monotonic()
         status = group.interrupt(script, timeout=5.0)
         assert status == 0, f"exit {status} after SIGINT\n{group.log_tail(script)}"
         assert time.monotonic() - started < 5.0
+        assert "Traceback" not in group.log(script), group.log_tail(script)
 
 
+@pytest.mark.slow
 def test_node_stops_on_sigterm(ros, env, domain_id, tmp_path):
     with process_group(env, tmp_path) as group, graph_probe(domain_id) as probe:
-        process = group.start("depth", [executable("fish_control", "depth_controller")])
-        assert probe.wait_for_node("/depth_controller"), group.log_tail("depth")
+        script = "depth_controller"
+        process = group.start(script, [executable("fish_control", script)])
+        wait_until_started(probe, group, "fish_control", script)
         process.send_signal(signal.SIGTERM)
-        assert process.wait(timeout=5.0) == 0, group.log_tail("depth")
+        assert process.wait(timeout=5.0) == 0, group.log_tail(script)
+        assert "Traceback" not in group.log(script), group.log_tail(script)

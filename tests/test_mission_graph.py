@@ -81,7 +81,8 @@ def test_recording_holds_every_topic_and_reads_independently(mission):
 
 
 def test_headless_and_graph_settling_times_agree(mission):
-    from fish_bringup.headless import run_scenario, summarize
+    from fish_bringup.metrics import summarize
+    from fish_bringup.runner import run_scenario
 
     scenario, run = mission
     headless = summarize(run_scenario(scenario))

@@ -1,4 +1,4 @@
-"""The ``fish`` command: subcommands of the fish robot stack that need no ROS graph.
+"""The ``fish`` command: scenarios, missions, recordings and analysis of the fish robot stack.
 
 Usage::
 
@@ -16,9 +16,13 @@ Each subcommand lives in its own module that defines ``register(subparsers)``. T
 adds one parser with ``subparsers.add_parser(name, help=...)``, declares its arguments and
 calls ``parser.set_defaults(handler=func)``, where ``func(args)`` returns the exit status
 (0 on success). List the module in :data:`COMMAND_MODULES`; it is imported when the parser is
-built, so keep heavy imports (matplotlib, the dynamics core) inside the handler. A handler
-may raise :class:`fish_bringup.scenario.ScenarioError` for invalid user input: :func:`main`
-prints it to stderr and exits with status 2, as argparse does for bad arguments.
+built, so keep heavy imports that only some paths need (matplotlib, JAX, rclpy) inside the
+function that needs them, with a comment saying so. A handler may raise
+:class:`fish_bringup.scenario.ScenarioError` for invalid user input: :func:`main` prints it to
+stderr and exits with status 2, as argparse does for bad arguments.
+
+This module is the top of the package: it names the command modules and no module of the
+package imports it.
 """
 
 from __future__ import annotations
@@ -26,13 +30,14 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+from collections.abc import Sequence
 
 from fish_bringup.scenario import ScenarioError
 
 #: Modules that each contribute one subcommand through ``register(subparsers)``, in the
 #: order of ``fish --help``.
 COMMAND_MODULES = (
-    "fish_bringup.headless",
+    "fish_bringup.run_cmd",
     "fish_bringup.recording_cmds",
     "fish_bringup.sweep",
     "fish_bringup.brackets_cmd",
@@ -42,7 +47,7 @@ COMMAND_MODULES = (
 EXIT_USAGE = 2
 
 
-def build_parser(modules=COMMAND_MODULES):
+def build_parser(modules: Sequence[str] = COMMAND_MODULES) -> argparse.ArgumentParser:
     """Return the ``fish`` argument parser with every subcommand of ``modules`` registered."""
     parser = argparse.ArgumentParser(
         prog="fish", description="Fish robot scenarios, missions and recordings.")
@@ -52,7 +57,7 @@ def build_parser(modules=COMMAND_MODULES):
     return parser
 
 
-def main(argv=None):
+def main(argv: Sequence[str] | None = None) -> int:
     """Run the ``fish`` command; return the exit status.
 
     Parameters

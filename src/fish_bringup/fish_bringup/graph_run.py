@@ -8,8 +8,13 @@ in the graph and the recorder is subscribed to every topic, releases the simulat
 the scenario on simulated time (heading targets are published on the setpoint topic when
 they change), then stops every node with SIGINT (SIGTERM, then SIGKILL only for a node that
 hangs), the recorder last, and reaps them all. The summary is computed from the recording,
-with the same code as the headless run.
+with the same code as the headless run (:func:`fish_bringup.metrics.summarize`).
+
+rclpy, the message packages and the ament index are imported by the functions that start
+the graph, so that ``fish run`` without ``--ros`` never loads them.
 """
+
+from __future__ import annotations
 
 import json
 import os
@@ -17,13 +22,21 @@ import random
 import signal
 import subprocess
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
+from os import PathLike
 from pathlib import Path
 from types import SimpleNamespace
+from typing import Any
 
 import yaml
 
-from fish_bringup.scenario import ScenarioError
+from fish_bringup.metrics import summarize
+from fish_bringup.mission_bag import trajectory_from_bag
+from fish_bringup.scenario import Scenario, ScenarioError
+from fish_bringup.trajectory import RunResult, Trajectory
+from fish_graph import topics
+from fish_sim.core import load_vehicle
 
 # Nodes of the graph: name -> (package, executable).
 NODES = {
@@ -35,14 +48,15 @@ NODES = {
     "heading_controller": ("fish_control", "heading_controller"),
     "depth_controller": ("fish_control", "depth_controller"),
 }
-# Topics the recorder must be subscribed to before the simulator is released.
-REQUIRED_TOPICS = (
-    "/sim/odom", "/sim/imu", "/sim/pressure", "/joint_states", "/imu", "/depth",
-    "/pressure", "/servo_command", "/gait_state",
-)
+# Topics the recorder must be subscribed to before the simulator is released (the graph's
+# relative names in the run's root namespace).
+REQUIRED_TOPICS = tuple(f"/{name}" for name in (
+    topics.SIM_ODOM, topics.SIM_IMU, topics.SIM_PRESSURE, topics.JOINT_STATES, topics.IMU,
+    topics.DEPTH, topics.PRESSURE, topics.SERVO_COMMAND, topics.GAIT_STATE,
+))
 CONTROLLER_TOPICS = {
-    "depth_controller": ("/depth_controller/command", "/depth_controller/state"),
-    "heading_controller": ("/heading_controller/command", "/heading_controller/state"),
+    "depth_controller": (f"/{topics.DEPTH_COMMAND}", f"/{topics.DEPTH_STATE}"),
+    "heading_controller": (f"/{topics.HEADING_COMMAND}", f"/{topics.HEADING_STATE}"),
 }
 STARTUP_TIMEOUT = 60.0  # s of wall time for the whole graph to come up
 STOP_TIMEOUT = 5.0  # s a node gets for each of SIGINT and SIGTERM
@@ -54,17 +68,33 @@ class GraphRunError(RuntimeError):
 
 @dataclass
 class GraphRun:
-    """Outcome of :func:`run_through_graph`."""
+    """Outcome of :func:`run_through_graph`.
 
-    summary: dict
+    Attributes
+    ----------
+    summary : dict
+        :func:`fish_bringup.metrics.summarize` of the recording, plus ``bag`` (its path) and
+        ``ros_domain_id``.
+    bag : pathlib.Path
+        The recording.
+    trajectory : fish_bringup.trajectory.Trajectory
+        The recording's time series (:func:`fish_bringup.mission_bag.trajectory_from_bag`).
+    exit_codes, pids : dict of str to int
+        Exit status and process id of every node, by node name.
+    nodes_seen : set of str
+        Node names seen in the graph when it came up.
+    """
+
+    summary: dict[str, Any]
     bag: Path
-    trajectory: object
-    exit_codes: dict
-    pids: dict
-    nodes_seen: set
+    trajectory: Trajectory
+    exit_codes: dict[str, int]
+    pids: dict[str, int]
+    nodes_seen: set[str]
 
 
-def node_parameters(scenario, bag, real_time_factor, sim_time=True):
+def node_parameters(scenario: Scenario, bag: Path, real_time_factor: float,
+                    sim_time: bool = True) -> dict[str, dict[str, Any]]:
     """Return the ROS parameters of every node of a scenario's graph.
 
     Parameters
@@ -142,8 +172,16 @@ def node_parameters(scenario, bag, real_time_factor, sim_time=True):
     return params
 
 
-def gait_parameters(gait, command_rate):
-    """Return the gait generator's parameters for a scenario's ``gait`` section."""
+def gait_parameters(gait: Any, command_rate: float) -> dict[str, Any]:
+    """Return the gait generator's parameters for a scenario's ``gait`` section.
+
+    Parameters
+    ----------
+    gait : fish_bringup.scenario.Gait
+        Gait name, ``amplitudes`` rad and ``frequency`` rad/s (None: the node's default).
+    command_rate : float
+        Servo command rate, Hz.
+    """
     values = {"gait": gait.name, "rate": float(command_rate)}
     if gait.amplitudes is not None:
         values["amplitudes"] = [float(a) for a in gait.amplitudes]
@@ -152,14 +190,15 @@ def gait_parameters(gait, command_rate):
     return values
 
 
-def write_parameter_file(params, path):
+def write_parameter_file(params: dict[str, dict[str, Any]], path: Path) -> None:
     """Write ``params`` as a ROS 2 parameter YAML file (``node: {ros__parameters: ...}``)."""
     path.write_text(yaml.safe_dump(
         {node: {"ros__parameters": values} for node, values in params.items()},
         sort_keys=False))
 
 
-def _executable(package, name):
+def _executable(package: str, name: str) -> Path:
+    # The ament index only where a graph is started (see the module docstring).
     from ament_index_python.packages import get_package_prefix
 
     path = Path(get_package_prefix(package), "lib", package, name)
@@ -171,13 +210,13 @@ def _executable(package, name):
 class _Graph:
     """The node processes of one run, with their logs."""
 
-    def __init__(self, run_dir, env):
+    def __init__(self, run_dir: Path, env: dict[str, str]) -> None:
         self.run_dir = run_dir
         self.env = env
         self.processes = {}
         self.logs = {}
 
-    def start(self, name, parameter_file):
+    def start(self, name: str, parameter_file: Path) -> None:
         package, executable = NODES[name]
         log_path = self.run_dir / "logs" / f"{name}.log"
         log_path.parent.mkdir(parents=True, exist_ok=True)
@@ -188,18 +227,18 @@ class _Graph:
                 env=self.env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
         self.logs[name] = log_path
 
-    def tail(self, name, lines=25):
+    def tail(self, name: str, lines: int = 25) -> str:
         text = self.logs[name].read_text(errors="replace").splitlines()
         return "\n".join(text[-lines:])
 
-    def check_alive(self):
+    def check_alive(self) -> None:
         for name, process in self.processes.items():
             if process.poll() is not None:
                 raise GraphRunError(
                     f"node {name} exited with status {process.returncode}; last lines of its "
                     f"log {self.logs[name]}:\n{self.tail(name)}")
 
-    def stop(self, names):
+    def stop(self, names: list[str]) -> dict[str, int]:
         """SIGINT, then SIGTERM, then SIGKILL; return the exit codes."""
         codes = {}
         for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
@@ -224,12 +263,17 @@ class _Graph:
             codes[name] = self.processes[name].wait()
         return codes
 
-    def reap_all(self):
+    def reap_all(self) -> dict[str, int]:
         return self.stop(list(self.processes))
 
 
-def run_through_graph(scenario, run_dir, real_time_factor=1.0, domain_id=None, progress=None,
-                      on_release=None, before_stop=None, sim_time=True, bag=None):
+def run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
+                      real_time_factor: float = 1.0, domain_id: int | None = None,
+                      progress: Callable[[str], None] | None = None,
+                      on_release: Callable[[dict[str, int]], None] | None = None,
+                      before_stop: Callable[[dict[str, int]], None] | None = None,
+                      sim_time: bool = True,
+                      bag: str | PathLike[str] | None = None) -> GraphRun:
     """Run a scenario through the multi-process ROS graph.
 
     Parameters
@@ -261,14 +305,12 @@ def run_through_graph(scenario, run_dir, real_time_factor=1.0, domain_id=None, p
     GraphRunError
         A node died (its name and log tail in the message) or the graph did not come up.
     """
+    # rclpy and the messages only on this path (see the module docstring).
     import rclpy
     from rosgraph_msgs.msg import Clock
     from std_msgs.msg import Float64
     from std_srvs.srv import SetBool
 
-    from fish_bringup.headless import RunResult, summarize
-    from fish_bringup.mission_bag import trajectory_from_bag
-    from fish_graph import topics
     from fish_graph.qos import COMMAND_QOS
 
     say = progress or (lambda text: None)
@@ -376,8 +418,6 @@ def run_through_graph(scenario, run_dir, real_time_factor=1.0, domain_id=None, p
         raise GraphRunError(f"node {name} exited with status {failed[name]} when stopped:\n"
                             f"{graph.tail(name)}")
     trajectory, period = trajectory_from_bag(bag)
-    from fish_sim.core import load_vehicle
-
     step = scenario.dt if scenario.dt is not None else load_vehicle(scenario.vehicle).default_dt
     result = RunResult(
         scenario=scenario, trajectory=trajectory, dt=float(step),
@@ -389,26 +429,3 @@ def run_through_graph(scenario, run_dir, real_time_factor=1.0, domain_id=None, p
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=2))
     return GraphRun(summary, bag, trajectory, exit_codes, pids, nodes_seen)
 
-
-def run_command_through_graph(scenario, args):
-    """Handle ``fish run --ros``; return ``(status, summary, trajectory)``.
-
-    Status 1 (with the failing node's name and log tail on stderr) when the graph fails.
-    """
-    import sys
-    import tempfile
-
-    run_dir = Path(args.run_dir) if args.run_dir else Path(tempfile.mkdtemp(prefix="fish_run_"))
-    if not args.json:
-        print(f"run folder: {run_dir}")
-
-    def say(text):
-        print(f"[fish run --ros] {text}", file=sys.stderr, flush=True)
-
-    try:
-        run = run_through_graph(scenario, run_dir, real_time_factor=args.rate, progress=say,
-                                bag=args.bag)
-    except GraphRunError as error:
-        print(f"fish run --ros: {error}", file=sys.stderr)
-        return 1, None, None
-    return 0, run.summary, run.trajectory

@@ -7,25 +7,35 @@ odometry stamps (zero-order hold for the slower topics), with t = 0 at the first
 message.
 """
 
+from __future__ import annotations
+
+from collections.abc import Sequence
+from os import PathLike
+from typing import Any
+
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from fish_bringup.bag import read_messages
-from fish_bringup.headless import Trajectory
+from fish_bringup.trajectory import Trajectory
+from fish_graph import topics
+from fish_graph.rotations import rpy_from_quaternion
 
-ODOM, JOINTS, COMMAND = "/sim/odom", "/joint_states", "/servo_command"
+# The graph's relative topic names as the recording holds them (the run's root namespace).
+ODOM, JOINTS, COMMAND = (f"/{topics.SIM_ODOM}", f"/{topics.JOINT_STATES}",
+                         f"/{topics.SERVO_COMMAND}")
 DEPTH_STATE, HEADING_STATE, GAIT_STATE = (
-    "/depth_controller/state",
-    "/heading_controller/state",
-    "/gait_state",
+    f"/{topics.DEPTH_STATE}",
+    f"/{topics.HEADING_STATE}",
+    f"/{topics.GAIT_STATE}",
 )
 
 
-def _stamp(message):
+def _stamp(message: Any) -> float:
     return message.header.stamp.sec + 1e-9 * message.header.stamp.nanosec
 
 
-def _hold(times, values, at, fill=np.nan):
+def _hold(times: Sequence[float], values: Sequence[Any], at: np.ndarray,
+          fill: float = np.nan) -> np.ndarray:
     """Zero-order hold of ``values`` (stamped ``times``) at the instants ``at``."""
     values = np.asarray(values, dtype=float)
     out = np.full((len(at),) + values.shape[1:], fill, dtype=float)
@@ -37,8 +47,8 @@ def _hold(times, values, at, fill=np.nan):
     return out
 
 
-def trajectory_from_bag(path):
-    """Read a mission recording into a :class:`~fish_bringup.headless.Trajectory`.
+def trajectory_from_bag(path: str | PathLike[str]) -> tuple[Trajectory, float | None]:
+    """Read a mission recording into a :class:`~fish_bringup.trajectory.Trajectory`.
 
     Parameters
     ----------
@@ -86,9 +96,8 @@ def trajectory_from_bag(path):
     odom = np.asarray(odom)[order]
     t0 = stamps[0]
     t = stamps - t0
-    rotation = Rotation.from_quat(odom[:, 3:7])
-    yaw, pitch, roll = rotation.as_euler("ZYX").T
-    rpy = np.column_stack([roll, pitch, np.unwrap(yaw)])
+    rpy = rpy_from_quaternion(odom[:, 3:7])
+    rpy[:, 2] = np.unwrap(rpy[:, 2])
     joints = _hold(*series[JOINTS], stamps) if series[JOINTS][0] else np.zeros((len(t), 4))
     command = _hold(*series[COMMAND], stamps) if series[COMMAND][0] else np.zeros((len(t), 4))
     extra = {}

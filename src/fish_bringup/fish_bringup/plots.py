@@ -1,22 +1,27 @@
 """The mission figure: depth, heading and joint angles against time, targets dashed.
 
-One figure for every source: a headless run's :class:`~fish_bringup.headless.Trajectory`, or
-a recording converted by :func:`fish_bringup.mission_bag.trajectory_from_bag`.
+One figure for every source: a headless run's :class:`~fish_bringup.trajectory.Trajectory`,
+or a recording converted by :func:`fish_bringup.mission_bag.trajectory_from_bag`.
 """
 
-import math
+from __future__ import annotations
+
+from os import PathLike
 
 import numpy as np
 
-from fish_bringup.headless import JOINT_NAMES
+from fish_bringup.metrics import unwrap_target
+from fish_bringup.trajectory import Trajectory
+from fish_graph.joints import JOINT_NAMES
 
 
-def plot_trajectory(trajectory, path, title=None):
+def plot_trajectory(trajectory: Trajectory, path: str | PathLike[str],
+                    title: str | None = None) -> None:
     """Write the mission figure of a trajectory to a PNG file.
 
     Parameters
     ----------
-    trajectory : fish_bringup.headless.Trajectory
+    trajectory : fish_bringup.trajectory.Trajectory
         Time series; ``extra`` may hold ``depth_setpoint`` (m, positive down),
         ``heading_setpoint`` (rad, ENU yaw), ``fin_angle`` and ``tail_bias`` (rad).
     path : str or pathlib.Path
@@ -24,6 +29,7 @@ def plot_trajectory(trajectory, path, title=None):
     title : str, optional
         Figure title.
     """
+    # matplotlib (about 1 s to import) only when a figure is drawn, not for every command.
     import matplotlib
 
     matplotlib.use("Agg")
@@ -48,9 +54,9 @@ def plot_trajectory(trajectory, path, title=None):
 
     ax_heading.plot(t, np.degrees(trajectory.rpy[:, 2]), color="C0", label="yaw")
     if "heading_setpoint" in extra:
-        target = np.asarray(extra["heading_setpoint"], dtype=float)
         # Draw the target on the branch of the unwrapped yaw.
-        target = target + 2 * math.pi * np.round((trajectory.rpy[:, 2] - target) / (2 * math.pi))
+        target = unwrap_target(np.asarray(extra["heading_setpoint"], dtype=float),
+                               trajectory.rpy[:, 2])
         ax_heading.plot(t, np.degrees(target), "k--", label="target")
     ax_heading.plot(t, np.degrees(trajectory.rpy[:, 1]), color="C1", alpha=0.7, label="pitch")
     ax_heading.plot(t, np.degrees(trajectory.rpy[:, 0]), color="C2", alpha=0.7, label="roll")

@@ -536,7 +536,7 @@ def _parse_heatmap(problems, node, axes, metrics):
 def _sample_scenarios(sweep, base_dir):
     base = dict(sweep.base)
     scenario_path = base.pop("__path__")
-    from fish_bringup.headless import check_travel
+    from fish_bringup.runner import check_travel
 
     scenarios, problems, vehicle = [], [], None
     for index, row in enumerate(sweep.table):
@@ -692,7 +692,7 @@ def trajectory_metrics(duration, position0, position1, rpy0, rpy1, path_length, 
 
 def run_metrics(result):
     """Metrics of one ``fish run`` result (:func:`fish_bringup.headless.run_scenario`)."""
-    from fish_bringup.headless import path_length
+    from fish_bringup.trajectory import path_length
 
     tr = result.trajectory
     duration = float(tr.t[-1] - tr.t[0])
@@ -720,7 +720,7 @@ def run_chunk(job):
     ``job`` is ``(index, scenarios, backend)``: the chunk's position, its scenarios and the
     integrator backend. Progress is put on the worker queue as simulated vehicle-seconds.
     """
-    from fish_bringup.headless import default_model_factory
+    from fish_bringup.runner import default_model_factory
     from fish_sim.core.batch import initial_states, simulate_batch
 
     index, scenarios, backend = job

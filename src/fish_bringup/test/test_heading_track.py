@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from fish_bringup import headless
+from fish_bringup import metrics, runner
 from fish_bringup.scenario import load_scenario
 from graph_helpers import WORKSPACE
 
@@ -13,11 +13,11 @@ from graph_helpers import WORKSPACE
 @pytest.mark.slow
 def test_heading_track_follows_every_target_within_a_few_degrees():
     scenario = load_scenario(WORKSPACE / "src/fish_bringup/scenarios/heading_track.yaml")
-    result = headless.run_scenario(scenario)
+    result = runner.run_scenario(scenario)
     tr = result.trajectory
     period = result.loop.period
     # The body yaws at the tail frequency; the loop controls the cycle average.
-    averaged = headless.cycle_mean(tr.t, tr.rpy[:, 2], period)
+    averaged = metrics.cycle_mean(tr.t, tr.rpy[:, 2], period)
     schedule = list(scenario.heading.setpoint) + [(scenario.duration, None)]
     assert len(schedule) >= 4, "the mission should change its target several times"
     for (start, target), (end, _) in zip(schedule[:-1], schedule[1:], strict=True):

@@ -14,7 +14,7 @@ import math
 import numpy as np
 import pytest
 
-from fish_bringup import cli, headless
+from fish_bringup import cli, closed_loop, metrics, runner
 from fish_bringup.scenario import parse_scenario, read_yaml
 
 
@@ -56,7 +56,7 @@ class KinematicFish:
 @pytest.fixture
 def fake_core(monkeypatch):
     model = KinematicFish()
-    monkeypatch.setattr(headless, "default_model_factory", lambda scenario: model)
+    monkeypatch.setattr(runner, "default_model_factory", lambda scenario: model)
     return model
 
 
@@ -109,15 +109,15 @@ def test_yaw_is_unwrapped(fake_core):
     fake_core.turn_gain = 10.0
     s = scenario("model: planar\nduration: 10.0\njoints: {peduncle: {bias: -0.5}, "
                  "caudal: {bias: -0.5}}\n")
-    result = headless.run_scenario(s)
-    summary = headless.summarize(result)
+    result = runner.run_scenario(s)
+    summary = metrics.summarize(result)
     assert summary["rpy"][2] == pytest.approx(50.0, rel=1e-6)
     assert np.all(np.diff(result.trajectory.rpy[:, 2]) > 0)
 
 
 def test_step_count_covers_the_duration_exactly():
-    assert headless._step_count(1.0, 0.3) == (4, 0.25)
-    assert headless._step_count(2.0, 0.01)[0] == 200
+    assert runner.step_count(1.0, 0.3) == (4, 0.25)
+    assert runner.step_count(2.0, 0.01)[0] == 200
 
 
 def test_settling_metrics_on_a_known_response():
@@ -125,14 +125,14 @@ def test_settling_metrics_on_a_known_response():
     period = 0.5
     target = np.full_like(t, 1.0)
     value = 1.0 - np.exp(-t) * np.cos(2.0 * t) + 0.05 * np.sin(2 * math.pi * t / period)
-    m = headless.settling_metrics(t, value, target, 0.0, period, 0.02)
+    m = metrics.settling_metrics(t, value, target, 0.0, period, 0.02)
     averaged = 1.0 - np.exp(-t) * np.cos(2.0 * t)
     outside = np.nonzero(np.abs(averaged - 1.0) > 0.02)[0]
     assert m["settling_time"] == pytest.approx(t[outside[-1] + 1], abs=period)
     peak = np.max(averaged) - 1.0
     assert m["overshoot"] == pytest.approx(peak, abs=0.02)  # one-period smoothing
     assert m["overshoot_fraction"] == pytest.approx(m["overshoot"], rel=1e-9)
-    never = headless.settling_metrics(t, 0.5 * value, target, 0.0, period, 0.02)
+    never = metrics.settling_metrics(t, 0.5 * value, target, 0.0, period, 0.02)
     assert never["settling_time"] is None
     assert never["error"] == pytest.approx(0.5, abs=0.05)
 
@@ -155,8 +155,8 @@ def test_closed_loop_wiring_converges_on_the_stand_in(fake_core, model):
     pytest.importorskip("fish_control.core.controllers")
     pytest.importorskip("fish_drivers.core.pdcr4010")
     fake_core.turn_gain = 0.5
-    result = headless.run_scenario(scenario(CLOSED % model))
-    summary = headless.summarize(result)
+    result = runner.run_scenario(scenario(CLOSED % model))
+    summary = metrics.summarize(result)
     assert summary["depth_error"] < 0.02
     assert summary["heading_error"] < math.radians(3)
     assert summary["depth_settling_time"] is not None
@@ -184,8 +184,8 @@ def test_sensor_sampling_rates():
 
     for model in ("ideal", "emulated"):
         sensors = Sensors(model=model)
-        compass = headless._Compass(sensors)
-        depth = headless._DepthSensor(sensors)
+        compass = closed_loop.CompassInTheLoop(sensors)
+        depth = closed_loop.DepthSensorInTheLoop(sensors)
         yaw = sum(len(compass.samples(k * 0.01, (0.0, 0.0, 0.3))) for k in range(1001))
         depths = [d for k in range(1001) for d in depth.samples(k * 0.01, 0.38)]
         assert yaw == 81  # t = 0, 0.125, ..., 10 s
@@ -200,7 +200,7 @@ def test_open_loop_fins_are_kept_in_a_heading_only_loop(fake_core):
                  "controllers: {heading: {setpoint: 0.0}}\n"
                  "joints: {pectoral_right: {bias: 0.1}, pectoral_left: {bias: -0.1}}\n"
                  "sensors: {model: ideal}\n")
-    result = headless.run_scenario(s)
+    result = runner.run_scenario(s)
     command = result.trajectory.command
     assert np.all(command[:, 2] == pytest.approx(0.1))
     assert np.all(command[:, 3] == pytest.approx(-0.1))

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fish_bringup import cli, headless
+from fish_bringup import cli, metrics, runner
 from fish_bringup.scenario import load_scenario
 
 core = pytest.importorskip("fish_sim.core")
@@ -25,8 +25,8 @@ SHIPPED = sorted(SCENARIOS.glob("*.yaml"))
 def run(name, duration=None, overrides=()):
     """Run a shipped scenario once per argument set (the result is shared; do not modify)."""
     scenario = load_scenario(SCENARIOS / f"{name}.yaml", overrides=list(overrides))
-    result = headless.run_scenario(scenario, duration=duration)
-    return result, headless.summarize(result)
+    result = runner.run_scenario(scenario, duration=duration)
+    return result, metrics.summarize(result)
 
 
 @pytest.mark.parametrize("path", SHIPPED, ids=[p.stem for p in SHIPPED])
@@ -128,7 +128,7 @@ def test_depth_hold_settles_within_2_cm(depth_hold):
     assert summary["settling_time"] == summary["depth_settling_time"]
     tr = result.trajectory
     late = tr.t > summary["depth_settling_time"] + 2 * result.loop.period
-    averaged = headless.cycle_mean(tr.t, tr.depth, result.loop.period)
+    averaged = metrics.cycle_mean(tr.t, tr.depth, result.loop.period)
     assert np.max(np.abs(averaged[late] - 0.38)) <= 0.02
 
 

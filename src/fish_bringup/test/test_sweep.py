@@ -11,7 +11,7 @@ import yaml
 from numpy.testing import assert_allclose
 
 from fish_bringup import sweep as sweep_module
-from fish_bringup.headless import run_scenario
+from fish_bringup.runner import run_scenario
 from fish_bringup.scenario import parse_scenario
 from fish_bringup.sweep import METRICS, heatmap_grid, load_sweep, parse_key, set_path
 

@@ -1,0 +1,254 @@
+"""Summary of a run: settling, overshoot and final errors of the loops, path and pose.
+
+The same code summarises a headless run (:func:`fish_bringup.runner.run_scenario`) and a
+recording of the ROS graph (:func:`fish_bringup.graph_run.run_through_graph`), so the two
+can be compared number for number. Units and frames as in :mod:`fish_bringup.trajectory`.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from fish_bringup.trajectory import RunResult, path_length
+
+#: Tolerances of the settling time: depth m, heading rad.
+DEPTH_TOLERANCE = 0.02
+HEADING_TOLERANCE = math.radians(2.0)
+
+
+def cycle_mean(t: np.ndarray, signal: np.ndarray, period: float) -> np.ndarray:
+    """Trailing moving average of ``signal`` over one gait period.
+
+    Parameters
+    ----------
+    t : ndarray, shape (n,)
+        Uniformly spaced times, s.
+    signal : ndarray, shape (n,)
+        Samples.
+    period : float
+        Averaging window, s.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        Mean of the samples in ``(t - period, t]``; the first ``period`` averages what exists.
+    """
+    signal = np.asarray(signal, dtype=float)
+    dt = (t[-1] - t[0]) / max(len(t) - 1, 1)
+    width = max(1, int(round(period / dt))) if dt > 0 else 1
+    csum = np.concatenate(([0.0], np.cumsum(signal)))
+    idx = np.arange(len(signal))
+    lo = np.maximum(idx + 1 - width, 0)
+    return (csum[idx + 1] - csum[lo]) / (idx + 1 - lo)
+
+
+def settling_metrics(t: np.ndarray, value: np.ndarray, target: np.ndarray, t_change: float,
+                     period: float, tolerance: float) -> dict[str, float | None]:
+    """Settling time, overshoot and final error of a cycle-averaged response.
+
+    Parameters
+    ----------
+    t : ndarray, shape (n,)
+        Time, s.
+    value, target : ndarray, shape (n,)
+        Measured quantity and its setpoint (same units: m or rad).
+    t_change : float
+        Time of the last setpoint change, s (0 for a constant setpoint).
+    period : float
+        Gait cycle period, s; the body's oscillation at the gait frequency is removed with a
+        trailing one-period moving average before any metric is taken.
+    tolerance : float
+        Settling band, same unit as ``value``.
+
+    Returns
+    -------
+    dict
+        ``error`` mean |target - value| over the last gait cycle (raw signal, not averaged,
+        so it includes the body's oscillation at the gait frequency); ``mean_error`` mean of
+        ``value - target`` over the last cycle (signed; the oscillation averages out);
+        ``settling_time`` s after ``t_change`` from which the averaged error stays inside
+        the band to the end (None if it never does, or only within the last cycle);
+        ``overshoot`` largest excursion of the averaged value past the final target, in the
+        direction of the last step, after ``t_change`` (>= 0, same unit);
+        ``overshoot_fraction`` the same divided by the size of the last step (None for a
+        step smaller than the tolerance).
+    """
+    t = np.asarray(t, dtype=float)
+    value = np.asarray(value, dtype=float)
+    target = np.asarray(target, dtype=float)
+    last = t >= t[-1] - period
+    error = float(np.mean(np.abs(target[last] - value[last])))
+    mean_error = float(np.mean(value[last] - target[last]))
+    averaged = cycle_mean(t, value, period)
+    after = t >= t_change
+    final_target = float(target[-1])
+    outside = np.abs(averaged - target) > tolerance
+    outside &= after
+    settling = None
+    if not outside[-1]:
+        idx = np.nonzero(outside)[0]
+        first_inside = (idx[-1] + 1) if len(idx) else int(np.argmax(after))
+        if t[-1] - t[first_inside] >= period:
+            settling = float(t[first_inside] - t_change)
+    start_index = int(np.argmax(after))
+    start_value = float(averaged[start_index]) if t_change > 0 else float(value[0])
+    step = final_target - start_value
+    overshoot = 0.0
+    if abs(step) > 0:
+        excursion = np.sign(step) * (averaged[after] - final_target)
+        overshoot = max(0.0, float(np.max(excursion)))
+    fraction = overshoot / abs(step) if abs(step) >= tolerance else None
+    return {"error": error, "mean_error": mean_error, "settling_time": settling,
+            "overshoot": overshoot, "overshoot_fraction": fraction}
+
+
+def summarize(result: RunResult) -> dict[str, Any]:
+    """Return the JSON summary of a run (plain floats, lists, None; no NaN).
+
+    Keys
+    ----
+    ``scenario``, ``model``: source file and model name. ``duration`` s, ``dt`` s, ``steps``.
+    ``position`` [x, y, z] final, world ENU, m. ``rpy`` [roll, pitch, yaw] final, rad, yaw
+    unwrapped. ``initial_position`` m. ``displacement`` [dx, dy, dz] m, ``distance`` m
+    (straight line), ``path_length`` m (along the path), ``mean_speed`` m/s
+    (path_length / duration), ``net_speed`` m/s (distance / duration). ``yaw_change`` rad,
+    ``depth`` final m (positive down), ``depth_range`` [min, max] m. ``body_velocity`` and
+    ``body_angular_velocity`` final, body frame. ``mean_body_velocity`` over the last
+    quarter of the run. ``wall_time`` s. Closed loop, per controller (null when absent):
+    ``depth_error`` m, ``heading_error`` rad (mean |error| over the last gait cycle),
+    ``depth_mean_error`` m (mean depth - target, positive too deep), ``heading_mean_error``
+    rad (mean yaw - target, positive counter-clockwise of it) over the last gait cycle,
+    ``depth_settling_time``, ``heading_settling_time`` s, ``depth_overshoot`` m,
+    ``heading_overshoot`` rad; and ``settling_time`` s (the later of the active loops, null
+    if any never settles) and ``overshoot`` (largest overshoot of the active loops as a
+    fraction of its step).
+    """
+    s = result.scenario
+    tr = result.trajectory
+    duration = float(tr.t[-1] - tr.t[0])
+    length = path_length(tr.position)
+    disp = tr.position[-1] - tr.position[0]
+    tail = tr.t >= tr.t[-1] - 0.25 * duration
+    out = {
+        "scenario": s.source,
+        "model": s.model,
+        "duration": duration,
+        "dt": result.dt,
+        "steps": result.steps,
+        "position": tr.position[-1].tolist(),
+        "rpy": tr.rpy[-1].tolist(),
+        "initial_position": tr.position[0].tolist(),
+        "displacement": disp.tolist(),
+        "distance": float(np.linalg.norm(disp)),
+        "path_length": length,
+        "mean_speed": length / duration if duration > 0 else 0.0,
+        "net_speed": float(np.linalg.norm(disp)) / duration if duration > 0 else 0.0,
+        "yaw_change": float(tr.rpy[-1, 2] - tr.rpy[0, 2]),
+        "depth": float(tr.depth[-1]),
+        "depth_range": [float(np.min(tr.depth)), float(np.max(tr.depth))],
+        "body_velocity": tr.velocity[-1].tolist(),
+        "body_angular_velocity": tr.angular_velocity[-1].tolist(),
+        "mean_body_velocity": tr.velocity[tail].mean(axis=0).tolist(),
+        "wall_time": result.wall_time,
+    }
+    out.update(closed_loop_summary(result))
+    return _clean(out)
+
+
+def closed_loop_summary(result: RunResult) -> dict[str, float | None]:
+    """Closed-loop keys of :func:`summarize` (all None for an open-loop run)."""
+    s = result.scenario
+    tr = result.trajectory
+    keys = ("depth_error", "heading_error", "depth_mean_error", "heading_mean_error",
+            "depth_settling_time", "heading_settling_time", "depth_overshoot",
+            "heading_overshoot", "settling_time", "overshoot")
+    out = dict.fromkeys(keys)
+    if not s.closed_loop:
+        return out
+    period = result.loop.period
+    settle, fractions = [], []
+    if s.depth is not None:
+        m = settling_metrics(tr.t, tr.depth, np.full(len(tr.t), s.depth.setpoint), 0.0,
+                             period, DEPTH_TOLERANCE)
+        out.update(depth_error=m["error"], depth_mean_error=m["mean_error"],
+                   depth_settling_time=m["settling_time"], depth_overshoot=m["overshoot"])
+        settle.append(m["settling_time"])
+        fractions.append(m["overshoot_fraction"])
+    if s.heading is not None:
+        target = s.heading.target(tr.t)
+        m = settling_metrics(tr.t, tr.rpy[:, 2], unwrap_target(target, tr.rpy[:, 2]),
+                             s.heading.last_change, period, HEADING_TOLERANCE)
+        out.update(heading_error=m["error"], heading_mean_error=m["mean_error"],
+                   heading_settling_time=m["settling_time"], heading_overshoot=m["overshoot"])
+        settle.append(m["settling_time"])
+        fractions.append(m["overshoot_fraction"])
+    out["settling_time"] = None if any(x is None for x in settle) else max(settle)
+    fractions = [f for f in fractions if f is not None]
+    out["overshoot"] = max(fractions) if fractions else None
+    return out
+
+
+def unwrap_target(target: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+    """Shift each heading target by whole turns to the branch nearest the unwrapped yaw.
+
+    Parameters
+    ----------
+    target : ndarray, shape (n,)
+        Heading targets, ENU yaw, rad (any branch).
+    yaw : ndarray, shape (n,)
+        Unwrapped yaw at the same instants, rad.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        ``target + 2 pi k`` with the whole number ``k`` that brings it nearest ``yaw``.
+    """
+    return target + 2 * np.pi * np.round((yaw - target) / (2 * np.pi))
+
+
+def _finite_or_none(x: float | None) -> float | None:
+    if x is None:
+        return None
+    x = float(x)
+    return x + 0.0 if math.isfinite(x) else None  # + 0.0: no "-0.0" in the JSON
+
+
+def _clean(obj: Any) -> Any:
+    """Replace NaN/inf by None and numpy scalars by Python numbers, recursively."""
+    if isinstance(obj, dict):
+        return {k: _clean(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_clean(v) for v in obj]
+    if isinstance(obj, (float, np.floating)):
+        return _finite_or_none(obj)
+    if isinstance(obj, np.integer):
+        return int(obj)
+    return obj
+
+
+def format_summary(summary: dict[str, Any]) -> str:
+    """Human-readable lines of a summary."""
+    lines = [
+        f"scenario   {summary['scenario']} (model {summary['model']}, "
+        f"{summary['duration']:g} s, dt {summary['dt']:.3g} s, {summary['steps']} steps, "
+        f"{summary['wall_time']:.2f} s wall)",
+        "position   x {:.4f}  y {:.4f}  z {:.4f} m (world ENU)".format(*summary["position"]),
+        "attitude   roll {:.4f}  pitch {:.4f}  yaw {:.4f} rad (yaw unwrapped)".format(
+            *summary["rpy"]),
+        f"path       {summary['path_length']:.4f} m, mean speed {summary['mean_speed']:.4f} "
+        f"m/s, net {summary['net_speed']:.4f} m/s, yaw change {summary['yaw_change']:.4f} rad",
+    ]
+    for name, unit in (("depth", "m"), ("heading", "rad")):
+        if summary.get(f"{name}_error") is not None:
+            settle = summary[f"{name}_settling_time"]
+            settle = "never" if settle is None else f"{settle:.2f} s"
+            lines.append(f"{name:<10} error {summary[f'{name}_error']:.4f} {unit} (last cycle; "
+                         f"mean {summary[f'{name}_mean_error']:+.4f}), "
+                         f"settling {settle}, overshoot {summary[f'{name}_overshoot']:.4f} "
+                         f"{unit}")
+    return "\n".join(lines)
+
+

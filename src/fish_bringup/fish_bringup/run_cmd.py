@@ -1,0 +1,126 @@
+"""``fish run``: run a scenario headless (in-process) or through the ROS graph (``--ros``).
+
+Without ``--ros`` the scenario is integrated in-process (:func:`fish_bringup.runner.run_scenario`);
+with it, every node runs as its own process and the summary is computed from the recording
+(:func:`fish_bringup.graph_run.run_through_graph`). Either way the same summary
+(:func:`fish_bringup.metrics.summarize`), CSV (:func:`fish_bringup.trajectory.write_csv`) and
+figure (:func:`fish_bringup.plots.plot_trajectory`) come out.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from fish_bringup.graph_run import GraphRunError, run_through_graph
+from fish_bringup.metrics import format_summary, summarize
+from fish_bringup.plots import plot_trajectory
+from fish_bringup.runner import run_scenario
+from fish_bringup.scenario import Scenario, ScenarioError, load_scenario
+from fish_bringup.trajectory import Trajectory, write_csv
+from fish_sim.core.simulate import BACKENDS
+
+
+def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Add the ``run`` subcommand to the ``fish`` command's subparsers."""
+    parser = subparsers.add_parser(
+        "run", help="run a scenario in-process (no ROS) and summarise it",
+        description="Integrate SCENARIO.yaml with the fish_sim core and print a summary. "
+                    "Exit status 2 when the scenario is invalid.")
+    parser.add_argument("scenario", metavar="SCENARIO.yaml", help="scenario file")
+    parser.add_argument("--json", action="store_true",
+                        help="print the summary as one JSON object (the last stdout line)")
+    parser.add_argument("--csv", metavar="FILE", help="write the time series to FILE")
+    parser.add_argument("--csv-every", metavar="N", type=int, default=1,
+                        help="keep every N-th integration step in the CSV (default 1)")
+    parser.add_argument("--duration", type=float, metavar="S",
+                        help="override the scenario's duration, s")
+    parser.add_argument("--set", dest="overrides", action="append", default=[],
+                        metavar="KEY=VALUE",
+                        help="override a scenario key before validation, e.g. "
+                             "--set initial.position=[0,0,-2] (repeatable)")
+    parser.add_argument("--check", action="store_true",
+                        help="only validate the scenario, do not run it")
+    parser.add_argument("--ros", action="store_true",
+                        help="run through the real ROS 2 graph (one process per node), "
+                             "recorded to MCAP; the summary is computed from the recording")
+    parser.add_argument("--run-dir", metavar="DIR",
+                        help="with --ros: folder for the recording, node logs and ROS_HOME "
+                             "(default: a new temporary folder)")
+    parser.add_argument("--bag", metavar="FILE", help="with --ros: keep the MCAP recording")
+    parser.add_argument("--plot", metavar="FILE",
+                        help="write the mission figure (depth, heading, joints) as PNG")
+    parser.add_argument("--backend", choices=BACKENDS, default="numpy",
+                        help="integrator of an open-loop run: numpy (default) or jax "
+                             "(compiled: seconds to compile, then several times faster)")
+    parser.add_argument("--rate", type=float, default=1.0, metavar="X",
+                        help="with --ros: simulated seconds per wall second (default 1)")
+    parser.set_defaults(handler=run_command)
+    return parser
+
+
+def run_command(args: argparse.Namespace) -> int:
+    """Handle ``fish run``; return the exit status."""
+    overrides = list(args.overrides)
+    if args.duration is not None:
+        overrides.append(f"duration={args.duration!r}")
+    if args.csv_every < 1:
+        raise ScenarioError([("--csv-every", f"must be >= 1, got {args.csv_every}")],
+                            "fish run")
+    scenario = load_scenario(args.scenario, overrides=overrides)
+    if args.check:
+        print(f"{scenario.source}: ok")
+        return 0
+    if args.backend != "numpy" and (args.ros or scenario.closed_loop):
+        raise ScenarioError([("--backend", "the compiled backend runs open-loop scenarios "
+                              "in-process only")], "fish run")
+    if args.bag and not args.ros:
+        raise ScenarioError([("--bag", "only a run with --ros is recorded")], "fish run")
+    if args.ros:
+        status, summary, trajectory = _run_through_graph(scenario, args)
+        if status:
+            return status
+    else:
+        try:
+            result = run_scenario(scenario, backend=args.backend)
+        except FloatingPointError as error:
+            print(f"fish run: {scenario.source}: {error}", file=sys.stderr)
+            return 1
+        summary = summarize(result)
+        trajectory = result.trajectory
+    if args.plot:
+        plot_trajectory(trajectory, args.plot, title=Path(scenario.source).name)
+    if args.csv:
+        write_csv(trajectory, args.csv, every=args.csv_every)
+    if args.json:
+        print(json.dumps(summary, allow_nan=False))
+    else:
+        print(format_summary(summary))
+    sys.stdout.flush()
+    return 0
+
+
+def _run_through_graph(scenario: Scenario, args: argparse.Namespace
+                       ) -> tuple[int, dict[str, Any] | None, Trajectory | None]:
+    """Handle ``fish run --ros``; return ``(status, summary, trajectory)``.
+
+    Status 1 (with the failing node's name and log tail on stderr) when the graph fails.
+    """
+    run_dir = Path(args.run_dir) if args.run_dir else Path(tempfile.mkdtemp(prefix="fish_run_"))
+    if not args.json:
+        print(f"run folder: {run_dir}")
+
+    def say(text: str) -> None:
+        print(f"[fish run --ros] {text}", file=sys.stderr, flush=True)
+
+    try:
+        run = run_through_graph(scenario, run_dir, real_time_factor=args.rate, progress=say,
+                                bag=args.bag)
+    except GraphRunError as error:
+        print(f"fish run --ros: {error}", file=sys.stderr)
+        return 1, None, None
+    return 0, run.summary, run.trajectory

@@ -1,0 +1,131 @@
+"""The time series of a scenario run and its CSV, whichever path produced it.
+
+A headless run (:func:`fish_bringup.runner.run_scenario`) and a recording of the ROS graph
+(:func:`fish_bringup.mission_bag.trajectory_from_bag`) both give a :class:`Trajectory`, so
+the summary (:mod:`fish_bringup.metrics`), the CSV and the figure are computed by one code.
+
+Frames and units: position world ENU, m (z = 0 at the surface, negative below); roll, pitch,
+yaw ZYX Euler angles of the body in the world, rad, yaw unwrapped (continuous across
++/-pi); body velocities in the body frame (x forward, y left, z up), m/s and rad/s; joint
+angles rad in the paper's order (:data:`fish_graph.joints.JOINT_NAMES`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from os import PathLike
+from typing import IO, TYPE_CHECKING, Any
+
+import numpy as np
+
+from fish_graph.joints import JOINT_NAMES
+
+if TYPE_CHECKING:
+    from fish_bringup.scenario import Scenario
+
+#: First columns of the CSV, in order.
+CSV_POSE_COLUMNS = ("t", "x", "y", "z", "roll", "pitch", "yaw")
+#: Body-frame velocity columns of the CSV (linear m/s, angular rad/s).
+CSV_VELOCITY_COLUMNS = ("vx", "vy", "vz", "wx", "wy", "wz")
+
+
+@dataclass
+class Trajectory:
+    """Time series of a run, one row per integration step (plus the initial state).
+
+    Attributes
+    ----------
+    t : ndarray, shape (n,)
+        Time, s.
+    position : ndarray, shape (n, 3)
+        World ENU, m.
+    rpy : ndarray, shape (n, 3)
+        Roll, pitch, yaw, rad; yaw unwrapped.
+    velocity, angular_velocity : ndarray, shape (n, 3)
+        Body frame, m/s and rad/s.
+    command, joints : ndarray, shape (n, 4)
+        Commanded and actual joint angles, rad, paper order.
+    extra : dict of str to ndarray, shape (n,)
+        Closed-loop signals (measurements, setpoints, controller outputs), in CSV order.
+    """
+
+    t: np.ndarray
+    position: np.ndarray
+    rpy: np.ndarray
+    velocity: np.ndarray
+    angular_velocity: np.ndarray
+    command: np.ndarray
+    joints: np.ndarray
+    extra: dict[str, np.ndarray] = field(default_factory=dict)
+
+    @property
+    def depth(self) -> np.ndarray:
+        """Depth below the surface, m (positive down): ``-z``."""
+        return -self.position[:, 2]
+
+    def columns(self) -> tuple[list[str], np.ndarray]:
+        """Return ``(header, table)`` of the CSV: names and an (n, k) array."""
+        header = list(CSV_POSE_COLUMNS) + list(CSV_VELOCITY_COLUMNS)
+        header += [f"cmd_{name}" for name in JOINT_NAMES]
+        header += [f"act_{name}" for name in JOINT_NAMES]
+        header += list(self.extra)
+        parts = [self.t[:, None], self.position, self.rpy, self.velocity,
+                 self.angular_velocity, self.command, self.joints]
+        parts += [np.asarray(v, dtype=float)[:, None] for v in self.extra.values()]
+        return header, np.hstack(parts)
+
+
+@dataclass
+class RunResult:
+    """Outcome of a run: the scenario, its trajectory and run facts.
+
+    Attributes
+    ----------
+    scenario : fish_bringup.scenario.Scenario
+        The scenario that ran (with any duration override applied).
+    trajectory : Trajectory
+    dt : float
+        Integration step actually used, s.
+    steps : int
+        Number of integration steps.
+    wall_time : float
+        Wall-clock time of the run, s.
+    loop : object, optional
+        Closed loop only: the :class:`fish_bringup.closed_loop.ClosedLoop` of a headless run
+        (or, for a recording, an object with its gait ``period`` s); None open loop.
+    """
+
+    scenario: Scenario
+    trajectory: Trajectory
+    dt: float
+    steps: int
+    wall_time: float
+    loop: Any = None
+
+
+def path_length(position: np.ndarray) -> float:
+    """Length of a polyline of positions, m: sum of the step lengths."""
+    return float(np.sum(np.linalg.norm(np.diff(position, axis=0), axis=1)))
+
+
+def write_csv(trajectory: Trajectory, path: str | PathLike[str] | IO[str],
+              every: int = 1) -> None:
+    """Write the time series as CSV with a header row.
+
+    Columns: ``t, x, y, z, roll, pitch, yaw`` (s, m world ENU, rad, yaw unwrapped), then
+    ``vx, vy, vz, wx, wy, wz`` (body frame, m/s, rad/s), ``cmd_<joint>`` and ``act_<joint>``
+    (commanded and actual angles, rad, paper order), then closed-loop columns if any.
+
+    Parameters
+    ----------
+    trajectory : Trajectory
+    path : str or path-like or file object
+    every : int
+        Keep every ``every``-th row (the last row is always kept).
+    """
+    header, table = trajectory.columns()
+    index = np.arange(0, len(table), max(1, int(every)))
+    if index[-1] != len(table) - 1:
+        index = np.append(index, len(table) - 1)
+    np.savetxt(path, table[index], delimiter=",", header=",".join(header), comments="",
+               fmt="%.10g")

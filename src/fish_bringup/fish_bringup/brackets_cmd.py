@@ -13,8 +13,13 @@ Compiling the nested derivatives takes most of the run (about 30 s for the defau
 Set ``FISH_JAX_CACHE_DIR`` to a directory to keep JAX's compilation cache there between runs.
 """
 
+from __future__ import annotations
+
+import argparse
 import json
 import sys
+
+from fish_graph.bracket_text import Bracket, parse_bracket
 
 #: Brackets of paper sec 4.1 (planar locomotion), sec 5.2 (forward gait) and sec 4.2.
 DEFAULT_BRACKETS = (
@@ -30,7 +35,7 @@ DEFAULT_BRACKETS = (
 _RIGHT, _LEFT = "[f3,[f0,f3]]", "[f4,[f0,f4]]"
 
 
-def register(subparsers):
+def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``brackets`` subcommand."""
     parser = subparsers.add_parser(
         "brackets", help="Lie brackets of the model at an operating state (paper sec 4)")
@@ -57,22 +62,12 @@ def register(subparsers):
     parser.set_defaults(handler=brackets_command)
 
 
-def _format(value):
+def _format(value: float) -> str:
     return f"{value: .3e}" if value != 0.0 else f"{0.0: .3e}"
 
 
-def brackets_command(args):
+def brackets_command(args: argparse.Namespace) -> int:
     """Evaluate, print and check the brackets; see the module docstring for the status."""
-    from fish_sim.analysis import (
-        STATE_NAMES,
-        ControlAffineSystem,
-        evaluate_brackets,
-        operating_point,
-        parse_bracket,
-        span_rank,
-    )
-    from fish_sim.analysis.structure import check_fin_brackets
-
     texts = list(args.brackets) or list(DEFAULT_BRACKETS)
     try:
         for text in texts:
@@ -82,6 +77,17 @@ def brackets_command(args):
     except ValueError as error:
         print(f"fish brackets: error: {error}", file=sys.stderr)
         return 2
+    # fish_sim.analysis imports JAX (seconds): only for this command, not for every ``fish``,
+    # and only once the input has been checked.
+    from fish_sim.analysis import (
+        STATE_NAMES,
+        ControlAffineSystem,
+        evaluate_brackets,
+        operating_point,
+        span_rank,
+    )
+    from fish_sim.analysis.structure import check_fin_brackets
+
     system = ControlAffineSystem(potential=not args.no_potential)
     point = operating_point(system.model, speed=args.speed, depth=args.depth, rpy=args.rpy,
                             joints=args.joints, joint_rates=args.joint_rates)
@@ -125,7 +131,7 @@ def brackets_command(args):
     return status
 
 
-def _leaves(tree):
+def _leaves(tree: Bracket) -> list[int]:
     if isinstance(tree, int):
         return [tree]
     return _leaves(tree[0]) + _leaves(tree[1])

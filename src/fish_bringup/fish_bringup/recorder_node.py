@@ -1,7 +1,11 @@
 """MCAP recorder node: records topics of the graph, as received, in the rosbag2 layout."""
 
+from __future__ import annotations
+
 import importlib
 import sys
+from collections.abc import Sequence
+from typing import Any
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -13,13 +17,13 @@ from fish_graph.node_main import run_node
 from fish_graph.params import declare
 
 
-def message_class(type_name):
+def message_class(type_name: str) -> type:
     """Import the Python class of a ``pkg/msg/Type`` message type."""
     package, kind, name = type_name.split("/")
     return getattr(importlib.import_module(f"{package}.{kind}"), name)
 
 
-def _policy_name(policy):
+def _policy_name(policy: Any) -> str:
     return policy.name.lower()
 
 
@@ -37,7 +41,7 @@ class Recorder(Node):
     (its publish time is the publisher's own stamp).
     """
 
-    def __init__(self):
+    def __init__(self) -> None:
         super().__init__("recorder")
         self._output = declare(self, "output", "run.mcap", "MCAP file to write", read_only=True)
         topics = declare(self, "topics", [""], "Topics to record; empty for all", read_only=True)
@@ -78,12 +82,12 @@ class Recorder(Node):
         self.create_timer(flush_period, self._bag.flush, clock=steady)
         self.get_logger().info(f"recording to {self._output}")
 
-    def _records(self, topic):
+    def _records(self, topic: str) -> bool:
         if topic in self._excluded:
             return False
         return not self._wanted or topic in self._wanted
 
-    def _offered_qos(self, topic):
+    def _offered_qos(self, topic: str) -> list[dict[str, str | int]]:
         profiles = []
         for info in self.get_publishers_info_by_topic(topic):
             qos = info.qos_profile
@@ -98,7 +102,7 @@ class Recorder(Node):
             )
         return profiles
 
-    def _discover(self):
+    def _discover(self) -> None:
         for topic, types in self.get_topic_names_and_types():
             if topic in self._recorded or not self._records(topic):
                 continue
@@ -127,14 +131,14 @@ class Recorder(Node):
                                                               raw=True)
             self.get_logger().info(f"recording {topic} [{type_name}]")
 
-    def _take_queued(self):
+    def _take_queued(self) -> None:
         for topic, subscription in self._recorded.items():
             if subscription is None:
                 continue
             for data, info in take_queued(subscription, raw=True):
                 self._write(topic, data, info)
 
-    def _write(self, topic, data, info):
+    def _write(self, topic: str, data: bytes, info: Any) -> None:
         self.received += 1
         self._bag.write(
             topic,
@@ -143,7 +147,7 @@ class Recorder(Node):
             info.get("source_timestamp") if isinstance(info, dict) else None,
         )
 
-    def destroy_node(self):
+    def destroy_node(self) -> None:
         """Take what is still queued, finalise the recording, then destroy the node."""
         self._take_queued()
         counts = dict(self._bag.counts)
@@ -157,6 +161,6 @@ class Recorder(Node):
         return super().destroy_node()
 
 
-def main(args=None):
+def main(args: Sequence[str] | None = None) -> int:
     """Run the recorder until SIGINT or SIGTERM, then finalise the MCAP file."""
     return run_node(Recorder, args)

@@ -1,9 +1,17 @@
 """``fish info`` and ``fish plot``: look at any mission recording."""
 
+from __future__ import annotations
+
+import argparse
 import json
+from pathlib import Path
+
+from fish_bringup.bag import bag_info
+from fish_bringup.mission_bag import trajectory_from_bag
+from fish_bringup.plots import plot_trajectory
 
 
-def register(subparsers):
+def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``info`` and ``plot`` subcommands."""
     info = subparsers.add_parser("info", help="topics, types, counts, rates and duration of a bag")
     info.add_argument("bag", help="MCAP file, or a folder of split files")
@@ -15,10 +23,8 @@ def register(subparsers):
     plot.set_defaults(handler=plot_command)
 
 
-def info_command(args):
+def info_command(args: argparse.Namespace) -> int:
     """Print the summary of a recording; exit 1 when it is missing or unreadable."""
-    from fish_bringup.bag import bag_info
-
     try:
         info = bag_info(args.bag)
     except (FileNotFoundError, IsADirectoryError) as error:
@@ -48,13 +54,8 @@ def info_command(args):
     return 0
 
 
-def plot_command(args):
+def plot_command(args: argparse.Namespace) -> int:
     """Draw the mission figure of a recording; exit 1 when it has no ground truth."""
-    from pathlib import Path
-
-    from fish_bringup.mission_bag import trajectory_from_bag
-    from fish_bringup.plots import plot_trajectory
-
     try:
         trajectory, _ = trajectory_from_bag(args.bag)
     except (FileNotFoundError, ValueError) as error:

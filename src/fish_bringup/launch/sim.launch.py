@@ -14,11 +14,11 @@ from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
 
-def _config(package, name):
+def _config(package: str, name: str) -> str:
     return os.path.join(get_package_share_directory(package), "config", name)
 
 
-def generate_launch_description():
+def generate_launch_description() -> LaunchDescription:
     """Return every node of the simulated robot."""
     sim_time = {"use_sim_time": LaunchConfiguration("use_sim_time")}
     nodes = [

@@ -1,12 +1,17 @@
 """Read MCAP recordings, complete or cut short, without rclpy."""
 
+from __future__ import annotations
+
 import logging
 import struct
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
+from os import PathLike
 from pathlib import Path
+from typing import Any
 
 from mcap.exceptions import McapError
-from mcap.records import Channel, Message, Schema
+from mcap.records import Channel, McapRecord, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 from mcap_ros2.decoder import DecoderFactory
 
@@ -38,13 +43,13 @@ class BagMessage:
 
     topic: str
     type_name: str
-    message: object
+    message: Any
     data: bytes
     log_time_ns: int
     publish_time_ns: int
 
 
-def _records(path, state):
+def _records(path: Path, state: dict[str, str | None]) -> Iterator[McapRecord]:
     """Yield the records of one file in order, stopping cleanly where it was cut short."""
     with open(path, "rb") as stream:
         try:
@@ -54,7 +59,7 @@ def _records(path, state):
             state["truncated"] = f"{path}: {type(error).__name__}: {error}"
 
 
-def _paths(path):
+def _paths(path: str | PathLike[str]) -> list[Path]:
     """Return the files of a recording: one file, or the split files of a folder."""
     path = Path(path)
     if path.is_dir():
@@ -67,7 +72,8 @@ def _paths(path):
     return [path]
 
 
-def read_messages(path, topics=None, decode=True, strict=False):
+def read_messages(path: str | PathLike[str], topics: Iterable[str] | None = None,
+                  decode: bool = True, strict: bool = False) -> Iterator[BagMessage]:
     """Yield the messages of a recording in file order.
 
     Parameters
@@ -133,7 +139,7 @@ class TopicInfo:
     last_ns: int = 0
 
     @property
-    def rate(self):
+    def rate(self) -> float:
         """Mean message rate, Hz (0 with fewer than two messages)."""
         span = (self.last_ns - self.first_ns) * 1e-9
         return (self.count - 1) / span if self.count > 1 and span > 0 else 0.0
@@ -143,25 +149,25 @@ class TopicInfo:
 class BagInfo:
     """Summary of a recording: topics, counts, rates, time span, completeness."""
 
-    files: list
-    topics: dict = field(default_factory=dict)
+    files: list[str]
+    topics: dict[str, TopicInfo] = field(default_factory=dict)
     start_ns: int = 0
     end_ns: int = 0
     truncated: bool = False
-    metadata: dict = field(default_factory=dict)
+    metadata: dict[str, dict[str, str]] = field(default_factory=dict)
 
     @property
-    def duration(self):
+    def duration(self) -> float:
         """Time from the first to the last message, s."""
         return max(0, self.end_ns - self.start_ns) * 1e-9
 
     @property
-    def message_count(self):
+    def message_count(self) -> int:
         """Messages in the recording, all topics."""
         return sum(t.count for t in self.topics.values())
 
 
-def bag_info(path):
+def bag_info(path: str | PathLike[str]) -> BagInfo:
     """Summarise a recording without decoding its messages.
 
     Parameters
@@ -173,8 +179,6 @@ def bag_info(path):
     -------
     BagInfo
     """
-    from mcap.records import Metadata
-
     files = _paths(path)
     info = BagInfo(files=[str(f) for f in files])
     start, end = None, None

@@ -6,6 +6,8 @@ are those installed by the message packages (``share/<package>/msg/<Type>.msg``)
 through the ament index, so the schema always matches the types the nodes were built with.
 """
 
+from __future__ import annotations
+
 import functools
 import re
 from pathlib import Path
@@ -19,7 +21,7 @@ PRIMITIVES = frozenset(
 _FIELD = re.compile(r"^\s*([A-Za-z0-9_/]+)(?:<=\d+)?(?:\[[^\]]*\])?\s+([A-Za-z0-9_]+)\s*(=)?")
 
 
-def split_type_name(type_name):
+def split_type_name(type_name: str) -> tuple[str, str]:
     """Split ``pkg/msg/Type`` or ``pkg/Type`` into ``(pkg, Type)``."""
     parts = type_name.split("/")
     if len(parts) == 3 and parts[1] == "msg":
@@ -30,7 +32,8 @@ def split_type_name(type_name):
 
 
 @functools.lru_cache(maxsize=None)
-def _msg_text(package, name):
+def _msg_text(package: str, name: str) -> str:
+    # The ament index only when a schema is composed (recording), not for reading a bag.
     from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
 
     try:
@@ -43,7 +46,7 @@ def _msg_text(package, name):
     return path.read_text()
 
 
-def dependencies(text, package):
+def dependencies(text: str, package: str) -> list[tuple[str, str]]:
     """Return the message types a ``.msg`` text refers to, in order of first use.
 
     Parameters
@@ -78,7 +81,7 @@ def dependencies(text, package):
     return found
 
 
-def message_definition(type_name):
+def message_definition(type_name: str) -> str:
     """Return the complete ``ros2msg`` definition of a message type.
 
     Parameters

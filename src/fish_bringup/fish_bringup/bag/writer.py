@@ -1,5 +1,9 @@
 """Write ROS 2 messages, as the raw CDR bytes received, to MCAP files (rosbag2 layout)."""
 
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from os import PathLike
 from pathlib import Path
 
 import yaml
@@ -11,7 +15,7 @@ from fish_bringup.bag.schema import message_definition
 _INFINITE = {"sec": 2147483647, "nsec": 4294967295}
 
 
-def qos_metadata(profiles):
+def qos_metadata(profiles: Sequence[Mapping[str, str | int]]) -> str:
     """Return the ``offered_qos_profiles`` YAML of a channel, as rosbag2 writes it.
 
     Parameters
@@ -60,8 +64,9 @@ class BagWriter:
         Start a new file when the current one spans more than this many seconds of log time.
     """
 
-    def __init__(self, path, chunk_size=256 * 1024, compression="zstd", split_size=None,
-                 split_duration=None):
+    def __init__(self, path: str | PathLike[str], chunk_size: int = 256 * 1024,
+                 compression: str = "zstd", split_size: int | None = None,
+                 split_duration: float | None = None) -> None:
         if compression not in ("zstd", "lz4", "none"):
             raise ValueError(f"compression must be zstd, lz4 or none, not {compression!r}")
         if split_size is not None and split_size <= 0:
@@ -83,7 +88,7 @@ class BagWriter:
         self.paths = []
         self._open()
 
-    def _open(self):
+    def _open(self) -> None:
         path = (
             self._base.with_name(f"{self._base.stem}_{len(self.paths)}{self._base.suffix}")
             if self._split
@@ -100,7 +105,8 @@ class BagWriter:
         self._first_log_time = None
         self.paths.append(path)
 
-    def add_topic(self, topic, type_name, offered_qos):
+    def add_topic(self, topic: str, type_name: str,
+                  offered_qos: Sequence[Mapping[str, str | int]]) -> None:
         """Declare a topic before its first message.
 
         Parameters
@@ -117,7 +123,7 @@ class BagWriter:
         self._topics[topic] = (type_name, {"offered_qos_profiles": qos_metadata(offered_qos)})
         self.counts[topic] = 0
 
-    def _channel(self, topic):
+    def _channel(self, topic: str) -> int:
         channel = self._channels.get(topic)
         if channel is None:
             type_name, metadata = self._topics[topic]
@@ -135,7 +141,8 @@ class BagWriter:
             self._channels[topic] = channel
         return channel
 
-    def write(self, topic, data, log_time_ns, publish_time_ns=None):
+    def write(self, topic: str, data: bytes, log_time_ns: int,
+              publish_time_ns: int | None = None) -> None:
         """Write one serialized message.
 
         Parameters
@@ -169,21 +176,21 @@ class BagWriter:
         )
         self.counts[topic] += 1
 
-    def flush(self):
+    def flush(self) -> None:
         """Write the chunk in progress so a crash after this loses nothing before it."""
         self._writer.flush()
 
-    def _close_file(self):
+    def _close_file(self) -> None:
         self._writer.finish()
         self._file.close()
 
-    def close(self, metadata=None):
+    def close(self, metadata: Mapping[str, object] | None = None) -> None:
         """Finalise the file (summary, indexes, footer).
 
         Parameters
         ----------
-        metadata : dict of str to str, optional
-            Written as an MCAP metadata record named ``fish_recorder``.
+        metadata : dict of str, optional
+            Written, each value as text, as an MCAP metadata record named ``fish_recorder``.
         """
         if metadata:
             self._writer.add_metadata("fish_recorder", {k: str(v) for k, v in metadata.items()})

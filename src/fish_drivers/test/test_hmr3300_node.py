@@ -19,6 +19,8 @@ from fish_drivers.core.hmr3300_emulator import HMR3300Emulator
 from fish_drivers.pty_device import PtyDevice
 from fish_graph.rotations import quaternion_from_rpy, rpy_from_quaternion
 
+pytestmark = pytest.mark.slow  # each test starts the driver process and spins a graph
+
 NODE = "hmr3300_driver"
 
 
@@ -239,10 +241,12 @@ def test_sim_transport_follows_truth_at_the_device_rate(graph):
     start_driver(group, NODE, "transport:=sim", "noise:=false", "declination:=15.0", "seed:=4")
     assert probe.spin_until(lambda: len(imu) >= 2, 15.0), group.log_tail(NODE)
     count = len(imu)
-    probe.spin_for(2.0)
+    # The rate comes from the sample stamps, not from a count in a wall-clock window (which
+    # also counts a backlog delivered late under load); test_sim_transport checks the exact
+    # schedule on a node clock of its own.
+    assert probe.spin_until(lambda: len(imu) >= count + 16, 10.0), group.log_tail(NODE)
     # 8 Hz device rate: each sample leaves with the first 50 Hz truth at or after its
     # instant (spacing 120 or 140 ms, 125 ms on average).
-    assert len(imu) - count == pytest.approx(16, abs=2)
     spacing = np.diff(header_stamps(imu[count:]))
     assert np.mean(spacing) == pytest.approx(0.125, abs=0.01)
     # Nearly all within one truth period (plus jitter) of the device period; a stall of

@@ -15,6 +15,8 @@ from fish_drivers.core.pdcr4010 import ATM_PA, PDCRCalibration, encode_line
 from fish_drivers.core.pdcr4010_emulator import PDCR4010Emulator
 from fish_drivers.pty_device import PtyDevice
 
+pytestmark = pytest.mark.slow  # each test starts the driver process and spins a graph
+
 NODE = "pdcr4010_driver"
 RHO_G = 1000.0 * 9.80665
 
@@ -103,10 +105,10 @@ def test_sim_transport_gauge_calibration_rate_and_runtime_change(graph):
     expected_pa, expected_depth = _quantised(cal, true_pa)
     assert probe.spin_until(lambda: len(depth) >= 2, 15.0), group.log_tail(NODE)
     count = len(depth)
-    probe.spin_for(2.0)
     # The rate comes from the sample stamps: a count in a wall-clock window also counts a
-    # backlog this test's own executor delivers late under load.
-    assert len(depth) - count >= 30
+    # backlog this test's own executor delivers late under load (test_sim_transport checks
+    # the exact schedule on a node clock of its own).
+    assert probe.spin_until(lambda: len(depth) >= count + 30, 10.0), group.log_tail(NODE)
     # Event-driven by the 50 Hz truth: each 20 Hz sample leaves with the first truth at or
     # after its instant, so the spacing is 40 or 60 ms (20 ms quantum), 50 ms on average.
     spacing = np.diff(header_stamps(depth[count:]))

@@ -100,6 +100,7 @@ def test_invalid_configuration_fails_with_a_reason_and_can_be_fixed(context):
     assert bridge.diagnostic_status().message == "unconfigured"
 
 
+@pytest.mark.slow  # spins the nodes
 def test_sim_time_drives_stamps_and_the_device_schedule(context):
     import rclpy
     from rclpy.time import Time
@@ -138,6 +139,7 @@ def test_sim_time_drives_stamps_and_the_device_schedule(context):
     assert _state(driver) == "active" and driver.now() == pytest.approx(sim_time[0], abs=0.1)
 
 
+@pytest.mark.slow  # spins the nodes on a pty device
 def test_stale_device_goes_warn_then_error_and_recovers(context, tmp_path):
     from diagnostic_msgs.msg import DiagnosticStatus
 
@@ -202,6 +204,7 @@ def test_nodes_and_transports_never_read_the_wall_clock():
             assert forbidden not in text, (name, forbidden)
 
 
+@pytest.mark.slow  # spins the nodes on a pty device
 def test_compass_that_ignores_the_mode_command_is_reported_not_hammered(context, tmp_path):
     from diagnostic_msgs.msg import DiagnosticStatus
 

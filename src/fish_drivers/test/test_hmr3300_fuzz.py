@@ -2,6 +2,7 @@
 
 import math
 
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -25,6 +26,8 @@ from parser_helpers import (
     mutations_of,
     split,
 )
+
+pytestmark = pytest.mark.slow  # thousands of hypothesis examples
 
 _ALPHABET = b"0123456789.,-+ \tnaifNI#*HM"  # the device's own (near-miss text)
 

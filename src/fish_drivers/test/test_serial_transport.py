@@ -129,6 +129,7 @@ def test_missing_port_raises_a_clear_error(tmp_path):
     transport.close()  # harmless after a failed open
 
 
+@pytest.mark.slow  # pty end to end, at the device's rate
 def test_reads_stamped_chunks_and_writes_commands(bridge):
     inbox = Inbox()
     transport = _transport(bridge.link, inbox)
@@ -155,6 +156,7 @@ def test_reads_stamped_chunks_and_writes_commands(bridge):
     assert not transport.connected
 
 
+@pytest.mark.slow  # pty end to end, at the device's rate
 def test_unplug_and_replug_reconnects_and_marks_the_stream(bridge):
     inbox = Inbox()
     transport = _transport(bridge.link, inbox)
@@ -179,6 +181,7 @@ def test_unplug_and_replug_reconnects_and_marks_the_stream(bridge):
         transport.close()
 
 
+@pytest.mark.slow  # pty end to end
 def test_vanished_port_is_a_disconnect(bridge):
     inbox = Inbox()
     transport = _transport(bridge.link, inbox)

@@ -7,22 +7,28 @@
   <maintainer email="maintainers@fish-robot.dev">Fish robot maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <!-- Nodes: lifecycle drivers, their messages and diagnostics. -->
   <exec_depend>rclpy</exec_depend>
-  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>lifecycle_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
-  <exec_depend>lifecycle_msgs</exec_depend>
   <exec_depend>fish_msgs</exec_depend>
+  <!-- The graph contract (topics, QoS, parameters) and fish_graph.rotations (scipy). -->
   <exec_depend>fish_graph</exec_depend>
+  <!-- Pure core and the serial transport. -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-serial</exec_depend>
+  <!-- launch/drivers.launch.py -->
+  <exec_depend>ament_index_python</exec_depend>
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
-  <test_depend>python3-yaml</test_depend>
   <test_depend>python3-hypothesis</test_depend>
-  <test_depend>ament_index_python</test_depend>
+  <test_depend>python3-yaml</test_depend>
+  <test_depend>python3-scipy</test_depend>
+  <test_depend>rcl_interfaces</test_depend>
+  <test_depend>rosgraph_msgs</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -45,7 +45,7 @@ import sys, time
 import rclpy
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from fish_msgs.msg import ServoCommand
-from fish_graph import SENSOR_QOS
+from fish_graph.qos import SENSOR_QOS
 
 rates = [int(x) for x in sys.argv[1].split(",")]
 seconds = float(sys.argv[2])

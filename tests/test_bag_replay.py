@@ -76,6 +76,7 @@ def test_control_core_reproduces_the_recorded_commands(ros):
     assert max(abs(a[2]) for _, a in recorded) <= 0.6981317007977318 + 1e-12
 
 
+@pytest.mark.slow
 def test_running_controller_node_reproduces_the_recorded_commands(ros, env, domain_id,
                                                                   tmp_path):
     from fish_graph.qos import COMMAND_QOS, SENSOR_QOS, STATE_QOS

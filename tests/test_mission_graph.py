@@ -14,6 +14,9 @@ import pytest
 
 from graph_helpers import WORKSPACE, executable
 
+# A 30 s mission through six node processes, and a second graph that fails on purpose.
+pytestmark = pytest.mark.slow
+
 SCENARIO = WORKSPACE / "src" / "fish_bringup" / "scenarios" / "depth_hold.yaml"
 GRAPH_NODES = {"recorder", "simulator", "hmr3300_driver", "pdcr4010_driver", "gait_generator",
                "depth_controller"}

@@ -19,7 +19,7 @@ PUBLISHER = """
 import sys, time, rclpy
 from fish_msgs.msg import ServoCommand
 from sensor_msgs.msg import FluidPressure
-from fish_graph import COMMAND_QOS, SENSOR_QOS
+from fish_graph.qos import COMMAND_QOS, SENSOR_QOS
 count, period = int(sys.argv[1]), float(sys.argv[2])
 rclpy.init()
 node = rclpy.create_node("fixture_publisher")
@@ -74,6 +74,7 @@ def test_schema_is_composed_like_rosbag2(ros):
     assert "float64[4] angle" in ours and "MSG: std_msgs/msg/Header" in ours
 
 
+@pytest.mark.slow
 def test_recording_counts_match_file_and_independent_reader(ros, env, tmp_path, domain_id):
     from rosbags.highlevel import AnyReader
 
@@ -103,6 +104,7 @@ def test_recording_counts_match_file_and_independent_reader(ros, env, tmp_path, 
     assert offered.reliability.name == "BEST_EFFORT"
 
 
+@pytest.mark.slow
 def test_messages_still_queued_at_the_stop_are_recorded(ros, env, tmp_path, domain_id):
     # Taken every 5 s, stopped about 2 s after it started: no take ran before the stop, so
     # every message comes from the last take on the way out.
@@ -115,6 +117,7 @@ def test_messages_still_queued_at_the_stop_are_recorded(ros, env, tmp_path, doma
     assert info.topics["/sim/pressure"].count == count
 
 
+@pytest.mark.slow
 def test_sigkill_keeps_everything_up_to_the_last_flushed_chunk(ros, env, tmp_path, domain_id):
     count, period, flush = 300, 0.01, 0.2
     bag, status, _ = _record(env, tmp_path, domain_id, count, period, signal.SIGKILL,

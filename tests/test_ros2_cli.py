@@ -13,7 +13,9 @@ import pytest
 from graph_helpers import graph_probe, process_group
 
 ROS2 = shutil.which("ros2")
-pytestmark = pytest.mark.skipif(ROS2 is None, reason="the ros2 CLI is not installed")
+# Each test starts the ros2 CLI (and one a node) as processes.
+pytestmark = [pytest.mark.skipif(ROS2 is None, reason="the ros2 CLI is not installed"),
+              pytest.mark.slow]
 
 
 def _ros2(env, *args):

@@ -8,6 +8,9 @@ import pytest
 
 from graph_helpers import executable, graph_probe, process_group
 
+# Every test runs the simulator as its own process.
+pytestmark = pytest.mark.slow
+
 
 def _start(group, *params):
     argv = [executable("fish_sim", "simulator"), "--ros-args"]

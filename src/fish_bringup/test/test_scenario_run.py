@@ -59,6 +59,7 @@ def test_servos_follow_the_gait():
     assert lag < 0.25  # rad; servo lag at 8 rad/s, 0.4 rad amplitude
 
 
+@pytest.mark.slow
 def test_forward_gait_swims_along_the_body_axis():
     _, summary = run("forward", duration=10.0)
     dx, dy, _ = summary["displacement"]
@@ -66,6 +67,7 @@ def test_forward_gait_swims_along_the_body_axis():
     assert abs(dy) < 0.3 * abs(dx)
 
 
+@pytest.mark.slow
 def test_forward_gait_swims_forward():
     """Paper figure 4: u1 = 0.4 sin 8t, u2 = 0.4 cos 8t swims forward (+x)."""
     _, summary = run("forward", duration=10.0)
@@ -73,6 +75,7 @@ def test_forward_gait_swims_forward():
     assert summary["mean_body_velocity"][0] > 0.03
 
 
+@pytest.mark.slow
 def test_tail_yaw_gait_turns_more_than_it_travels():
     _, fwd = run("forward", duration=10.0)
     _, yaw = run("tail_yaw", duration=10.0)
@@ -87,6 +90,7 @@ def test_dolphin_gait_is_symmetric():
     assert summary["position"][1] == pytest.approx(0.0, abs=1e-9)
 
 
+@pytest.mark.slow
 def test_pitch_and_roll_turning():
     """Simplified model, 1 N thrust: equal fins pitch, opposite fins roll (paper figs 6, 7)."""
     _, pitch = run("pitch")
@@ -160,6 +164,7 @@ def test_commands_beyond_the_servo_travel_are_rejected(tmp_path, capsys):
     assert "joints.caudal: peak command" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_compiled_backend_gives_the_numpy_time_series(tmp_path, capsys):
     path = SCENARIOS / "pitch.yaml"        # simplified model: thrust and fins
     series = {}

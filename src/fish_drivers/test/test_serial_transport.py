@@ -198,6 +198,16 @@ def test_vanished_port_is_a_disconnect(bridge):
         transport.close()
 
 
+def _run_until_parked(port, factory, pauses, reconnect_max_delay):
+    """Run a transport's reader on ``factory``'s ports until ``pauses`` parks it; close it."""
+    transport = _transport(port, Inbox(), serial_factory=factory, reconnect_min_delay=0.05,
+                           reconnect_max_delay=reconnect_max_delay, stop_event=pauses)
+    transport.open()
+    assert pauses.parked.wait(5.0)
+    transport.close()
+    return transport
+
+
 def test_reopen_backoff_doubles_up_to_the_maximum(tmp_path):
     events = []  # "open" per attempt, the pause length per pause, in order
     attempts = []
@@ -210,12 +220,7 @@ def test_reopen_backoff_doubles_up_to_the_maximum(tmp_path):
         raise OSError(2, "No such file or directory")
 
     pauses = RecordedPauses(5, events)
-    transport = _transport(tmp_path / "x", Inbox(), serial_factory=factory,
-                           reconnect_min_delay=0.05, reconnect_max_delay=0.2,
-                           stop_event=pauses)
-    transport.open()
-    assert pauses.parked.wait(5.0)
-    transport.close()
+    transport = _run_until_parked(tmp_path / "x", factory, pauses, reconnect_max_delay=0.2)
     # The first reopen follows the loss at once; then 0.05, 0.1, 0.2, 0.2, ... s between
     # attempts.
     assert pauses.pauses == [0.05, 0.1, 0.2, 0.2, 0.2]
@@ -234,13 +239,7 @@ def test_a_successful_reopen_resets_the_backoff(tmp_path):
         return port
 
     pauses = RecordedPauses(5, [])
-    inbox = Inbox()
-    transport = _transport(tmp_path / "x", inbox, serial_factory=factory,
-                           reconnect_min_delay=0.05, reconnect_max_delay=0.4,
-                           stop_event=pauses)
-    transport.open()
-    assert pauses.parked.wait(5.0)
-    transport.close()
+    transport = _run_until_parked(tmp_path / "x", factory, pauses, reconnect_max_delay=0.4)
     assert pauses.pauses == [0.05, 0.1, 0.2, 0.05, 0.1]
     assert transport.disconnects == 2 and transport.reconnects == 1
 

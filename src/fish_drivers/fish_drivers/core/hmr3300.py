@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import enum
 import re
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -205,7 +206,7 @@ REJECTION_REASONS = ("non_ascii", "parse_error", "non_finite", "out_of_range")
 """Reasons an HMR3300 line is rejected (keys of :attr:`HMR3300Framer.counters`)."""
 
 
-def field_indices(field_order) -> tuple[int, int, int]:
+def field_indices(field_order: Sequence[str]) -> tuple[int, int, int]:
     """Positions of heading, pitch and roll in a heading-mode line.
 
     Parameters
@@ -234,10 +235,10 @@ def field_indices(field_order) -> tuple[int, int, int]:
 def parse_line(
     line: bytes,
     stamp: float,
-    field_order=HEADING_PITCH_ROLL,
+    field_order: Sequence[str] = HEADING_PITCH_ROLL,
     tilt_limit_deg: float = TILT_LIMIT_DEG,
     mag_limit_counts: int = 32767,
-):
+) -> HeadingRecord | MagRecord | ReplyRecord | str:
     """Parse one terminator-free HMR3300 line.
 
     Parameters
@@ -263,7 +264,13 @@ def parse_line(
     return _parse(line, stamp, field_indices(field_order), tilt_limit_deg, mag_limit_counts)
 
 
-def _parse(line: bytes, stamp: float, indices, tilt_limit_deg: float, mag_limit_counts: int):
+def _parse(
+    line: bytes,
+    stamp: float,
+    indices: tuple[int, int, int],
+    tilt_limit_deg: float,
+    mag_limit_counts: int,
+) -> HeadingRecord | MagRecord | ReplyRecord | str:
     if not line.isascii():
         return "non_ascii"
     m = _HEADING_RE.fullmatch(line)
@@ -369,7 +376,7 @@ class HMR3300Framer(DeviceFramer):
 
     def __init__(
         self,
-        field_order=HEADING_PITCH_ROLL,
+        field_order: Sequence[str] = HEADING_PITCH_ROLL,
         tilt_limit_deg: float = TILT_LIMIT_DEG,
         mag_limit_counts: int = 32767,
         max_line_length: int = 82,

@@ -15,8 +15,10 @@ Behaviour where the datasheet is silent (assumptions, see the package README):
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from fish_drivers.core.framing import LineFramer
 from fish_drivers.core.hmr3300 import (
@@ -97,7 +99,7 @@ class HMR3300Emulator:
         heading_noise_deg: float = 1.0,
         tilt_noise_deg: float = 0.4,
         mag_noise_counts: float = 2.0,
-        field_order=HEADING_PITCH_ROLL,
+        field_order: Sequence[str] = HEADING_PITCH_ROLL,
         mode: Mode = Mode.HEADING,
         streaming: bool = True,
         field_total_t: float = 53.0e-6,
@@ -156,7 +158,7 @@ class HMR3300Emulator:
         """
         self._truth = rep103_to_compass(roll_rad, pitch_rad, yaw_rad, declination_deg)
 
-    def set_orientation_quaternion(self, q_xyzw, declination_deg: float = 0.0) -> None:
+    def set_orientation_quaternion(self, q_xyzw: ArrayLike, declination_deg: float = 0.0) -> None:
         """Set the true attitude from a REP-103 quaternion ``(x, y, z, w)`` (body FLU in ENU)."""
         self.set_orientation_rpy(*rpy_from_quaternion(q_xyzw), declination_deg)
 

@@ -269,7 +269,7 @@ SEQUENCE_COUNTERS = ("sequence_gaps", "dropped", "sequence_resets")
 """Sequence statistics (not rejections) in :attr:`PDCR4010Framer.counters`."""
 
 
-def parse_line(line: bytes):
+def parse_line(line: bytes) -> tuple[int, int] | str:
     """Parse the syntax of one terminator-free bridge line (no calibration, no sequence).
 
     Parameters

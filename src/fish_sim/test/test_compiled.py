@@ -88,13 +88,13 @@ def test_a_compiled_run_leaves_the_callers_cpu_affinity_alone():
 def test_unrolled_spd_inverse_equals_lapack(size):
     import jax.numpy as jnp
 
-    from fish_sim.core.models import _spd_inverse
+    from fish_sim.core.array_ops import spd_inverse
 
     rng = np.random.default_rng(size)
     factors = rng.normal(size=(50, size, size))
     # Condition numbers up to 900 (3x3) and 2,900 (6x6); the locked inertia's is about 650.
     matrices = factors @ factors.transpose(0, 2, 1) + 1e-2 * np.eye(size)
-    unrolled = np.asarray(_spd_inverse(jnp.asarray(matrices), compiled.STEP_XP))
+    unrolled = np.asarray(spd_inverse(jnp.asarray(matrices), compiled.STEP_XP))
     lapack = np.linalg.inv(matrices)
     assert_allclose(unrolled, lapack, rtol=0.0, atol=1e-12 * np.abs(lapack).max())
     assert_allclose(unrolled @ matrices, np.broadcast_to(np.eye(size), matrices.shape),

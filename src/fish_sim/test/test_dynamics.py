@@ -275,13 +275,14 @@ def test_unknown_model_kind():
 def test_fitted_shape_basis_is_exact(angles):
     """One cosine call and one matrix product give the links' 6x6 products to rounding."""
     model = make_model("full", VEHICLE)
-    reference = model._reference_shape_terms(angles[None])[0]
-    fast = model._harmonics(angles[None]) @ model._shape_basis
+    basis = model._shape_basis
+    reference = basis.reference_terms(angles[None])[0]
+    fast = basis.harmonics(angles[None]) @ basis.matrix
     assert_allclose(fast[0], reference, rtol=0, atol=1e-13 * np.abs(reference).max())
     locked = model._locked(np.concatenate([np.zeros(13), angles, np.zeros(4)])[None])[0][0]
-    adjoint = model._reference_adjoints(angles[None])[0]
+    adjoint = basis.links.adjoints(angles[None])[0]
     direct = model._body_inertia + sum(
-        a.T @ m @ a for a, m in zip(adjoint, model._link_inertia, strict=True))
+        a.T @ m @ a for a, m in zip(adjoint, basis.links.inertia, strict=True))
     assert_allclose(locked, direct, rtol=0, atol=1e-13 * np.abs(direct).max())
 
 

@@ -185,8 +185,8 @@ class ControlAffineSystem:
     Parameters
     ----------
     model : FullModel, optional
-        A full (or planar) model; by default ``make_model("full", load_vehicle("default"),
-        forces)``.
+        A full model (or a :class:`~fish_sim.core.PlanarModel`); by default
+        ``make_model("full", load_vehicle("default"), forces)``.
     forces : ForceSwitches, optional
         Used when ``model`` is None; default every force on.
     potential : bool
@@ -211,7 +211,7 @@ class ControlAffineSystem:
             if not potential:
                 forces = replace(forces, gravity=False, buoyancy=False)
             model = make_model("full", load_vehicle("default"), forces)
-        if not isinstance(model, FullModel) or model.kind == "simplified":
+        if not isinstance(model, FullModel):
             raise ValueError("the control-affine form needs a full or planar model")
         self.model = model
         self.m = 4

@@ -11,14 +11,17 @@ Public API::
 No module here imports the ROS client library or reads the wall clock: time is an argument.
 """
 
-from .models import STATE_SIZE, ForceSwitches, FullModel, SimplifiedModel, make_model
+from .models import BodyModel, ForceSwitches, FullModel, PlanarModel, SimplifiedModel, make_model
 from .simulate import SimulationResult, simulate
+from .state_layout import STATE_SIZE
 from .vehicle import Servo, Vehicle, default_vehicle_path, load_vehicle
 
 __all__ = [
     "STATE_SIZE",
+    "BodyModel",
     "ForceSwitches",
     "FullModel",
+    "PlanarModel",
     "Servo",
     "SimplifiedModel",
     "SimulationResult",

@@ -27,13 +27,14 @@ from typing import Any, Callable, Iterator, Sequence
 
 import numpy as np
 
-from .models import STATE_SIZE
+from fish_graph.joints import NUM_JOINTS
+
 from .simulate import TrajectoryAccessors, trajectory_chunks
+from .state_layout import STATE_SIZE
 
 __all__ = ["BatchResult", "GaitBatch", "initial_states", "one_blas_thread_in_children",
            "simulate_batch", "step_count"]
 
-_N_JOINTS = 4
 _BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 
 
@@ -88,7 +89,7 @@ class GaitBatch:
     def __post_init__(self):
         """Convert to float arrays and check the shapes (N, 4) and (N, 4, K)."""
         bias = np.array(self.bias, dtype=float, ndmin=2)
-        if bias.ndim != 2 or bias.shape[1] != _N_JOINTS:
+        if bias.ndim != 2 or bias.shape[1] != NUM_JOINTS:
             raise ValueError(f"bias must have shape (N, 4), got {bias.shape}")
         arrays = {}
         for name in ("amplitude", "frequency", "phase"):
@@ -128,9 +129,9 @@ class GaitBatch:
         if len(terms) != biases.shape[0]:
             raise ValueError(f"terms has {len(terms)} vehicles, biases {biases.shape[0]}")
         count = max([len(joint) for vehicle in terms for joint in vehicle] + [1])
-        table = np.zeros((biases.shape[0], _N_JOINTS, count, 3))
+        table = np.zeros((biases.shape[0], NUM_JOINTS, count, 3))
         for n, vehicle in enumerate(terms):
-            if len(vehicle) != _N_JOINTS:
+            if len(vehicle) != NUM_JOINTS:
                 raise ValueError(f"vehicle {n}: terms must list 4 joints, got {len(vehicle)}")
             for i, joint in enumerate(vehicle):
                 if len(joint):
@@ -146,7 +147,7 @@ class GaitBatch:
         """
         terms = []
         for gait in gaits:
-            joints = [[] for _ in range(_N_JOINTS)]
+            joints = [[] for _ in range(NUM_JOINTS)]
             for h in gait.harmonics:
                 joints[h.joint].append((h.amplitude, h.frequency, h.phase))
             terms.append(joints)

@@ -1,10 +1,10 @@
 """Compiled fixed-step integration: the models' own step, traced and compiled by JAX.
 
-:meth:`FullModel.advance <fish_sim.core.models.FullModel.advance>` is written once for any
-array namespace. Here it runs with ``jax.numpy`` inside a ``lax.scan`` over a chunk of steps
-and is compiled by XLA in float64, so a whole chunk costs one call instead of hundreds of
-small numpy calls per step. The arithmetic is the numpy path's: trajectories agree to
-rounding (about 1e-15 relative; the tests hold them to 1e-12).
+The models' step, :meth:`~fish_sim.core.integrator.PrescribedShapeIntegrator.advance`, is
+written once for any array namespace. Here it runs with ``jax.numpy`` inside a ``lax.scan``
+over a chunk of steps and is compiled by XLA in float64, so a whole chunk costs one call
+instead of hundreds of small numpy calls per step. The arithmetic is the numpy path's:
+trajectories agree to rounding (about 1e-15 relative; the tests hold them to 1e-12).
 
 Inputs are sampled before the compiled loop: open-loop runs (``simulate``,
 ``simulate_batch``) know their command as a function of time, so its values at every stage
@@ -27,7 +27,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .models import _SHAPE
+from .state_layout import SHAPE
 
 jax.config.update("jax_enable_x64", True)
 
@@ -76,7 +76,7 @@ class _UnrolledJaxNumpy:
     """``jax.numpy`` with ``unrolled = True``, the compiled step's array namespace.
 
     With it the models invert the locked inertia entry by entry (see
-    :func:`fish_sim.core.models._spd_inverse`), which XLA's CPU compiler runs six times
+    :func:`fish_sim.core.array_ops.spd_inverse`), which XLA's CPU compiler runs six times
     faster than its batched LAPACK call.
     """
 
@@ -111,7 +111,7 @@ def _compiled_chunk(model, dt: float):
             new, terms_end = model.advance(state, command, force, dt, terms, xp=STEP_XP)
             return (new, terms_end), new
 
-        terms = model._shape_terms(flat[:, _SHAPE], STEP_XP)
+        terms = model.shape_terms(flat[:, SHAPE], STEP_XP)
         _, states = jax.lax.scan(one_step, (flat, terms), (commands, forces))
         return states
 

@@ -1,0 +1,108 @@
+"""The fish's three foils: geometry on their links and the quasi-static lift and drag law.
+
+Foils ride on the moving links (see :mod:`fish_sim.core.links`): foil 0 the caudal fin on
+link 1, foils 1 and 2 the right and left pectoral fins on links 2 and 3. Each foil's chord
+c points to its leading edge (link +x); its normal n is link +y for the caudal fin (a
+vertical plate) and link +z for the pectoral fins. Lift (paper sec 3.3) and drag (sec 3.4)
+act in the chord plane; see DYNAMICS.md, "External forces", for the law and its options.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .lie import cross, hat
+from .vehicle import Vehicle
+
+__all__ = ["EPS_SPEED2", "Foils"]
+
+EPS_SPEED2 = 1e-12
+"""m^2/s^2 added to a foil's squared speed, which keeps its coefficients finite at rest."""
+
+
+class Foils:
+    """Geometry and force coefficients of the caudal fin and the two pectoral fins.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        Chords, spans, shaft position, lift slopes, angle-of-attack limits, drag
+        coefficients and the foil options.
+    lift, drag : bool
+        Whether lift, and drag, act (``ForceSwitches.lift``, ``ForceSwitches.drag``).
+
+    Attributes
+    ----------
+    projection : numpy.ndarray, shape (3, 2, 6)
+        P_f: a link twist (angular, linear; link frame) to the (chord, normal) velocity of
+        the foil's velocity point (``foil_velocity_chord_fraction`` of the chord behind the
+        leading edge), m/s.
+    wrench : numpy.ndarray, shape (3, 2, 6)
+        W_f: rows are the link wrench (torque about the link origin, force; link frame) of a
+        unit (chord, normal) force at the quarter chord.
+    """
+
+    def __init__(self, vehicle: Vehicle, lift: bool, drag: bool):
+        v = vehicle
+        rho = v.water_density
+        kappa = v.foil_velocity_chord_fraction
+        chord_t, chord_f, shaft = v.caudal_chord, v.fin_chord, v.fin_shaft_chord_fraction
+        chord_dir = np.array([1.0, 0.0, 0.0])
+        normals = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, 1.0]])
+        velocity_points = np.array([[-kappa * chord_t, 0, 0], [(shaft - kappa) * chord_f, 0, 0],
+                                    [(shaft - kappa) * chord_f, 0, 0]])
+        lift_points = np.array([[-0.25 * chord_t, 0, 0], [(shaft - 0.25) * chord_f, 0, 0],
+                                [(shaft - 0.25) * chord_f, 0, 0]])
+        point_map = np.concatenate([-hat(velocity_points),
+                                    np.broadcast_to(np.eye(3), (3, 3, 3))], axis=2)  # (3,3,6)
+        directions = np.stack([np.broadcast_to(chord_dir, (3, 3)), normals], axis=1)  # (3,2,3)
+        self.projection = directions @ point_map                                   # (3,2,6)
+        self.wrench = np.concatenate([cross(lift_points[:, None, :], directions),
+                                      directions], axis=2)                           # (3,2,6)
+        area = np.array([chord_t * v.caudal_span, chord_f * v.fin_span, chord_f * v.fin_span])
+        half_rho_area = 0.5 * rho * area
+        lift_on = 1.0 if lift else 0.0
+        drag_on = 1.0 if drag else 0.0
+        lift_slope = lift_on * np.array([v.caudal_lift_slope, v.fin_lift_slope,
+                                         v.fin_lift_slope])
+        alpha_limit = np.array([v.caudal_alpha_limit, v.fin_alpha_limit, v.fin_alpha_limit])
+        self._inv_limit_sq = 1.0 / alpha_limit**2
+        self._reversible_lift = v.foil_lift == "reversible"
+        self._reverse_blend = 0.01
+        broadside = v.fin_drag_broadside if v.angle_of_attack_drag else 0.0
+        # The caudal fin works in the body's wake: no drag (sec 3.4).
+        drag_zero = drag_on * np.array([0.0, v.fin_drag_zero, v.fin_drag_zero])
+        drag_broadside = drag_on * np.array([0.0, broadside, broadside])
+        self._lift_gain = half_rho_area * lift_slope
+        self._drag0 = half_rho_area * drag_zero
+        self._drag90 = half_rho_area * drag_broadside
+
+    def forces(self, velocities, foils=slice(0, 3), xp=np):
+        """Lift plus drag of foils in their (chord, normal) axes, (B, F, 2) -> (B, F, 2).
+
+        ``velocities`` are v = (v_c, v_n), the foil points' velocities relative to the water
+        in the chord plane (chord c toward the leading edge, normal n), for the foils
+        ``foils`` of (caudal, right fin, left fin). Lift, paper sec 3.3, printed vector form
+        L = 1/2 rho A C_l (v x r_le) x v = 1/2 rho A C_l v_n (v_n c - v_c n): magnitude
+        C_l |v|^2 sin(angle(v, c)) with sin a ~ a, the lift coefficient limited to
+        C_l(alpha_limit). Drag D = -1/2 rho A C_d(alpha) |v| v. Forces in N.
+        """
+        chordwise, normal = velocities[..., 0], velocities[..., 1]
+        speed_sq = chordwise * chordwise + normal * normal + EPS_SPEED2
+        sin_sq = normal * normal / speed_sq
+        # Smooth cap of slope * sin(a) at slope * alpha_limit, written in sin^2 a:
+        # (1 + u^4)^(-1/8) with u = sin^2 a / a_max^2, by squarings and square roots (a
+        # general power costs an exponential and a logarithm).
+        ratio = sin_sq * self._inv_limit_sq[foils]
+        ratio_sq = ratio * ratio
+        limit = 1.0 / xp.sqrt(xp.sqrt(xp.sqrt(1.0 + ratio_sq * ratio_sq)))
+        lift = self._lift_gain[foils] * limit * normal
+        if self._reversible_lift:
+            # Odd under flow reversal: the lift never pulls toward the trailing edge of a
+            # symmetric foil meeting the flow from behind (see DYNAMICS.md).
+            lift = lift * chordwise / xp.sqrt(chordwise * chordwise + self._reverse_blend
+                                              * speed_sq)
+        drag = (self._drag0[foils] + self._drag90[foils] * sin_sq) * xp.sqrt(speed_sq)
+        # Lift along (v_n, -v_c) in (chord, normal) components, drag along -(v_c, v_n).
+        return xp.stack([lift * normal - drag * chordwise, -lift * chordwise - drag * normal],
+                        axis=-1)

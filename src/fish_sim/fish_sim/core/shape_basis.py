@@ -1,0 +1,121 @@
+"""Shape-only terms of the body rates as an exact harmonic expansion in the joint angles.
+
+Everything in the full model's body rates that depends on the shape alone (the moving
+links' locked inertia and weight maps, the momentum and foil velocities per unit joint rate,
+the foils' velocity and wrench maps) is made of products of the links' adjoints Ad_i(r) and
+Jacobians J_i(r) (:mod:`fish_sim.core.links`) with constant matrices. Ad_i is bilinear in
+(1, cos th_c, sin th_c) and (1, cos th_i, sin th_i), th_i the link's absolute angle and th_c
+the peduncle angle carrying the caudal origin, and J_i is linear in (sin r1, cos r1), so
+each of these 174 numbers is a trigonometric polynomial of degree two in the angles: a fixed
+combination of 33 harmonics. :class:`ShapeBasis` fits that combination once per vehicle and
+evaluates all of them as ``harmonics(r) @ matrix``, one cosine call and one matrix product,
+instead of products of 6x6 matrices.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .foils import Foils
+from .links import Links
+
+__all__ = ["FOIL_COLUMNS", "SHAPE_COLUMNS", "ShapeBasis"]
+
+SHAPE_COLUMNS: dict[str, slice] = {}
+"""Columns of the shape terms (:meth:`ShapeBasis.reference_terms`), by name, in order:
+``locked`` sum_i Ad_i^T M_i Ad_i (6 x 6), ``gravity`` sum_i Ad_i^T G_i R_i^T (6 x 3),
+``rate_maps`` the momentum and the foil velocities per unit joint rate (12 x 4), ``foil_in``
+P_f Ad_f and ``foil_out`` W_f Ad_f (each 6 x 6: rows (foil, chord/normal component))."""
+for _name, _size in (("locked", 36), ("gravity", 18), ("rate_maps", 48), ("foil_in", 36),
+                     ("foil_out", 36)):
+    _start = sum(column.stop - column.start for column in SHAPE_COLUMNS.values())
+    SHAPE_COLUMNS[_name] = slice(_start, _start + _size)
+del _name, _size, _start
+
+FOIL_COLUMNS = 12
+"""Columns of one foil in ``foil_in`` and ``foil_out``: its rows (chord, normal) x 6."""
+
+
+class ShapeBasis:
+    """Exact linear map from 33 harmonics of the joint angles to the 174 shape terms.
+
+    Parameters
+    ----------
+    links : Links
+        The moving links whose adjoints and Jacobians the terms are made of.
+    foils : Foils
+        The foils riding on links 1 to 3 (foil f on link f + 1).
+
+    Attributes
+    ----------
+    matrix : numpy.ndarray, shape (33, 174)
+        The fitted basis: ``harmonics(r) @ matrix`` equals :meth:`reference_terms` to
+        rounding (checked when it is built).
+    """
+
+    def __init__(self, links: Links, foils: Foils):
+        self.links = links
+        self.foils = foils
+        caudal = links.angle_map[:, 1]                   # th_i = r0 + r1
+        peduncle = links.angle_map[:, 0]                 # th_c = r0
+        frequencies = [(m, n) for m in range(3) for n in range(-2, 3)
+                       if m > 0 or n > 0]                # half-plane of (m, n) != 0
+        weights = [np.zeros(4)] + [m * caudal + n * peduncle for m, n in frequencies]
+        for joint in (2, 3):
+            weights += [order * np.eye(4)[joint] for order in (1, 2)]
+        weights = np.array(weights)
+        sines = weights[1:]
+        self._weights = np.concatenate([weights, sines]).T          # (4, 33)
+        self._phases = np.concatenate([np.zeros(len(weights)),
+                                       np.full(len(sines), -np.pi / 2.0)])
+        self.matrix = self._fit()
+
+    def harmonics(self, r, xp=np):
+        """Evaluate the 33 harmonics the shape terms are made of, (B, 4) -> (B, 33).
+
+        The cosine and sine of m th_i + n th_c with |m|, |n| <= 2 for the caudal link (the
+        peduncle, th_i = th_c, is among them) and of th_i and 2 th_i for each pectoral fin;
+        a sine is the cosine a quarter turn on, so it is one cosine call.
+        """
+        return xp.cos(r @ self._weights + self._phases)
+
+    def reference_terms(self, r) -> np.ndarray:
+        """Shape terms from the links' 6x6 products, (B, 4) -> (B, 174), columns SHAPE_COLUMNS.
+
+        Locked inertia of the moving links sum_i Ad_i^T M_i Ad_i (36), their weight wrench
+        per unit gravity direction sum_i Ad_i^T G_i R_i^T (18), the momentum and foil
+        velocities per unit joint rate sum_i (M_i Ad_i)^T J_i and P_f J_f (12 x 4), and the
+        foil maps P_f Ad_f and W_f Ad_f (36 each); M_i a link's 6x6 inertia, G_i its gravity
+        map, P_f the projection of a link twist on the foil's (chord, normal) velocity, W_f^T
+        the map of its (chord, normal) force to the link wrench. Foil f rides on link f + 1.
+        """
+        links, foils = self.links, self.foils
+        adjoint = links.adjoints(r)
+        jacobian = links.jacobians(r)
+        weighted = links.inertia @ adjoint
+        locked = np.einsum("blji,bljk->bik", adjoint, weighted)
+        gravity = np.einsum("blji,bljk->bik", adjoint, links.gravity_map @ adjoint[..., :3, :3])
+        momentum = np.einsum("blji,bljk->bik", weighted, jacobian)
+        foil_rates = foils.projection @ jacobian[:, 1:]
+        foil_in = foils.projection @ adjoint[:, 1:]
+        foil_out = foils.wrench @ adjoint[:, 1:]
+        parts = {"locked": locked, "gravity": gravity,
+                 "rate_maps": np.concatenate([momentum, foil_rates.reshape(-1, 6, 4)], axis=1),
+                 "foil_in": foil_in, "foil_out": foil_out}
+        return np.concatenate([parts[name].reshape(r.shape[0], -1) for name in SHAPE_COLUMNS],
+                              axis=1)
+
+    def _fit(self) -> np.ndarray:
+        """Least squares of :meth:`reference_terms` on :meth:`harmonics` at sampled angles.
+
+        The fit is exact (to rounding), which is checked.
+        """
+        samples = np.random.default_rng(0).uniform(-np.pi, np.pi, (256, 4))
+        harmonics = self.harmonics(samples)
+        reference = self.reference_terms(samples)
+        basis = np.linalg.lstsq(harmonics, reference, rcond=None)[0]
+        basis[np.abs(basis) < 1e-14 * np.abs(basis).max()] = 0.0
+        residual = np.abs(harmonics @ basis - reference).max() / np.abs(reference).max()
+        if residual > 1e-13:
+            raise RuntimeError(f"shape basis fit failed (relative residual {residual:.1e})")
+        return basis

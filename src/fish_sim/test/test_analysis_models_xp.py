@@ -1,11 +1,13 @@
 """Refactors of models.py keep the numpy right-hand side and step: the same physics.
 
 The array-namespace refactor was bit-for-bit; the later contraction rewrites (einsum for the
-batched products, for the compiled backend) change only the rounding. Two references: the
-models.py of commit 86d6520 (before the refactors) loaded from git as a module and compared
-on random states (skipped when git or the commit is unavailable), and the same outputs
-recorded with that code (``data/models_reference_outputs.npy``; its SHA-256 was the digest
-these tests held exactly until the rewrites). Both agree to 1e-12 relative: far below any
+batched products, for the compiled backend) change only the rounding, and so does the split
+of models.py into the integrator, links, foils and shape-basis modules. Two references: the
+models.py of commit 86d6520 (before the refactors), loaded from git with the core modules it
+imports from the same commit and compared on random states (skipped when git or the commit
+is unavailable), and the same outputs recorded with that code
+(``data/models_reference_outputs.npy``; its SHA-256 was the digest these tests held exactly
+until the rewrites). Both agree to 1e-12 relative: far below any
 physical tolerance, far above rounding (measured 4e-15).
 """
 
@@ -54,19 +56,30 @@ def _outputs(make_model):
     return np.concatenate([o.ravel() for o in out])
 
 
+# The reference commit's models.py and the core modules it imports, loaded together from
+# that commit: the reference runs with its own helpers, whatever the current layout.
+REFERENCE_MODULES = ("lie", "added_mass", "vehicle", "models")
+
+
 def _reference_module():
     root = Path(models.__file__).resolve().parents[4]
+    sources = {}
     try:
-        source = subprocess.run(
-            ["git", "-C", str(root), "show",
-             f"{REFERENCE_COMMIT}:src/fish_sim/fish_sim/core/models.py"],
-            capture_output=True, text=True, check=True, timeout=30).stdout
+        for name in REFERENCE_MODULES:
+            sources[name] = subprocess.run(
+                ["git", "-C", str(root), "show",
+                 f"{REFERENCE_COMMIT}:src/fish_sim/fish_sim/core/{name}.py"],
+                capture_output=True, text=True, check=True, timeout=30).stdout
     except (OSError, subprocess.SubprocessError):
         pytest.skip("git or the reference commit is not available")
-    module = types.ModuleType("fish_sim.core._models_reference")
-    module.__package__ = "fish_sim.core"
-    sys.modules[module.__name__] = module
-    exec(compile(source, "models_reference.py", "exec"), module.__dict__)
+    package = types.ModuleType("fish_sim.core._reference")
+    package.__path__ = []
+    sys.modules[package.__name__] = package
+    for name in REFERENCE_MODULES:
+        module = types.ModuleType(f"{package.__name__}.{name}")
+        module.__package__ = package.__name__
+        sys.modules[module.__name__] = module
+        exec(compile(sources[name], f"{name}_reference.py", "exec"), module.__dict__)
     return module
 
 

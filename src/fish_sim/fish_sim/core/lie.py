@@ -1,7 +1,13 @@
-"""Small batched SO(3)/SE(3) helpers on numpy arrays with leading batch dimensions.
+"""The integrator's SO(3)/SE(3) algebra, on arrays with leading batch dimensions.
 
 Twists and wrenches are ordered (angular, linear) as the paper's xi = (Omega, V) and
 p = (Pi, P). Quaternions are (x, y, z, w), Hamilton convention, rotating body to world.
+
+What the models' right-hand side uses is written as products with constant tensors
+(:data:`QUAT_TO_ROTATION`, :data:`QUAT_RATE`, :data:`COADJOINT`) and slicing, so that JAX
+traces it (see :mod:`fish_sim.core.array_ops`). Conversions to and from Euler angles are not
+here: they are the stack's one set in :mod:`fish_graph.rotations`, used where nothing is
+traced (initial states, the ``rpy`` accessor).
 """
 
 from __future__ import annotations
@@ -15,9 +21,7 @@ __all__ = [
     "QUAT_RATE",
     "cross",
     "hat",
-    "quaternion_from_rpy",
     "rotation_from_quaternion",
-    "rpy_from_quaternion",
     "transfer_inertia",
 ]
 
@@ -98,33 +102,14 @@ def hat(v: np.ndarray) -> np.ndarray:
     return (v @ HAT_MAP).reshape(v.shape[:-1] + (3, 3))
 
 
-def rotation_from_quaternion(q: np.ndarray) -> np.ndarray:
-    """Rotation matrix world <- body of unit quaternion(s) q = (x, y, z, w), shape (..., 3, 3)."""
+def rotation_from_quaternion(q):
+    """Rotation matrix world <- body of unit quaternion(s) q = (x, y, z, w), shape (..., 3, 3).
+
+    Traceable by JAX (a product with :data:`QUAT_TO_ROTATION`); ``q`` is not normalised.
+    """
     outer = q[..., :, None] * q[..., None, :]
     return (outer.reshape(q.shape[:-1] + (16,)) @ QUAT_TO_ROTATION).reshape(q.shape[:-1]
                                                                             + (3, 3))
-
-
-def quaternion_from_rpy(rpy) -> np.ndarray:
-    """Quaternion (x, y, z, w) of ZYX Euler angles (roll, pitch, yaw), rad."""
-    roll, pitch, yaw = (np.asarray(rpy, dtype=float)[..., i] / 2.0 for i in range(3))
-    cr, sr, cp, sp, cy, sy = (np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch),
-                              np.cos(yaw), np.sin(yaw))
-    return np.stack([
-        sr * cp * cy - cr * sp * sy,
-        cr * sp * cy + sr * cp * sy,
-        cr * cp * sy - sr * sp * cy,
-        cr * cp * cy + sr * sp * sy,
-    ], axis=-1)
-
-
-def rpy_from_quaternion(q: np.ndarray) -> np.ndarray:
-    """ZYX Euler angles (roll, pitch, yaw), rad, of quaternion(s) (x, y, z, w)."""
-    x, y, z, w = (q[..., i] for i in range(4))
-    roll = np.arctan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    pitch = np.arcsin(np.clip(2.0 * (w * y - z * x), -1.0, 1.0))
-    yaw = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return np.stack([roll, pitch, yaw], axis=-1)
 
 
 COADJOINT = _coadjoint_tensor()

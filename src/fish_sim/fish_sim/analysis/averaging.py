@@ -44,8 +44,10 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from fish_sim.core import simulate
+
 from .brackets import evaluate_brackets
-from .fields import ControlAffineSystem, OperatingPoint
+from .fields import STATE_NAMES, ControlAffineSystem, OperatingPoint
 
 __all__ = [
     "AveragedPrediction",
@@ -307,8 +309,6 @@ def simulate_cycle_drift(system: ControlAffineSystem, point: OperatingPoint, gai
         p(N T) - p* of the gait run minus the same for the run without the gait (shape held
         at r*).
     """
-    from fish_sim.core import simulate
-
     model = system.model
     period = float(gait.period)
     per_cycle = max(1, int(round(period / dt)))
@@ -415,8 +415,6 @@ def compare_drift(system: ControlAffineSystem, point: OperatingPoint, gait, comp
     cycles : int
         Whole cycles.
     """
-    from .fields import STATE_NAMES
-
     if interaction is None:
         coefficient = cycle_drift_coefficient(system, point, gait, order=2, cycles=cycles)
         brackets = second_order_prediction(system, point, gait).drift_per_cycle * cycles

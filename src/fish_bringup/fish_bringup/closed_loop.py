@@ -129,9 +129,10 @@ class ClosedLoop:
     integration step (the simulator node publishes truth at its own rate, so there it is up
     to one truth period old), and no message is ever lost or delayed.
 
-    Gains are converted from the scenario's node-parameter units (deg) to the control core's
-    rad: depth ``kp``, ``ki``, ``kd`` and ``fin_limit`` by deg -> rad; heading gains are
-    ratios of angles (unchanged) and ``output_limit`` deg -> rad.
+    The controllers take the scenario's gains converted from its node-parameter units (deg)
+    to the control core's rad as the nodes convert them
+    (:meth:`fish_bringup.scenario.DepthLoop.controller_parameters`,
+    :meth:`~fish_bringup.scenario.HeadingLoop.controller_parameters`).
 
     Parameters
     ----------
@@ -148,17 +149,12 @@ class ClosedLoop:
         self.scheduler = GaitScheduler(self.gait, t0=0.0)
         self.controllers = {}
         if scenario.depth is not None:
-            d = scenario.depth
             self.controllers["depth"] = DepthController(
-                setpoint=d.setpoint, kp=math.radians(d.kp), ki=math.radians(d.ki),
-                kd=math.radians(d.kd), output_limit=math.radians(d.fin_limit),
-                integral_limit=d.integral_limit, output_sign=d.output_sign)
+                **scenario.depth.controller_parameters())
             self.depth_sensor = DepthSensorInTheLoop(scenario.sensors)
         if scenario.heading is not None:
-            h = scenario.heading
             self.controllers["heading"] = HeadingController(
-                setpoint=h.target(0.0), kp=h.kp, ki=h.ki, kd=h.kd,
-                output_limit=math.radians(h.output_limit), output_sign=h.output_sign)
+                **scenario.heading.controller_parameters())
             self.compass = CompassInTheLoop(scenario.sensors)
         self._command_period = 1.0 / scenario.sensors.command_rate
         self._next_command = 0

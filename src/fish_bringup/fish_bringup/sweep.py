@@ -616,7 +616,7 @@ def scenario_inputs(scenarios):
     thrust : tuple or None
         ``(magnitude (N,), direction (N, 3))`` for the simplified model, else None.
     """
-    from fish_bringup.scenario import JOINT_NAMES
+    from fish_graph.joints import JOINT_NAMES
     from fish_sim.core.batch import GaitBatch
 
     biases = [[s.joints[n].bias for n in JOINT_NAMES] for s in scenarios]

@@ -139,8 +139,8 @@ def test_console_script_module_exit_status(tmp_path):
     """``python -m fish_bringup.cli`` runs main() and propagates status 2."""
     path = write(tmp_path, "model: full\ninitial: {position: [0, 0, 0.5]}\n")
     src = Path(__file__).resolve().parents[2]
-    env_path = ":".join(str(src / p) for p in ("fish_sim", "fish_control", "fish_bringup",
-                                               "fish_drivers"))
+    env_path = ":".join(str(src / p) for p in ("fish_graph", "fish_sim", "fish_control",
+                                               "fish_bringup", "fish_drivers"))
     proc = subprocess.run([sys.executable, "-m", "fish_bringup.cli", "run", str(path)],
                           capture_output=True, text=True, env={"PYTHONPATH": env_path},
                           timeout=60, check=False)

@@ -1,0 +1,81 @@
+"""The one error of user input (:class:`ScenarioError`) and how its keys are written.
+
+Every problem of a scenario file, a sweep file, a ``--set`` override or a command-line value
+is a ``(key, reason)`` pair: ``key`` is the dotted path of the offending entry with list
+indices (``joints.caudal.terms[0][1]``), ``reason`` says what is wrong and what is accepted.
+The ``fish`` command prints them one per line, ``source: key: reason``, and exits with
+status 2.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+#: A key as path parts: mapping keys (str) and list indices (int).
+KeyPath = tuple[str | int, ...]
+
+
+class ScenarioError(ValueError):
+    """A scenario (or sweep) failed to load or validate.
+
+    Parameters
+    ----------
+    problems : iterable of (str, str)
+        ``(key, reason)`` pairs; ``key`` is the dotted path of the offending entry
+        (``initial.position[2]``), or ``""`` for the document itself.
+    source : str, optional
+        File name (or ``"<string>"``) shown before each problem.
+
+    Attributes
+    ----------
+    problems, source
+        As given.
+    keys : list of str
+        The offending keys, in the order found.
+    """
+
+    def __init__(self, problems: Iterable[tuple[str, str]], source: str = "<scenario>") -> None:
+        self.problems = list(problems)
+        self.source = source
+        self.keys = [key for key, _ in self.problems]
+        super().__init__(self.format())
+
+    def format(self) -> str:
+        """Return one line per problem: ``source: key: reason``."""
+        return "\n".join(format_problem(self.source, key, reason)
+                         for key, reason in self.problems)
+
+
+def format_problem(source: str, key: str, reason: str) -> str:
+    """Return the line of one problem: ``source: key: reason`` (``source: reason`` if no key)."""
+    return f"{source}: {key}: {reason}" if key else f"{source}: {reason}"
+
+
+def format_key(path: Sequence[str | int]) -> str:
+    """Write path parts as a dotted key with list indices.
+
+    ``("joints", "caudal", "terms", 0)`` -> ``"joints.caudal.terms[0]"``; the inverse of
+    :func:`fish_bringup.scenario.keys.parse_key`.
+    """
+    out = ""
+    for part in path:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        else:
+            out += f".{part}" if out else str(part)
+    return out
+
+
+def describe(value: Any) -> str:
+    """Name the YAML type of ``value`` for a message: ``a string``, ``a list``, ``null`` ..."""
+    if value is None:
+        return "null"
+    return {bool: "a boolean", int: "an integer", float: "a number", str: "a string",
+            list: "a list", tuple: "a list", dict: "a mapping"}.get(type(value),
+                                                                  type(value).__name__)
+
+
+def describe_value(value: Any) -> str:
+    """Name the type and show the value: ``a string '0.1'``, ``a list [1, 2]``, ``null``."""
+    return "null" if value is None else f"{describe(value)} {value!r}"

@@ -1,0 +1,164 @@
+"""Reading scenario files: YAML (duplicate keys rejected), ``KEY=VALUE`` overrides, validation."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from .errors import ScenarioError
+from .keys import parse_key, set_path
+from .model import Scenario
+from .schema import validate
+
+
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """Safe YAML loader that rejects duplicate keys."""
+
+
+def _construct_mapping(loader: yaml.SafeLoader, node: yaml.MappingNode,
+                       deep: bool = False) -> dict:
+    seen = {}
+    for key_node, _ in node.value:
+        key = loader.construct_object(key_node, deep=deep)
+        try:
+            hash(key)
+        except TypeError:
+            continue
+        if key in seen:
+            raise yaml.constructor.ConstructorError(
+                None, None, f"duplicate key {key!r} (first at line {seen[key] + 1})",
+                key_node.start_mark)
+        seen[key] = key_node.start_mark.line
+    return loader.construct_mapping(node, deep=deep)
+
+
+_UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG,
+                                 _construct_mapping)
+
+
+def read_yaml(text: str, source: str = "<string>") -> Any:
+    """Parse YAML text (safe loader, duplicate keys rejected).
+
+    Raises
+    ------
+    ScenarioError
+        On a syntax error, with the line and column.
+    """
+    try:
+        return yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
+    except yaml.YAMLError as error:
+        mark = getattr(error, "problem_mark", None)
+        where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
+        problem = getattr(error, "problem", None) or str(error)
+        raise ScenarioError([("", f"invalid YAML: {where}{problem}")], source) from None
+
+
+def apply_overrides(data: dict | None, overrides: Iterable[str],
+                    source: str = "<string>") -> dict:
+    """Set ``KEY=VALUE`` overrides (values parsed as YAML) in a scenario mapping.
+
+    Keys are dotted with list indices (:func:`~fish_bringup.scenario.keys.parse_key`), as
+    in a sweep file: ``duration=2``, ``initial.position=[0, 0, -2]``,
+    ``joints.caudal.terms[0][0]=0.1``. Missing mapping keys are created; an index must exist.
+
+    Parameters
+    ----------
+    data : dict or None
+        Scenario mapping, modified in place and returned (None: an empty one).
+    overrides : iterable of str
+        The overrides, applied in order.
+    source : str
+        Name used in messages.
+
+    Raises
+    ------
+    ScenarioError
+        Listing every override that is not ``KEY=VALUE``, has a bad key or value, or names
+        an index that does not exist; each problem is keyed by the override's key.
+    """
+    problems = []
+    data = {} if data is None else data
+    for item in overrides:
+        if "=" not in item:
+            problems.append(("", f"override {item!r} must be KEY=VALUE"))
+            continue
+        key, text = item.split("=", 1)
+        key = key.strip()
+        try:
+            path = parse_key(key)
+            set_path(data, path, read_yaml(text, source))
+        except ScenarioError as error:  # the value is not YAML
+            problems.append((key, error.problems[0][1]))
+        except ValueError as error:     # a bad key
+            problems.append((key, str(error)))
+        except KeyError as error:       # an index or a container that does not exist
+            problems.append((key, error.args[0]))
+    if problems:
+        raise ScenarioError(problems, source)
+    return data
+
+
+def parse_scenario(data: Any, source: str = "<string>",
+                   base_dir: str | os.PathLike[str] | None = None,
+                   gait_names: Sequence[str] | None = None) -> Scenario:
+    """Validate a scenario given as plain data and return a :class:`Scenario`.
+
+    Parameters
+    ----------
+    data : dict
+        The scenario mapping (as loaded from YAML); None is an empty one.
+    source : str
+        Name used in messages.
+    base_dir : str or path-like, optional
+        Directory that relative vehicle paths are resolved against (the scenario's own
+        directory when loaded from a file); the working directory if None.
+    gait_names : sequence of str, optional
+        Accepted gait names; default: the control core's closed-loop tail gaits
+        (:func:`~fish_bringup.scenario.model.available_gaits`).
+
+    Raises
+    ------
+    ScenarioError
+        Listing every problem found, each with its key.
+    """
+    context = {"base_dir": base_dir, "gait_names": gait_names}
+    scenario = validate(Scenario, {} if data is None else data, source, context)
+    scenario._source = source
+    return scenario
+
+
+def load_scenario(path: str | os.PathLike[str], overrides: Iterable[str] = (),
+                  gait_names: Sequence[str] | None = None) -> Scenario:
+    """Load and validate a scenario file.
+
+    Parameters
+    ----------
+    path : str or path-like
+        YAML file.
+    overrides : iterable of str
+        ``KEY=VALUE`` overrides applied before validation (see :func:`apply_overrides`).
+    gait_names : sequence of str, optional
+        As for :func:`parse_scenario`.
+
+    Raises
+    ------
+    ScenarioError
+        If the file cannot be read or parsed, or any key is invalid.
+    """
+    path = Path(path)
+    source = str(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as error:
+        raise ScenarioError([("", f"cannot read scenario: {error.strerror}")], source) from None
+    data = read_yaml(text, source)
+    overrides = list(overrides)
+    if overrides:
+        if data is not None and not isinstance(data, dict):
+            raise ScenarioError([("", "the scenario must be a mapping")], source)
+        data = apply_overrides(data, overrides, source)
+    return parse_scenario(data, source=source, base_dir=path.parent, gait_names=gait_names)

@@ -1,0 +1,583 @@
+"""The scenario schema and data model: one pydantic model per section of the YAML file.
+
+The models have the shape of the file (:class:`Scenario` is the whole document,
+:class:`Initial` its ``initial`` section ...), validate it (:mod:`.schema`: unknown keys,
+types, ranges, cross-key rules) and are the validated scenario the runners read; see
+:mod:`fish_bringup.scenario` for the file format. The controllers' ranges and unit
+conversions are fish_control's (:mod:`fish_control.core.validation`), so a scenario that
+validates here is accepted by the controller nodes, and
+:meth:`DepthLoop.controller_parameters` / :meth:`HeadingLoop.controller_parameters` give the
+control core's keyword arguments in its SI units.
+"""
+
+from __future__ import annotations
+
+import inspect
+import math
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import numpy as np
+from pydantic import (
+    BeforeValidator,
+    Field,
+    PrivateAttr,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
+
+from fish_control.core.gaits import GAIT_FACTORIES
+from fish_control.core.validation import (
+    GAIT_PARAMETER_KINDS,
+    GAIT_RANGES,
+    ParameterRange,
+    to_core_parameters,
+    user_ranges,
+    validate_gait,
+)
+from fish_graph.joints import JOINT_NAMES
+
+from .errors import describe_value
+from .schema import Flag, Schema, choice, integer, invalid, number, rule_error, validate, vector
+
+#: The two tail joints (u1, u2) and the two pectoral fins (u3, u4).
+TAIL_JOINTS = JOINT_NAMES[:2]
+FIN_JOINTS = JOINT_NAMES[2:]
+#: Dynamics models of the fish_sim core.
+MODELS = ("full", "simplified", "planar")
+#: Added-mass options of the fish_sim core (``none``: vacuum, for geometric-phase checks).
+ADDED_MASS = ("paper", "lamb", "none")
+#: Sensor models of the closed loop: ``emulated`` renders the truth into the devices' bytes
+#: with the fish_drivers emulators and parses them with the drivers' own parsers (the path
+#: the ROS sim transport runs); ``ideal`` samples the truth at the device rates, exactly.
+SENSOR_MODELS = ("emulated", "ideal")
+
+#: HMR3300 heading-mode output rate, Hz (datasheet default).
+COMPASS_RATE = 8.0
+#: Rate at which the PDCR4010 ADC bridge reports pressure, Hz (fish_drivers pdcr4010.RATE_HZ).
+PRESSURE_RATE = 20.0
+#: Rate at which the gait generator publishes servo commands, Hz (its ``rate`` parameter).
+COMMAND_RATE = 50.0
+#: HMR3300 heading noise, deg RMS (datasheet accuracy; the fish_drivers emulator default).
+COMPASS_NOISE = 1.0
+#: PDCR4010 chain noise, ADC counts RMS (fish_drivers calibration default, an assumption).
+PRESSURE_NOISE = 0.3
+
+#: Largest accepted duration, s.
+MAX_DURATION = 3600.0
+#: Largest accepted integration step, s.
+MAX_DT = 0.05
+#: Largest accepted peak joint command |bias| + sum |amplitude|, rad.
+MAX_JOINT_ANGLE = math.pi / 2
+#: Largest accepted joint input frequency, rad/s.
+MAX_FREQUENCY = 200.0
+#: Largest accepted number of sine terms per joint.
+MAX_TERMS = 16
+#: Largest accepted thrust magnitude, N.
+MAX_THRUST = 50.0
+#: Largest accepted initial body speed per axis, m/s, and angular rate per axis, rad/s.
+MAX_SPEED = 5.0
+MAX_RATE = 20.0
+#: Deepest accepted initial position, m.
+MAX_DEPTH = 100.0
+#: Largest accepted horizontal initial coordinate, m.
+MAX_XY = 1.0e4
+
+
+def _within(low: float, high: float, unit: str, low_open: bool = False) -> ParameterRange:
+    return ParameterRange(low, high, unit, low_open=low_open)
+
+
+# --------------------------------------------------------------------------------------------
+# Value types
+# --------------------------------------------------------------------------------------------
+
+Angle = number(_within(-MAX_JOINT_ANGLE, MAX_JOINT_ANGLE, "rad"))
+Duration = number(_within(0.0, MAX_DURATION, "s", low_open=True))
+Step = number(_within(0.0, MAX_DT, "s", low_open=True))
+Rate = number(_within(0.0, 1.0e4, "Hz", low_open=True))
+Model = choice(MODELS)
+JointName = Literal[JOINT_NAMES]
+Term = vector(Angle, number(_within(0.0, MAX_FREQUENCY, "rad/s")),
+              number(_within(-100.0, 100.0, "rad")),
+              shape="[amplitude rad, frequency rad/s, phase rad]")
+Position = vector(number(_within(-MAX_XY, MAX_XY, "m")), number(_within(-MAX_XY, MAX_XY, "m")),
+                  number(_within(-MAX_DEPTH, 0.0, "m"),
+                         note="(world ENU: z = 0 at the surface, negative below)"))
+Attitude = vector(number(_within(-math.pi, math.pi, "rad")),
+                  number(_within(-math.pi / 2, math.pi / 2, "rad")),
+                  number(_within(-2 * math.pi, 2 * math.pi, "rad")))
+Speed = number(_within(-MAX_SPEED, MAX_SPEED, "m/s"))
+AngularRate = number(_within(-MAX_RATE, MAX_RATE, "rad/s"))
+Component = number(_within(-1.0e3, 1.0e3, ""))
+
+
+def _node_range(loop: str, name: str) -> Any:
+    """Type of a controller node parameter: its range in user units, from fish_control."""
+    rng = user_ranges(loop)[name]
+    return number(rng, note=f"(the {loop}_controller node accepts {rng.describe()})")
+
+
+def _gait_range(keyword: str) -> Any:
+    """Type of a gait factory keyword (``a1``, ``w`` ...): its range, from fish_control."""
+    rng = GAIT_RANGES[GAIT_PARAMETER_KINDS[keyword]]
+    return number(rng, note=f"(the gait_generator node accepts {rng.describe()})")
+
+
+def _check_sign(value: Any) -> float:
+    if isinstance(value, bool) or value not in (1, -1):
+        raise invalid(f"must be 1 or -1, got {describe_value(value)}")
+    return float(value)
+
+
+#: ``output_sign`` of a controller: +1 or -1 (a float).
+Sign = Annotated[float, BeforeValidator(_check_sign)]
+
+
+def available_gaits() -> tuple[str, ...]:
+    """Return the closed-loop tail gaits: the fish_control factories taking a1, a2 and w."""
+    return tuple(name for name, factory in GAIT_FACTORIES.items()
+                 if {"a1", "a2", "w"} <= set(inspect.signature(factory).parameters))
+
+
+def _gait_names(context: Mapping | None) -> tuple[str, ...]:
+    names = (context or {}).get("gait_names")
+    return tuple(names) if names is not None else available_gaits()
+
+
+def controller_default(class_name: str, parameter: str) -> float:
+    """Return a keyword default of a fish_control controller class.
+
+    Parameters
+    ----------
+    class_name : str
+        ``"DepthController"`` or ``"HeadingController"``.
+    parameter : str
+        Keyword argument of its constructor, e.g. ``"output_sign"``.
+    """
+    # Imported here, not at the top: the controllers pull in scipy (fish_graph.rotations),
+    # which an open-loop scenario or a sweep never needs.
+    from fish_control.core import controllers
+
+    signature = inspect.signature(getattr(controllers, class_name))
+    return float(signature.parameters[parameter].default)
+
+
+# --------------------------------------------------------------------------------------------
+# Sections
+# --------------------------------------------------------------------------------------------
+
+
+class JointInput(Schema):
+    """Commanded angle of one joint: ``bias + sum_k a_k sin(w_k t + phi_k)``.
+
+    Parameters
+    ----------
+    bias : float
+        Constant term u_i0, rad.
+    terms : tuple of (float, float, float)
+        ``(amplitude rad, frequency rad/s, phase rad)`` of each sine term.
+    """
+
+    bias: Angle = 0.0
+    terms: vector(Term, ..., max_length=MAX_TERMS) = ()
+
+    @model_validator(mode="after")
+    def _peak_within_reach(self) -> JointInput:
+        if self.peak > MAX_JOINT_ANGLE + 1e-12:
+            raise invalid(f"peak command |bias| + sum |amplitude| = {self.peak:.4g} rad "
+                          f"exceeds {MAX_JOINT_ANGLE:.4g} rad")
+        return self
+
+    def value(self, t: float | np.ndarray) -> float | np.ndarray:
+        """Return the commanded angle, rad, at time ``t`` (s; scalar or array)."""
+        t = np.asarray(t, dtype=float)
+        out = np.full(t.shape, self.bias)
+        for amplitude, frequency, phase in self.terms:
+            out = out + amplitude * np.sin(frequency * t + phase)
+        return out if out.ndim else float(out)
+
+    def rate(self, t: float | np.ndarray) -> float | np.ndarray:
+        """Return the commanded angular rate, rad/s, at time ``t`` (s)."""
+        t = np.asarray(t, dtype=float)
+        out = np.zeros(t.shape)
+        for amplitude, frequency, phase in self.terms:
+            out = out + amplitude * frequency * np.cos(frequency * t + phase)
+        return out if out.ndim else float(out)
+
+    @property
+    def peak(self) -> float:
+        """Upper bound of the absolute commanded angle, rad."""
+        return abs(self.bias) + sum(abs(a) for a, _, _ in self.terms)
+
+    @property
+    def oscillates(self) -> bool:
+        """True if any term has a non-zero amplitude and frequency."""
+        return any(a != 0.0 and w != 0.0 for a, w, _ in self.terms)
+
+
+class Initial(Schema):
+    """Initial state. Position world ENU (m), rpy ZYX (rad), velocities body frame.
+
+    ``joints`` (rad, paper order) None starts the joints at the command of t = 0.
+    """
+
+    position: Position = (0.0, 0.0, -1.0)
+    rpy: Attitude = (0.0, 0.0, 0.0)
+    velocity: vector(Speed, Speed, Speed) = (0.0, 0.0, 0.0)
+    angular_velocity: vector(AngularRate, AngularRate, AngularRate) = (0.0, 0.0, 0.0)
+    joints: vector(Angle, Angle, Angle, Angle) | None = None
+
+
+class Thrust(Schema):
+    """Constant tail thrust of the simplified model: magnitude N, unit direction body frame.
+
+    The direction is given as any non-zero vector and kept normalised.
+    """
+
+    magnitude: number(_within(0.0, MAX_THRUST, "N")) = 0.0
+    direction: vector(Component, Component, Component) = (1.0, 0.0, 0.0)
+
+    @field_validator("direction")
+    @classmethod
+    def _unit(cls, direction: tuple[float, float, float]) -> tuple[float, float, float]:
+        norm = math.sqrt(sum(x * x for x in direction))
+        if norm < 1e-9:
+            raise invalid("must be a non-zero vector")
+        return tuple(x / norm for x in direction)
+
+
+class Forces(Schema):
+    """Switches of the external forces (fish_sim ``ForceSwitches``)."""
+
+    lift: Flag = True
+    drag: Flag = True
+    buoyancy: Flag = True
+    gravity: Flag = True
+    added_mass: choice(ADDED_MASS) = "paper"
+
+
+class Gait(Schema):
+    """Tail gait of the closed loop (a fish_control named gait).
+
+    ``amplitudes`` (a1, a2) rad and ``frequency`` w rad/s, within the gait generator node's
+    ranges; None keeps the gait factory's default (the paper's simulation values).
+    """
+
+    name: choice(_gait_names) = "forward"
+    amplitudes: vector(_gait_range("a1"), _gait_range("a2")) | None = None
+    frequency: _gait_range("w") | None = None
+
+    @model_validator(mode="after")
+    def _accepted_by_the_factory(self) -> Gait:
+        keywords = {"w": self.frequency} if self.frequency is not None else {}
+        if self.amplitudes is not None:
+            keywords.update(a1=self.amplitudes[0], a2=self.amplitudes[1])
+        reason = validate_gait(self.name, **keywords)
+        if reason:
+            raise invalid(reason)
+        return self
+
+
+class DepthLoop(Schema):
+    """Cycle-averaged depth controller (paper section 6.2), the node's parameter units.
+
+    ``setpoint`` m below the surface (positive down); ``kp`` deg fin per m error, ``ki`` deg
+    per (m s), ``kd`` deg per (m/s); ``fin_limit`` deg; ``integral_limit`` m s; each within
+    the depth controller node's range. ``output_sign`` +1 or -1 multiplies the law; -1 is
+    the paper's printed ``u = -kp e ...``, right for fish_sim's fins (positive angle =
+    leading edge down); the default is the fish_control ``DepthController``'s.
+    """
+
+    setpoint: _node_range("depth", "setpoint") = 0.38
+    kp: _node_range("depth", "kp") = 78.7
+    ki: _node_range("depth", "ki") = 7.87
+    kd: _node_range("depth", "kd") = 7.87
+    fin_limit: _node_range("depth", "fin_limit") = 40.0
+    integral_limit: _node_range("depth", "integral_limit") = 0.15
+    output_sign: Sign = Field(
+        default_factory=lambda: controller_default("DepthController", "output_sign"))
+
+    def controller_parameters(self) -> dict[str, float]:
+        """Keyword arguments of fish_control's ``DepthController``: rad, m, s.
+
+        Converted from the node-parameter units by
+        :func:`fish_control.core.validation.to_core_parameters`, as the node converts them.
+        """
+        return to_core_parameters("depth", {
+            "setpoint": self.setpoint, "kp": self.kp, "ki": self.ki, "kd": self.kd,
+            "fin_limit": self.fin_limit, "integral_limit": self.integral_limit,
+            "output_sign": self.output_sign})
+
+
+def _check_schedule(value: Any) -> Any:
+    """Read a single yaw (rad) as the schedule of one point at t = 0."""
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        rng = user_ranges("heading")["setpoint"]
+        if not (math.isfinite(value) and rng.low <= value <= rng.high):
+            raise invalid(f"must be a yaw in {rng.describe()} or [[t s, yaw rad], ...], "
+                          f"got {value!r}")
+        return [[0.0, value]]
+    return value
+
+
+#: A heading schedule ``[[t s, yaw rad], ...]``, or a single yaw.
+Schedule = Annotated[
+    vector(vector(number(_within(0.0, MAX_DURATION, "s")), _node_range("heading", "setpoint"),
+                  shape="[t s, yaw rad]"), ..., min_length=1, max_length=10000),
+    BeforeValidator(_check_schedule)]
+
+
+class HeadingLoop(Schema):
+    """Cycle-averaged heading controller (paper section 6.2), the node's parameter units.
+
+    ``setpoint`` is a tuple of ``(t s, yaw rad)`` points (ENU yaw, counter-clockwise from
+    east, positive left turn) with increasing times, held (``interpolation="hold"``) or
+    interpolated (``"linear"``); a first point at t = 0 is added when the schedule starts
+    later, and a single yaw is the schedule ``((0, yaw),)``. Gains: ``kp`` deg bias per deg
+    error, ``ki`` per s, ``kd`` s; ``output_limit`` largest tail bias, deg (the paper gives
+    none; fish_control's 30 deg); each within the heading controller node's range.
+    ``output_sign`` -1 (the paper's printed ``gamma = -kp e``: a positive bias swings the
+    tail to starboard and turns clockwise) or +1; the default is the fish_control
+    ``HeadingController``'s.
+    """
+
+    setpoint: Schedule = ((0.0, 0.0),)
+    interpolation: choice(("hold", "linear")) = "hold"
+    kp: _node_range("heading", "kp") = 0.32
+    ki: _node_range("heading", "ki") = 0.0
+    kd: _node_range("heading", "kd") = 0.08
+    output_limit: _node_range("heading", "output_limit") = 30.0
+    output_sign: Sign = Field(
+        default_factory=lambda: controller_default("HeadingController", "output_sign"))
+
+    @field_validator("setpoint")
+    @classmethod
+    def _increasing_from_zero(cls, points: tuple) -> tuple:
+        for i in range(1, len(points)):
+            if points[i][0] <= points[i - 1][0]:
+                raise invalid(f"times must increase, got {points[i][0]:g} after "
+                              f"{points[i - 1][0]:g}", i, 0)
+        if points[0][0] != 0.0:
+            points = ((0.0, points[0][1]), *points)
+        return points
+
+    def target(self, t: float | np.ndarray) -> float | np.ndarray:
+        """Return the heading target, rad (ENU yaw), at time ``t`` s (scalar or array)."""
+        times = np.array([p[0] for p in self.setpoint])
+        values = np.array([p[1] for p in self.setpoint])
+        t = np.asarray(t, dtype=float)
+        if self.interpolation == "linear":
+            out = np.interp(t, times, values)
+        else:
+            index = np.searchsorted(times, t, side="right") - 1
+            out = values[np.clip(index, 0, len(values) - 1)]
+        return out if np.ndim(out) else float(out)
+
+    @property
+    def last_change(self) -> float:
+        """Time, s, after which the target no longer changes."""
+        return float(self.setpoint[-1][0]) if len(self.setpoint) > 1 else 0.0
+
+    def controller_parameters(self) -> dict[str, float]:
+        """Keyword arguments of fish_control's ``HeadingController``: rad, s.
+
+        The setpoint is the target at t = 0. Converted from the node-parameter units by
+        :func:`fish_control.core.validation.to_core_parameters`, as the node converts them.
+        """
+        return to_core_parameters("heading", {
+            "setpoint": self.target(0.0), "kp": self.kp, "ki": self.ki, "kd": self.kd,
+            "output_limit": self.output_limit, "output_sign": self.output_sign})
+
+
+class Controllers(Schema):
+    """The ``controllers`` section: at least one of the two loops."""
+
+    depth: DepthLoop | None = None
+    heading: HeadingLoop | None = None
+
+    @model_validator(mode="after")
+    def _one_at_least(self) -> Controllers:
+        if self.depth is None and self.heading is None:
+            raise invalid("must configure 'depth' and/or 'heading'")
+        return self
+
+
+class Sensors(Schema):
+    """Sensors and command timing of the in-process closed loop.
+
+    Attributes
+    ----------
+    compass_rate, pressure_rate, command_rate : float
+        HMR3300 output rate, ADC bridge rate and servo command rate, Hz.
+    model : str
+        ``emulated`` (device bytes through the driver parsers) or ``ideal``.
+    compass_noise : float
+        Heading noise, deg RMS (``emulated`` only; tilt noise scales with it, 0.4 / 1.0).
+    pressure_noise : float
+        Pressure noise, ADC counts RMS (``emulated`` only).
+    seed : int
+        Seed of the noise generators.
+    """
+
+    compass_rate: Rate = COMPASS_RATE
+    pressure_rate: Rate = PRESSURE_RATE
+    command_rate: Rate = COMMAND_RATE
+    model: choice(SENSOR_MODELS) = "emulated"
+    compass_noise: number(_within(0.0, 30.0, "deg")) = COMPASS_NOISE
+    pressure_noise: number(_within(0.0, 100.0, "counts")) = PRESSURE_NOISE
+    seed: integer(_within(0, 2**63 - 1, "")) = 0
+
+
+def _default_joints() -> dict[str, JointInput]:
+    return {name: JointInput() for name in JOINT_NAMES}
+
+
+class Scenario(Schema):
+    """A validated scenario: the whole scenario file.
+
+    Build one with :func:`~fish_bringup.scenario.load_scenario` or
+    :func:`~fish_bringup.scenario.parse_scenario`.
+
+    Attributes
+    ----------
+    model : str
+        ``full``, ``simplified`` or ``planar``.
+    duration : float
+        Simulated time, s.
+    dt : float or None
+        Integration step, s; None for the model's default.
+    vehicle : str
+        ``"default"`` or an absolute path of a vehicle YAML.
+    initial : Initial
+    joints : dict of str to JointInput
+        Every joint of :data:`fish_graph.joints.JOINT_NAMES`, in that order (zero input where
+        the file gives none).
+    thrust : Thrust or None
+    forces : Forces
+    gait : Gait or None
+    controllers : Controllers or None
+    depth, heading : DepthLoop or HeadingLoop or None
+        The loops of ``controllers``.
+    sensors : Sensors
+    source : str
+        Where the scenario came from (file path or ``"<string>"``).
+    """
+
+    model: Model
+    duration: Duration = 20.0
+    dt: Step | None = None
+    vehicle: str = "default"
+    initial: Initial = Field(default_factory=Initial)
+    joints: dict[JointName, JointInput] = Field(default_factory=_default_joints)
+    thrust: Thrust | None = None
+    forces: Forces = Field(default_factory=Forces)
+    gait: Gait | None = None
+    controllers: Controllers | None = None
+    sensors: Sensors = Field(default_factory=Sensors)
+
+    _source: str = PrivateAttr(default="<string>")
+
+    @field_validator("vehicle", mode="before")
+    @classmethod
+    def _vehicle_file(cls, value: Any, info: ValidationInfo) -> str:
+        """Resolve a vehicle path against the scenario's directory (context ``base_dir``)."""
+        if not isinstance(value, str) or not value:
+            raise invalid(f"must be 'default' or a path, got {describe_value(value)}")
+        if value == "default":
+            return value
+        path = Path(value).expanduser()
+        base_dir = (info.context or {}).get("base_dir")
+        if not path.is_absolute() and base_dir is not None:
+            path = Path(base_dir) / path
+        if not path.is_file():
+            raise invalid(f"no such vehicle file: {path}")
+        return str(path.resolve())
+
+    @field_validator("joints")
+    @classmethod
+    def _every_joint(cls, joints: dict[str, JointInput]) -> dict[str, JointInput]:
+        return {name: joints.get(name, JointInput()) for name in JOINT_NAMES}
+
+    @model_validator(mode="after")
+    def _consistent(self) -> Scenario:
+        """Cross-key rules: the model's capabilities, open loop versus closed loop."""
+        problems = []
+
+        def fail(path: tuple[str, ...], reason: str) -> None:
+            problems.append((path, reason))
+
+        if self.thrust is not None and self.model != "simplified":
+            fail(("thrust",), f"only the simplified model takes a thrust (model is "
+                 f"{self.model!r}); the full and planar models are propelled by their tail "
+                 "joints")
+        if self.model == "simplified":
+            for name in TAIL_JOINTS:
+                if self.joints[name].peak > 0.0:
+                    fail(("joints", name), "the simplified model has no tail joints (its "
+                         "tail is replaced by 'thrust'); remove this entry")
+            if self.gait is not None:
+                fail(("gait",), "the simplified model has no tail to run a gait; use 'thrust'")
+        if self.model == "planar" and self.depth is not None:
+            fail(("controllers", "depth"), "the planar model has no depth; use model: full")
+        if self.closed_loop and self.gait is None:
+            fail(("gait",), "required when controllers are configured (the controllers "
+                 "update once per gait cycle)")
+        if self.gait is not None:
+            for name in TAIL_JOINTS:
+                if self.joints[name].peak > 0.0:
+                    fail(("joints", name), "the gait drives the tail joints; remove this "
+                         "input or the gait")
+        if self.depth is not None:
+            for name in FIN_JOINTS:
+                if self.joints[name].peak > 0.0:
+                    fail(("joints", name), "the depth controller drives the pectoral fins; "
+                         "remove this input or the controller")
+        if self.initial.joints is not None and self.model == "simplified" and any(
+                self.initial.joints[JOINT_NAMES.index(name)] != 0.0 for name in TAIL_JOINTS):
+            fail(("initial", "joints"), "the simplified model has no tail joints; give 0")
+        if problems:
+            raise rule_error(*problems)
+        return self
+
+    @property
+    def source(self) -> str:
+        """Where the scenario came from (file path or ``"<string>"``)."""
+        return self._source
+
+    @property
+    def depth(self) -> DepthLoop | None:
+        """The depth loop of ``controllers``, or None."""
+        return self.controllers.depth if self.controllers is not None else None
+
+    @property
+    def heading(self) -> HeadingLoop | None:
+        """The heading loop of ``controllers``, or None."""
+        return self.controllers.heading if self.controllers is not None else None
+
+    @property
+    def closed_loop(self) -> bool:
+        """True if a controller is configured."""
+        return self.controllers is not None
+
+    def joint_command(self, t: float) -> np.ndarray:
+        """Return the open-loop joint command, rad, shape (4,), at time ``t`` s."""
+        return np.array([self.joints[name].value(t) for name in JOINT_NAMES], dtype=float)
+
+    def with_duration(self, duration: float) -> Scenario:
+        """Return a copy with another duration, s (validated, key ``duration``)."""
+        context = {"gait_names": (self.gait.name,) if self.gait is not None else ()}
+        scenario = validate(Scenario, {**self.to_dict(), "duration": duration}, self.source,
+                            context)
+        scenario._source = self.source
+        return scenario
+
+    def to_dict(self) -> dict[str, Any]:
+        """Return the scenario as plain YAML/JSON types, every default filled in.
+
+        The result validates again with :func:`~fish_bringup.scenario.parse_scenario` to an
+        equal scenario (keys whose value is None, and ``source``, are left out).
+        """
+        return self.model_dump(mode="json", exclude_none=True)

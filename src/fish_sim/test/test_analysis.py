@@ -15,6 +15,9 @@ from fish_sim.analysis import (
     unicycle_system,
 )
 
+# Every test but the parser's traces and compiles JAX derivatives (seconds each).
+pytestmark = pytest.mark.slow
+
 RNG = np.random.default_rng(11)
 
 

@@ -101,6 +101,7 @@ def test_numpy_rhs_matches_recorded_outputs():
     _assert_same_physics(_outputs(models.make_model), expected)
 
 
+@pytest.mark.slow
 def test_jax_path_agrees_with_numpy_path():
     import jax
     import jax.numpy as jnp

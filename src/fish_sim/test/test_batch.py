@@ -72,6 +72,7 @@ def test_batch_equals_single_runs_simplified_with_per_vehicle_thrust():
                         + [single.states[-1].tolist()], rtol=0.0, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_forward_gait_swims_faster_with_amplitude():
     model = make_model("planar", VEHICLE)
     amplitudes = np.array([0.1, 0.2, 0.3, 0.4])

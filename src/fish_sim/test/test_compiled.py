@@ -9,6 +9,9 @@ from numpy.testing import assert_allclose
 from fish_sim.core import compiled, load_vehicle, make_model, simulate
 from fish_sim.core.batch import GaitBatch, initial_states, simulate_batch
 
+# Every test compiles the step with XLA (seconds each).
+pytestmark = pytest.mark.slow
+
 VEHICLE = load_vehicle()
 HALF_PI = np.pi / 2
 

@@ -51,6 +51,7 @@ def _rotation(q):
     ])
 
 
+@pytest.mark.slow
 def test_joint_motion_conserves_world_spatial_momentum():
     model = make_model("full", VEHICLE, NO_FORCES)
     state = model.initial_state(position=(0.3, -0.2, -1.0), rpy=(0.2, -0.1, 0.7),
@@ -73,6 +74,7 @@ def test_joint_motion_conserves_world_spatial_momentum():
     assert_allclose(from_state[2:-2], from_links, atol=1e-6)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("joint", [0, 1, 2, 3])
 def test_reciprocal_single_joint_gives_no_net_motion(joint):
     """A one-dimensional shape loop encloses no area: g returns after whole cycles."""
@@ -92,6 +94,7 @@ def test_reciprocal_single_joint_gives_no_net_motion(joint):
     assert rotation_error < 1e-6
 
 
+@pytest.mark.slow
 def test_two_joint_loop_has_a_geometric_phase():
     """Contrast with the reciprocal case: the sin/cos loop of joints 0, 1 moves the body."""
     model = make_model("full", VEHICLE, NO_FORCES)
@@ -133,6 +136,7 @@ def _roll_period(model, dt=0.005, duration=6.0):
     return np.diff(crossings).mean()
 
 
+@pytest.mark.slow
 def test_roll_period_of_the_simplified_model():
     model = make_model("simplified", VEHICLE, ForceSwitches(drag=False))
     a, m, h_b = np.array(VEHICLE.simplified_semi_axes), VEHICLE.simplified_mass, 0.02
@@ -142,6 +146,7 @@ def test_roll_period_of_the_simplified_model():
     assert _roll_period(model) == pytest.approx(expected, rel=0.01)
 
 
+@pytest.mark.slow
 def test_roll_period_of_the_full_model_uses_the_locked_inertia():
     """Multi-link: the roll couples to sway and yaw; the effective J is 1 / (I(0)^-1)_11."""
     model = make_model("full", VEHICLE, ForceSwitches(drag=False))
@@ -178,6 +183,7 @@ def _mirror(state):
     return mirrored
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["full", "simplified"])
 def test_mirrored_inputs_give_the_mirrored_trajectory(kind):
     model = make_model(kind, VEHICLE)
@@ -226,6 +232,7 @@ def test_batch_and_single_runs_agree(kind):
         assert_allclose(batch[:, i], single, rtol=0, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_halving_the_step_changes_a_20_s_run_by_less_than_0_1_mm():
     model = make_model("full", VEHICLE)
     start = model.initial_state(position=(0, 0, -1.0))
@@ -239,6 +246,7 @@ def test_halving_the_step_changes_a_20_s_run_by_less_than_0_1_mm():
     assert np.abs(coarse.positions - fine.positions[::2]).max() < 1e-4
 
 
+@pytest.mark.slow
 def test_neutral_vehicle_released_at_the_surface_is_pulled_under():
     """Half out of the water it has lost half its buoyancy, so it sinks and never rises."""
     model = make_model("full", VEHICLE)
@@ -248,6 +256,7 @@ def test_neutral_vehicle_released_at_the_surface_is_pulled_under():
     assert depth[-1] > 0.075                         # fully submerged (a3 = 0.075 m)
 
 
+@pytest.mark.slow
 def test_buoyant_vehicle_floats_partly_emerged():
     buoyant = load_vehicle(overrides={"body.buoyancy_excess": 0.05})
     model = make_model("full", buoyant)
@@ -270,6 +279,7 @@ def test_unknown_model_kind():
         make_model("hydrofoil", VEHICLE)
 
 
+@pytest.mark.slow
 @settings(max_examples=40, deadline=None)
 @given(arrays(np.float64, 4, elements=st.floats(-3.0, 3.0)))
 def test_fitted_shape_basis_is_exact(angles):
@@ -286,6 +296,7 @@ def test_fitted_shape_basis_is_exact(angles):
     assert_allclose(locked, direct, rtol=0, atol=1e-13 * np.abs(direct).max())
 
 
+@pytest.mark.slow
 @settings(max_examples=25, deadline=None)
 @given(arrays(np.float64, 21, elements=st.floats(-0.5, 0.5)),
        arrays(np.float64, 4, elements=st.floats(-1.0, 1.0)))

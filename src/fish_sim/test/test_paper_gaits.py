@@ -5,6 +5,9 @@ import pytest
 
 from fish_sim.core import load_vehicle, make_model, simulate
 
+# Each test simulates a paper gait for 10 to 20 s of simulated time (seconds each).
+pytestmark = pytest.mark.slow
+
 VEHICLE = load_vehicle()
 S, C = np.sin, np.cos
 DEG = np.pi / 180.0

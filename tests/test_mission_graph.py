@@ -111,14 +111,16 @@ def test_fish_info_and_plot_read_the_mission_bag(mission, tmp_path):
 
 
 def test_a_node_that_dies_fails_the_run_with_its_name_and_log(ros, tmp_path):
-    import dataclasses
-
     from fish_bringup.graph_run import GraphRunError, run_through_graph
     from fish_bringup.scenario import load_scenario
 
     scenario = load_scenario(SCENARIO, overrides=["duration=5.0"])
     # A gain outside the node's declared range: the depth controller refuses to start.
-    broken = dataclasses.replace(scenario, depth=dataclasses.replace(scenario.depth, kp=1e9))
+    # (model_copy does not validate: the scenario schema would refuse this gain itself.)
+    depth = scenario.depth.model_copy(update={"kp": 1e9})
+    broken = scenario.model_copy(
+        update={"controllers": scenario.controllers.model_copy(update={"depth": depth})})
+    assert broken.depth.kp == 1e9
     with pytest.raises(GraphRunError) as failure:
         run_through_graph(broken, tmp_path / "run")
     message = str(failure.value)

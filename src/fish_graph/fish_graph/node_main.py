@@ -1,49 +1,144 @@
-"""Entry-point helper: one way for every node of the stack to start and stop."""
+"""Entry-point helper: one way for every node of the stack to start and stop.
 
+A node must stop with status 0 and no traceback on one or two stop signals at any moment
+of its life: while Python imports, while the node is built (a lifecycle driver opening its
+port, services being created), while it spins, and while it is being torn down. ``ros2
+launch`` stopped with Ctrl-C in a terminal sends SIGINT twice (the terminal's to the whole
+process group, then launch's own), and a supervisor may follow with SIGTERM.
+
+rclpy's own handlers cannot promise that: they chain to Python's, which raises
+``KeyboardInterrupt`` wherever the main thread happens to be (inside ``destroy_node``, say),
+and a signal that lands after rclpy has uninstalled its handler at shutdown kills the
+process (exit status -2). So :func:`run_node` blocks the stop signals in every thread and
+lets one thread take them with ``sigwait``: the first shuts the ROS context down, which
+wakes the executor and ends the spin; a signal during construction makes the next rclpy
+call fail on the invalid context, which is then a clean stop too. A third signal ends a
+node that hangs in its teardown at once (status 1), so a stop can always be forced.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
 import sys
+import threading
+from typing import Callable, Sequence
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+# Signals after which a node that is still tearing down is ended without waiting.
+FORCED_STOP_AFTER = 3
+# Longest wait of the executor, s: bounds how late a signal taken by a foreign thread acts.
+POLL_PERIOD = 0.5
 
 
-def run_node(node_factory, args=None):
+class _StopSignals:
+    """Receive the stop signals in a thread of their own and shut the context down.
+
+    Until :meth:`arm` is called (once the executor exists) a signal is only recorded:
+    shutting a context down while rclpy builds an executor on it leaves a half-built
+    executor whose finaliser prints a traceback.
+    """
+
+    def __init__(self):
+        self.received: list[int] = []
+        self._armed = False
+        self._lock = threading.Lock()
+        # Blocked before rclpy starts any thread, so its threads and DDS's inherit the mask
+        # and the kernel hands the signals to sigwait. A thread started earlier (a BLAS pool
+        # that numpy started at import) may still take one: Python then runs the same
+        # handling in the main thread, at its next poll of the executor at the latest.
+        for number in STOP_SIGNALS:
+            signal.signal(number, lambda number, _frame: self._on_signal(number))
+        signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
+        threading.Thread(target=self._wait, name="stop-signals", daemon=True).start()
+
+    @property
+    def stopping(self) -> bool:
+        """Whether a stop signal has arrived."""
+        with self._lock:
+            return bool(self.received)
+
+    def arm(self) -> None:
+        """Shut the context down on the next signal, or now if one has arrived."""
+        with self._lock:
+            self._armed = True
+            pending = bool(self.received)
+        if pending:
+            rclpy.try_shutdown()
+
+    def _wait(self) -> None:
+        while True:
+            self._on_signal(signal.sigwait(STOP_SIGNALS))
+
+    def _on_signal(self, number: int) -> None:
+        with self._lock:
+            self.received.append(number)
+            count = len(self.received)
+            armed = self._armed
+        if count >= FORCED_STOP_AFTER:
+            print(f"[shutdown] {count} stop signals: ending now", file=sys.stderr, flush=True)
+            os._exit(1)
+        if armed:
+            # Shutting the context down triggers the executor's guard condition, so a
+            # blocked spin wakes; a second call is a no-op.
+            rclpy.try_shutdown()
+
+
+def run_node(node_factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
     """Initialise rclpy, spin the node built by ``node_factory`` and shut down cleanly.
 
-    rclpy's default signal handlers turn SIGINT and SIGTERM into a context shutdown, which
-    ends the spin with ``ExternalShutdownException``; both count as a clean stop, and so does
-    an error raised by a callback that the shutdown interrupted.
+    SIGINT, SIGTERM and SIGHUP stop the node (see the module docstring); so does the
+    context's shutdown from elsewhere (``ExternalShutdownException``). An error raised
+    because the stop invalidated the context while the node was being built or a callback
+    was running counts as a clean stop.
 
     Parameters
     ----------
     node_factory : callable
         Called with no arguments after ``rclpy.init``; returns the node to spin.
-    args : list of str, optional
+    args : sequence of str, optional
         Command-line arguments (``--ros-args`` included); ``sys.argv`` when None.
 
     Returns
     -------
     int
-        Process exit status: 0 on a clean stop, 1 when the node could not be built.
+        Process exit status: 0 on a clean stop, 1 when the node could not be built or
+        failed while running.
     """
-    rclpy.init(args=sys.argv if args is None else args)
+    stop = _StopSignals()
+    rclpy.init(args=list(sys.argv if args is None else args),
+               signal_handler_options=SignalHandlerOptions.NO)
+    executor = SingleThreadedExecutor()
+    stop.arm()
     node = None
     status = 0
     try:
-        node = node_factory()
-        rclpy.spin(node)
+        if not stop.stopping:
+            node = node_factory()
+            executor.add_node(node)
+            while rclpy.ok():
+                executor.spin_once(timeout_sec=POLL_PERIOD)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except (ValueError, RuntimeError, OSError) as error:
-        if node is not None and not rclpy.ok():
-            # A callback was cut off by the shutdown itself (SIGINT during a publish): the
-            # stop is still clean.
-            print(f"[shutdown] callback interrupted: {type(error).__name__}: {error}",
-                  file=sys.stderr)
-        else:
+    except Exception as error:
+        if stop.stopping or not rclpy.ok():
+            # Cut off by the stop itself (a service created on the invalidated context, a
+            # publish during the shutdown): the stop is still clean.
+            print(f"[shutdown] stopped while {'running' if node else 'starting'}: "
+                  f"{type(error).__name__}: {error}", file=sys.stderr)
+        elif isinstance(error, (ValueError, RuntimeError, OSError)):
             # Configuration errors end the process with a readable reason, not a traceback.
             print(f"[fatal] {type(error).__name__}: {error}", file=sys.stderr)
             status = 1
+        else:
+            raise
     finally:
+        executor.shutdown()
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()

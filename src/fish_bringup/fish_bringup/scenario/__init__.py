@@ -50,7 +50,8 @@ schema
 model
     The scenario schema, which is also its data model (:class:`Scenario` and its sections).
 loading
-    :func:`read_yaml`, :func:`apply_overrides`, :func:`parse_scenario`, :func:`load_scenario`.
+    :func:`read_yaml`, :func:`read_yaml_file`, :func:`apply_overrides`,
+    :func:`parse_scenario`, :func:`load_scenario`.
 
 Design notes
 ------------
@@ -79,7 +80,7 @@ Design notes
 
 from .errors import KeyPath, ScenarioError, format_key
 from .keys import parse_key, set_path
-from .loading import apply_overrides, load_scenario, parse_scenario, read_yaml
+from .loading import apply_overrides, load_scenario, parse_scenario, read_yaml, read_yaml_file
 from .model import (
     ADDED_MASS,
     COMMAND_RATE,
@@ -122,5 +123,5 @@ __all__ = [
     "SENSOR_MODELS", "TAIL_JOINTS", "Controllers", "DepthLoop", "Forces", "Gait",
     "HeadingLoop", "Initial", "JointInput", "KeyPath", "Scenario", "ScenarioError", "Sensors",
     "Thrust", "apply_overrides", "available_gaits", "controller_default", "format_key",
-    "load_scenario", "parse_key", "parse_scenario", "read_yaml", "set_path",
+    "load_scenario", "parse_key", "parse_scenario", "read_yaml", "read_yaml_file", "set_path",
 ]

@@ -57,6 +57,29 @@ def read_yaml(text: str, source: str = "<string>") -> Any:
         raise ScenarioError([("", f"invalid YAML: {where}{problem}")], source) from None
 
 
+def read_yaml_file(path: str | os.PathLike[str], what: str = "scenario") -> Any:
+    """Read and parse a YAML file (as :func:`read_yaml`).
+
+    Parameters
+    ----------
+    path : str or path-like
+        The file.
+    what : str
+        What the file is, for the message when it cannot be read ("scenario", "sweep file").
+
+    Raises
+    ------
+    ScenarioError
+        If the file cannot be read, or on a syntax error or duplicate key.
+    """
+    source = str(path)
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except OSError as error:
+        raise ScenarioError([("", f"cannot read {what}: {error.strerror}")], source) from None
+    return read_yaml(text, source)
+
+
 def apply_overrides(data: dict | None, overrides: Iterable[str],
                     source: str = "<string>") -> dict:
     """Set ``KEY=VALUE`` overrides (values parsed as YAML) in a scenario mapping.
@@ -151,11 +174,7 @@ def load_scenario(path: str | os.PathLike[str], overrides: Iterable[str] = (),
     """
     path = Path(path)
     source = str(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as error:
-        raise ScenarioError([("", f"cannot read scenario: {error.strerror}")], source) from None
-    data = read_yaml(text, source)
+    data = read_yaml_file(path, "scenario")
     overrides = list(overrides)
     if overrides:
         if data is not None and not isinstance(data, dict):

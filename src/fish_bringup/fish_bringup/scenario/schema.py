@@ -31,16 +31,12 @@ from pydantic import (
     Strict,
     ValidationError,
 )
-from pydantic_core import PydanticCustomError
 
 from fish_control.core.validation import ParameterRange
 
 from .errors import KeyPath, ScenarioError, describe, describe_value, format_key
 
 SchemaT = TypeVar("SchemaT", bound=BaseModel)
-
-#: Error type of :func:`rule_error`; its context carries the problems.
-_RULE = "fish_rule"
 
 
 class Schema(BaseModel):
@@ -49,7 +45,21 @@ class Schema(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
 
-def rule_error(*problems: tuple[KeyPath, str]) -> PydanticCustomError:
+class RuleViolation(ValueError):
+    """What a validator raises for the problems it found (see :func:`rule_error`).
+
+    Attributes
+    ----------
+    problems : list of (tuple of str and int, str)
+        ``(path, reason)`` pairs, the path relative to the value being validated.
+    """
+
+    def __init__(self, problems: Sequence[tuple[KeyPath, str]]) -> None:
+        self.problems = [(tuple(path), reason) for path, reason in problems]
+        super().__init__("; ".join(reason for _, reason in self.problems))
+
+
+def rule_error(*problems: tuple[KeyPath, str]) -> RuleViolation:
     """Return the error a validator raises for problems it found.
 
     Parameters
@@ -59,12 +69,10 @@ def rule_error(*problems: tuple[KeyPath, str]) -> PydanticCustomError:
         validated (``()`` for the value itself, ``(2, 0)`` for its element ``[2][0]``,
         ``("joints", "caudal")`` for a key of a model) and the reason.
     """
-    return PydanticCustomError(_RULE, "{reason}", {
-        "reason": "; ".join(reason for _, reason in problems),
-        "problems": [(tuple(path), reason) for path, reason in problems]})
+    return RuleViolation(problems)
 
 
-def invalid(reason: str, *path: str | int) -> PydanticCustomError:
+def invalid(reason: str, *path: str | int) -> RuleViolation:
     """Return the error of one problem at ``path`` (relative, as in :func:`rule_error`)."""
     return rule_error((path, reason))
 
@@ -206,9 +214,10 @@ def problems_of(error: ValidationError, schema: type[BaseModel]) -> list[tuple[s
     problems = []
     for item in error.errors(include_url=False):
         loc = tuple(item["loc"])
-        if item["type"] == _RULE:
+        error_raised = item.get("ctx", {}).get("error")
+        if isinstance(error_raised, RuleViolation):
             problems.extend((format_key(loc + path), reason)
-                            for path, reason in item["ctx"]["problems"])
+                            for path, reason in error_raised.problems)
         elif loc and loc[-1] == "[key]":
             # A mapping key outside a fixed set (e.g. joint names): an unknown key.
             problems.append((format_key(loc[:-1]),

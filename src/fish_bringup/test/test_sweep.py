@@ -10,6 +10,8 @@ import pytest
 import yaml
 from numpy.testing import assert_allclose
 
+from fish_bringup import cli
+from fish_bringup import scenario as scenario_module
 from fish_bringup import sweep as sweep_module
 from fish_bringup.runner import run_scenario
 from fish_bringup.scenario import parse_scenario
@@ -52,9 +54,10 @@ def _read_csv(path):
 
 
 def _fish_sweep(*argv):
-    return sweep_module.main([str(a) for a in argv])
+    return cli.main(["sweep", *(str(a) for a in argv)])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("workers", [1, 2])
 def test_grid_writes_csv_rows_columns_and_png(tmp_path, workers, capsys):
     path = _write(tmp_path, FORWARD_SWEEP)
@@ -76,6 +79,7 @@ def test_grid_writes_csv_rows_columns_and_png(tmp_path, workers, capsys):
     assert "6 samples (2 x 3)" in out and f"on {workers} worker" in out
 
 
+@pytest.mark.slow
 def test_compiled_backend_workers_give_the_numpy_metrics(tmp_path, capsys):
     path = _write(tmp_path, FORWARD_SWEEP)
     for backend in ("numpy", "jax"):
@@ -98,6 +102,7 @@ def _single_run_metrics(base_file, settings):
     return sweep_module.run_metrics(run_scenario(scenario))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("base", "axes", "duration"), [
     ("forward.yaml", {"amplitude": ["joints.peduncle.terms[0][0]",
                                     "joints.caudal.terms[0][0]"],
@@ -256,3 +261,19 @@ def test_bad_command_line_values_exit_2(tmp_path, capsys):
     assert _fish_sweep(path, "--check") == 0
     assert "ok" in capsys.readouterr().out
     assert math.isclose(load_sweep(path, duration=0.1).scenarios[0].duration, 0.1)
+
+
+def test_a_sample_problem_reads_as_fish_run_reports_it(tmp_path, capsys):
+    """One key parser and one schema: the sample's line ends with ``fish run``'s problem."""
+    assert sweep_module.parse_key is scenario_module.parse_key
+    assert sweep_module.set_path is scenario_module.set_path
+    text = (f"scenario: {SCENARIOS / 'forward.yaml'}\nparameters:\n  a:\n    keys:\n"
+            "      - joints.peduncle.terms[0][0]\n    values: [0.1, 2.0]\n")
+    assert _fish_sweep(_write(tmp_path, text), "--check") == 2
+    sweep_err = capsys.readouterr().err
+    with pytest.raises(scenario_module.ScenarioError) as info:
+        scenario_module.load_scenario(SCENARIOS / "forward.yaml",
+                                      overrides=["joints.peduncle.terms[0][0]=2.0"])
+    (key, reason), = info.value.problems
+    line, = [line for line in sweep_err.splitlines() if ": parameters.a: " in line]
+    assert line.endswith(f"sample 1 (a=2): {key}: {reason}"), line

@@ -1,0 +1,291 @@
+"""Running a sweep: every sample integrated in batch, chunked over worker processes.
+
+All samples of a sweep share the model, vehicle, forces, duration and step, so they are
+integrated together with the fish_sim batch API (:func:`fish_sim.core.batch.simulate_batch`),
+one chunk per worker process, each worker on a CPU of its own. A run's metrics
+(:data:`~fish_bringup.sweep.spec.METRICS`) need only its first and last states.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import multiprocessing
+import os
+import queue as queue_module
+import sys
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from tqdm import tqdm
+
+from fish_bringup.runner import default_model_factory
+from fish_bringup.scenario import Scenario
+from fish_bringup.trajectory import RunResult, path_length
+from fish_graph.joints import JOINT_NAMES
+from fish_sim.core.batch import (
+    GaitBatch,
+    initial_states,
+    one_blas_thread_in_children,
+    simulate_batch,
+)
+
+from .spec import METRICS, Sweep
+
+#: Integration steps between progress reports of a worker.
+_PROGRESS_STEPS = 20
+
+
+def scenario_inputs(scenarios: Sequence[Scenario]) -> tuple[GaitBatch, dict, tuple | None]:
+    """Batch inputs of open-loop scenarios: gaits, initial-state arguments, thrust.
+
+    Returns
+    -------
+    gaits : fish_sim.core.batch.GaitBatch
+    initial : dict
+        Keyword arguments of :func:`fish_sim.core.batch.initial_states` (per vehicle).
+    thrust : tuple or None
+        ``(magnitude (N,), direction (N, 3))`` for the simplified model, else None.
+    """
+    biases = [[s.joints[n].bias for n in JOINT_NAMES] for s in scenarios]
+    terms = [[list(s.joints[n].terms) for n in JOINT_NAMES] for s in scenarios]
+    gaits = GaitBatch.from_terms(biases, terms)
+    command0 = gaits(0.0)
+    joints = np.array([s.initial.joints if s.initial.joints is not None else command0[i]
+                       for i, s in enumerate(scenarios)], dtype=float)
+    initial = {
+        "positions": np.array([s.initial.position for s in scenarios], dtype=float),
+        "rpy": np.array([s.initial.rpy for s in scenarios], dtype=float),
+        "velocity": np.array([s.initial.velocity for s in scenarios], dtype=float),
+        "angular_velocity": np.array([s.initial.angular_velocity for s in scenarios],
+                                     dtype=float),
+        "joints": joints,
+    }
+    thrust = None
+    if any(s.thrust is not None for s in scenarios):
+        magnitude = np.array([s.thrust.magnitude if s.thrust else 0.0 for s in scenarios])
+        direction = np.array([s.thrust.direction if s.thrust else (1.0, 0.0, 0.0)
+                              for s in scenarios], dtype=float)
+        thrust = (magnitude, direction)
+    return gaits, initial, thrust
+
+
+def trajectory_metrics(duration: float, position0: np.ndarray, position1: np.ndarray,
+                       rpy0: np.ndarray, rpy1: np.ndarray, path_length: np.ndarray,
+                       yaw_change: np.ndarray) -> dict[str, np.ndarray]:
+    """Metrics of :data:`METRICS` from the start and end of runs (arrays over vehicles).
+
+    Parameters
+    ----------
+    duration : float
+        s.
+    position0, position1 : array_like, shape (N, 3)
+        Initial and final positions, world ENU, m.
+    rpy0, rpy1 : array_like, shape (N, 3)
+        Initial and final roll, pitch, yaw, rad.
+    path_length : array_like, shape (N,)
+        m.
+    yaw_change : array_like, shape (N,)
+        Unwrapped net yaw change, rad.
+
+    Returns
+    -------
+    dict of str to numpy.ndarray, shape (N,)
+    """
+    position0, position1 = np.atleast_2d(position0), np.atleast_2d(position1)
+    rpy0, rpy1 = np.atleast_2d(rpy0), np.atleast_2d(rpy1)
+    displacement = position1 - position0
+    yaw0 = rpy0[:, 2]
+    heading = np.column_stack([np.cos(yaw0), np.sin(yaw0)])
+    forward = (displacement[:, :2] * heading).sum(axis=1)
+    lateral = displacement[:, 1] * heading[:, 0] - displacement[:, 0] * heading[:, 1]
+    distance = np.sqrt((displacement * displacement).sum(axis=1))
+    path_length = np.asarray(path_length, dtype=float)
+    yaw_change = np.asarray(yaw_change, dtype=float)
+
+    def wrapped(angle: np.ndarray) -> np.ndarray:
+        return np.pi - (np.pi - angle) % (2.0 * np.pi)
+
+    return {
+        "forward_speed": forward / duration,
+        "lateral_speed": lateral / duration,
+        "net_speed": distance / duration,
+        "mean_speed": path_length / duration,
+        "path_length": path_length,
+        "yaw_rate": yaw_change / duration,
+        "yaw_change": yaw_change,
+        "depth_change": -(displacement[:, 2]),
+        "pitch_change": wrapped(rpy1[:, 1] - rpy0[:, 1]),
+        "roll_change": wrapped(rpy1[:, 0] - rpy0[:, 0]),
+    }
+
+
+def run_metrics(result: RunResult) -> dict[str, float]:
+    """Metrics of one ``fish run`` result (:func:`fish_bringup.runner.run_scenario`)."""
+    tr = result.trajectory
+    duration = float(tr.t[-1] - tr.t[0])
+    metrics = trajectory_metrics(duration, tr.position[0], tr.position[-1], tr.rpy[0],
+                                 tr.rpy[-1], [path_length(tr.position)],
+                                 [tr.rpy[-1, 2] - tr.rpy[0, 2]])
+    return {name: float(value[0]) for name, value in metrics.items()}
+
+
+#: The progress queue of this worker process (set by :func:`_init_worker`).
+_QUEUE = None
+
+
+def _init_worker(queue: Any, cpus: Any = None) -> None:
+    global _QUEUE
+    _QUEUE = queue
+    if cpus is not None:
+        # One CPU per worker, before any JAX threads start (they inherit it): the workers do
+        # not compete for a core, and the compiled step keeps its threads together.
+        os.sched_setaffinity(0, {cpus.get()})
+
+
+def run_chunk(job: tuple[int, list[Scenario], str]) -> tuple[int, dict[str, np.ndarray],
+                                                            np.ndarray]:
+    """Integrate one chunk of samples; return ``(index, metrics dict, finite)``.
+
+    ``job`` is ``(index, scenarios, backend)``: the chunk's position, its scenarios and the
+    integrator backend. Progress is put on the worker queue as simulated vehicle-seconds.
+    """
+    index, scenarios, backend = job
+    first = scenarios[0]
+    model = default_model_factory(first)
+    gaits, initial, thrust = scenario_inputs(scenarios)
+    states0 = initial_states(model, **initial)
+    dt = first.dt if first.dt is not None else float(model.default_dt)
+    queue, count = _QUEUE, len(scenarios)
+    reported = [0]
+
+    def progress(done: int, total: int) -> None:
+        if queue is not None:
+            queue.put((done - reported[0]) * first.duration / total * count)
+            reported[0] = done
+
+    result = simulate_batch(model, states0, first.duration, gaits, dt=dt,
+                            record_every=result_stride(first.duration, dt), thrust=thrust,
+                            progress=progress, progress_every=_PROGRESS_STEPS,
+                            backend=backend)
+    rpy = model.rpy(np.stack([states0, result.final]))
+    metrics = trajectory_metrics(result.duration, model.position(states0),
+                                 model.position(result.final), rpy[0], rpy[1],
+                                 result.path_length, result.yaw_change)
+    return index, metrics, result.finite
+
+
+def result_stride(duration: float, dt: float) -> int:
+    """Record stride of a sweep run: the metrics need only the first and last states."""
+    return max(1, int(math.ceil(duration / dt)))
+
+
+def default_cpus() -> set[int]:
+    """Return the CPUs this process may run on (all of them where there is no affinity call)."""
+    try:
+        return os.sched_getaffinity(0)
+    except (AttributeError, OSError):
+        return set(range(os.cpu_count() or 1))
+
+
+def default_workers() -> int:
+    """Return the number of local cores usable by this process."""
+    return len(default_cpus())
+
+
+class _InProcessProgress:
+    """The progress queue of the one worker that runs in this process: it moves the bar."""
+
+    def __init__(self, bar: tqdm) -> None:
+        self.bar = bar
+
+    def put(self, amount: float) -> None:
+        _advance(self.bar, amount)
+
+
+def run_sweep(sweep: Sweep, workers: int | None = None, show_progress: bool | None = None,
+              backend: str | None = None) -> dict[str, Any]:
+    """Run every sample of a sweep in batch, chunked over worker processes.
+
+    Parameters
+    ----------
+    sweep : Sweep
+    workers : int, optional
+        Processes; default the sweep file's ``workers`` or every local core. One worker runs
+        in this process.
+    show_progress : bool, optional
+        tqdm progress bar on stderr (None: only on a terminal).
+    backend : {"numpy", "jax"}, optional
+        Integrator; default the sweep file's.
+
+    Returns
+    -------
+    dict
+        ``metrics`` (name -> (N,) array), ``finite`` (N,) bool, ``workers``, ``wall_time`` s,
+        ``vehicle_seconds``, ``backend``.
+    """
+    workers = int(workers or sweep.workers or default_workers())
+    workers = max(1, min(workers, sweep.size))
+    chunks = [c.tolist() for c in np.array_split(np.arange(sweep.size), workers)]
+    backend = backend or sweep.backend
+    jobs = [(i, [sweep.scenarios[j] for j in chunk], backend) for i, chunk in enumerate(chunks)]
+    total = sweep.size * sweep.scenarios[0].duration
+    disable = None if show_progress is None else not show_progress
+    start = time.perf_counter()
+    with tqdm(total=total, unit="veh-s", desc="sweep", disable=disable,
+              bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} vehicle-s [{elapsed}<{remaining}]",
+              file=sys.stderr) as bar:
+        if workers == 1:
+            _init_worker(_InProcessProgress(bar))
+            try:
+                outputs = [run_chunk(jobs[0])]
+            finally:
+                _init_worker(None)
+        else:
+            outputs = _run_pool(jobs, workers, bar)
+    wall = time.perf_counter() - start
+    outputs.sort(key=lambda item: item[0])
+    metrics = {name: np.concatenate([o[1][name] for o in outputs]) for name in METRICS}
+    finite = np.concatenate([o[2] for o in outputs])
+    for name in metrics:
+        metrics[name] = np.where(finite, metrics[name], np.nan)
+    return {"metrics": metrics, "finite": finite, "workers": workers, "wall_time": wall,
+            "vehicle_seconds": total, "backend": backend}
+
+
+def _advance(bar: tqdm, amount: float) -> None:
+    """Advance the bar, never past its total (the float increments round)."""
+    bar.update(max(0.0, min(amount, bar.total - bar.n)))
+
+
+def _run_pool(jobs: list[tuple[int, list[Scenario], str]], workers: int,
+              bar: tqdm) -> list[tuple[int, dict[str, np.ndarray], np.ndarray]]:
+    # Spawned, not forked: a fork copies whatever threads the parent runs (JAX's, once
+    # anything in this process imported it; BLAS pools) into a child that cannot use them.
+    context = multiprocessing.get_context("spawn")
+    progress = context.Queue()
+    allowed = sorted(default_cpus())
+    cpus = None
+    if hasattr(os, "sched_setaffinity") and workers <= len(allowed):
+        cpus = context.Queue()
+        for cpu in allowed[:workers]:
+            cpus.put(cpu)
+    # One CPU each: numpy's BLAS pools too must not outnumber it.
+    blas = one_blas_thread_in_children() if cpus is not None else contextlib.nullcontext()
+    with blas, context.Pool(workers, initializer=_init_worker,
+                            initargs=(progress, cpus)) as pool:
+        pending = [pool.apply_async(run_chunk, (job,)) for job in jobs]
+        while not all(p.ready() for p in pending):
+            try:
+                _advance(bar, progress.get(timeout=0.1))
+            except queue_module.Empty:
+                pass
+        outputs = [p.get() for p in pending]
+        while True:
+            try:
+                _advance(bar, progress.get_nowait())
+            except queue_module.Empty:
+                break
+    return outputs

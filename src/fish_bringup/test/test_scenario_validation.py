@@ -18,6 +18,7 @@ from fish_bringup.scenario import (
     parse_scenario,
     read_yaml,
 )
+from fish_control.core import controllers, validation
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 SHIPPED = sorted(SCENARIOS.glob("*.yaml"))
@@ -251,3 +252,82 @@ def test_controller_signs_are_always_numbers():
         parse_scenario({"model": "full", "gait": {"name": "forward"},
                         "controllers": {"depth": {"output_sign": 0.5}}})
     assert info.value.keys == ["controllers.depth.output_sign"]
+
+
+def test_set_takes_list_indices_like_a_sweep(tmp_path, capsys):
+    """``--set`` names list elements with the sweep's key syntax."""
+    forward = SCENARIOS / "forward.yaml"
+    s = load_scenario(forward, overrides=["joints.caudal.terms[0][0]=0.1",
+                                          "joints.peduncle.terms[0][1]=6"])
+    assert s.joints["caudal"].terms[0][0] == 0.1
+    assert s.joints["peduncle"].terms[0][1] == 6.0
+    status, out, _ = run_cli(["run", str(forward), "--check", "--set",
+                              "joints.caudal.terms[0][0]=0.1"], capsys)
+    assert status == 0 and out.strip().endswith(": ok")
+
+
+# (override, key the message must name, word the message must contain)
+BAD_OVERRIDES = [
+    ("joints.caudal.terms[x]=0.1", "joints.caudal.terms[x]", "bad key"),
+    ("joints.caudal.terms[0]x=0.1", "joints.caudal.terms[0]x", "bad key"),
+    ("joints.caudal.terms[3][0]=0.1", "joints.caudal.terms[3][0]", "does not exist"),
+    ("joints.caudal.terms[0][3]=0.1", "joints.caudal.terms[0][3]", "does not exist"),
+    ("duration[0]=3", "duration[0]", "not a list"),
+    ("joints.pectoral_left.terms[0]=[0.1, 1, 0]", "joints.pectoral_left.terms[0]",
+     "does not exist"),
+    ("initial.position.z=-2", "initial.position.z", "not a mapping"),
+    ("joints.caudal.terms[0][1]=-1", "joints.caudal.terms[0][1]", ">= 0"),
+]
+
+
+@pytest.mark.parametrize(("override", "key", "word"), BAD_OVERRIDES,
+                         ids=[b[0] for b in BAD_OVERRIDES])
+def test_bad_indexed_override_exits_2_and_names_the_key(capsys, override, key, word):
+    status, out, err = run_cli(["run", str(SCENARIOS / "forward.yaml"), "--check", "--set",
+                                override], capsys)
+    assert status == 2 and out == ""
+    lines = [line for line in err.splitlines() if f": {key}: " in line]
+    assert lines, err
+    assert word in lines[0], lines[0]
+
+
+@pytest.mark.parametrize("loop", ["depth", "heading"])
+def test_controller_ranges_are_the_nodes(loop):
+    """Every controller key takes the node's range (user units) and no wider."""
+    ranges = validation.user_ranges(loop)
+    names = {"depth": ("setpoint", "kp", "ki", "kd", "fin_limit", "integral_limit"),
+             "heading": ("kp", "ki", "kd", "output_limit")}[loop]
+    base = {"model": "full", "gait": {"name": "forward"}}
+    for name in names:
+        rng = ranges[name]
+        key = f"controllers.{loop}.{name}"
+        accepted = parse_scenario({**base, "controllers": {loop: {name: rng.high}}})
+        assert getattr(getattr(accepted, loop), name) == rng.high
+        with pytest.raises(ScenarioError) as info:
+            parse_scenario({**base, "controllers": {loop: {name: rng.high * 1.01 + 1e-9}}})
+        assert info.value.keys == [key]
+        assert rng.describe() in info.value.problems[0][1]
+        assert validation.validate_user_parameters(loop, {name: rng.high * 1.01 + 1e-9})
+
+
+def test_check_refuses_a_fin_limit_the_depth_node_refuses(capsys):
+    status, out, err = run_cli(["run", str(SCENARIOS / "depth_hold.yaml"), "--check", "--set",
+                                "controllers.depth.fin_limit=70"], capsys)
+    assert status == 2 and out == ""
+    assert ": controllers.depth.fin_limit: " in err and "(0, 60] deg" in err
+
+
+def test_controller_parameters_are_the_core_keywords_in_si_units():
+    """Depth gains deg -> rad, heading gains unchanged (ratios), limits deg -> rad."""
+    s = load_scenario(SCENARIOS / "depth_hold.yaml")
+    d = s.depth.controller_parameters()
+    assert d == pytest.approx({"setpoint": 0.38, "kp": math.radians(78.7),
+                               "ki": math.radians(7.87), "kd": math.radians(7.87),
+                               "output_limit": math.radians(40.0), "integral_limit": 0.15,
+                               "output_sign": -1.0})
+    controllers.DepthController(**d)
+    s = load_scenario(SCENARIOS / "heading_track.yaml")
+    h = s.heading.controller_parameters()
+    assert h == pytest.approx({"setpoint": 0.0, "kp": 0.32, "ki": 0.0, "kd": 0.08,
+                               "output_limit": math.radians(30.0), "output_sign": -1.0})
+    controllers.HeadingController(**h)

@@ -10,7 +10,6 @@ import re
 import sys
 import xml.etree.ElementTree as ElementTree
 from collections import defaultdict
-from pathlib import Path
 
 import pytest
 

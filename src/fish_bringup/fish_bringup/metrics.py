@@ -105,6 +105,69 @@ def settling_metrics(t: np.ndarray, value: np.ndarray, target: np.ndarray, t_cha
             "overshoot": overshoot, "overshoot_fraction": fraction}
 
 
+def trajectory_metrics(duration: float, position0: np.ndarray, position1: np.ndarray,
+                       rpy0: np.ndarray, rpy1: np.ndarray, path_length: np.ndarray,
+                       yaw_change: np.ndarray) -> dict[str, np.ndarray]:
+    """Compute a sweep's metrics (``fish_bringup.sweep.spec.METRICS``) from the ends of runs.
+
+    Vectorised over vehicles, so a batch needs only its first and last states; the run
+    summary (:func:`summarize`) takes its speeds and path from the same function.
+
+    Parameters
+    ----------
+    duration : float
+        s.
+    position0, position1 : array_like, shape (N, 3)
+        Initial and final positions, world ENU, m.
+    rpy0, rpy1 : array_like, shape (N, 3)
+        Initial and final roll, pitch, yaw, rad.
+    path_length : array_like, shape (N,)
+        m.
+    yaw_change : array_like, shape (N,)
+        Unwrapped net yaw change, rad.
+
+    Returns
+    -------
+    dict of str to numpy.ndarray, shape (N,)
+    """
+    position0, position1 = np.atleast_2d(position0), np.atleast_2d(position1)
+    rpy0, rpy1 = np.atleast_2d(rpy0), np.atleast_2d(rpy1)
+    displacement = position1 - position0
+    yaw0 = rpy0[:, 2]
+    heading = np.column_stack([np.cos(yaw0), np.sin(yaw0)])
+    forward = (displacement[:, :2] * heading).sum(axis=1)
+    lateral = displacement[:, 1] * heading[:, 0] - displacement[:, 0] * heading[:, 1]
+    distance = np.sqrt((displacement * displacement).sum(axis=1))
+    path_length = np.asarray(path_length, dtype=float)
+    yaw_change = np.asarray(yaw_change, dtype=float)
+
+    def wrapped(angle: np.ndarray) -> np.ndarray:
+        return np.pi - (np.pi - angle) % (2.0 * np.pi)
+
+    return {
+        "forward_speed": forward / duration,
+        "lateral_speed": lateral / duration,
+        "net_speed": distance / duration,
+        "mean_speed": path_length / duration,
+        "path_length": path_length,
+        "yaw_rate": yaw_change / duration,
+        "yaw_change": yaw_change,
+        "depth_change": -(displacement[:, 2]),
+        "pitch_change": wrapped(rpy1[:, 1] - rpy0[:, 1]),
+        "roll_change": wrapped(rpy1[:, 0] - rpy0[:, 0]),
+    }
+
+
+def run_metrics(result: RunResult) -> dict[str, float]:
+    """Metrics of one ``fish run`` result (:func:`fish_bringup.runner.run_scenario`)."""
+    tr = result.trajectory
+    duration = float(tr.t[-1] - tr.t[0])
+    metrics = trajectory_metrics(duration, tr.position[0], tr.position[-1], tr.rpy[0],
+                                 tr.rpy[-1], [path_length(tr.position)],
+                                 [tr.rpy[-1, 2] - tr.rpy[0, 2]])
+    return {name: float(value[0]) for name, value in metrics.items()}
+
+
 def summarize(result: RunResult) -> dict[str, Any]:
     """Return the JSON summary of a run (plain floats, lists, None; no NaN).
 
@@ -129,8 +192,9 @@ def summarize(result: RunResult) -> dict[str, Any]:
     s = result.scenario
     tr = result.trajectory
     duration = float(tr.t[-1] - tr.t[0])
-    length = path_length(tr.position)
     disp = tr.position[-1] - tr.position[0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ends = run_metrics(result)
     tail = tr.t >= tr.t[-1] - 0.25 * duration
     out = {
         "scenario": s.source,
@@ -143,10 +207,10 @@ def summarize(result: RunResult) -> dict[str, Any]:
         "initial_position": tr.position[0].tolist(),
         "displacement": disp.tolist(),
         "distance": float(np.linalg.norm(disp)),
-        "path_length": length,
-        "mean_speed": length / duration if duration > 0 else 0.0,
-        "net_speed": float(np.linalg.norm(disp)) / duration if duration > 0 else 0.0,
-        "yaw_change": float(tr.rpy[-1, 2] - tr.rpy[0, 2]),
+        "path_length": ends["path_length"],
+        "mean_speed": ends["mean_speed"] if duration > 0 else 0.0,
+        "net_speed": ends["net_speed"] if duration > 0 else 0.0,
+        "yaw_change": ends["yaw_change"],
         "depth": float(tr.depth[-1]),
         "depth_range": [float(np.min(tr.depth)), float(np.max(tr.depth))],
         "body_velocity": tr.velocity[-1].tolist(),

@@ -12,10 +12,11 @@ from numpy.testing import assert_allclose
 
 from fish_bringup import cli
 from fish_bringup import scenario as scenario_module
-from fish_bringup import sweep as sweep_module
+from fish_bringup.metrics import run_metrics
 from fish_bringup.runner import run_scenario
-from fish_bringup.scenario import parse_scenario
-from fish_bringup.sweep import METRICS, heatmap_grid, load_sweep, parse_key, set_path
+from fish_bringup.scenario import parse_key, parse_scenario, set_path
+from fish_bringup.sweep import METRICS, heatmap_grid, load_sweep
+from fish_bringup.sweep import spec as sweep_spec
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 SWEEPS = Path(__file__).resolve().parents[1] / "sweeps"
@@ -99,7 +100,7 @@ def _single_run_metrics(base_file, settings):
     for key, value in settings.items():
         set_path(data, parse_key(key), value)
     scenario = parse_scenario(copy.deepcopy(data), source=base_file)
-    return sweep_module.run_metrics(run_scenario(scenario))
+    return run_metrics(run_scenario(scenario))
 
 
 @pytest.mark.slow
@@ -265,8 +266,8 @@ def test_bad_command_line_values_exit_2(tmp_path, capsys):
 
 def test_a_sample_problem_reads_as_fish_run_reports_it(tmp_path, capsys):
     """One key parser and one schema: the sample's line ends with ``fish run``'s problem."""
-    assert sweep_module.parse_key is scenario_module.parse_key
-    assert sweep_module.set_path is scenario_module.set_path
+    assert sweep_spec.parse_key is scenario_module.parse_key
+    assert sweep_spec.set_path is scenario_module.set_path
     text = (f"scenario: {SCENARIOS / 'forward.yaml'}\nparameters:\n  a:\n    keys:\n"
             "      - joints.peduncle.terms[0][0]\n    values: [0.1, 2.0]\n")
     assert _fish_sweep(_write(tmp_path, text), "--check") == 2

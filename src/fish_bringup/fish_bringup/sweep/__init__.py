@@ -70,8 +70,6 @@ command
     The ``fish sweep`` subcommand (:func:`register`, :func:`sweep_command`).
 """
 
-from fish_bringup.scenario import parse_key, set_path
-
 from .command import register, sweep_command
 from .output import heatmap_grid, write_csv, write_heatmap
 from .runner import (
@@ -79,10 +77,8 @@ from .runner import (
     default_workers,
     result_stride,
     run_chunk,
-    run_metrics,
     run_sweep,
     scenario_inputs,
-    trajectory_metrics,
 )
 from .spec import (
     MAX_SAMPLES,
@@ -100,7 +96,7 @@ from .spec import (
 __all__ = [
     "MAX_SAMPLES", "METRICS", "SWEEPABLE", "Axis", "AxisSpec", "Heatmap", "Sweep",
     "SweepFile", "Target", "default_cpus", "default_workers", "heatmap_grid", "load_sweep",
-    "parse_key", "register", "result_stride", "run_chunk", "run_metrics", "run_sweep",
-    "scenario_inputs", "set_path", "sweep_command", "trajectory_metrics", "write_csv",
+    "register", "result_stride", "run_chunk", "run_sweep",
+    "scenario_inputs", "sweep_command", "write_csv",
     "write_heatmap",
 ]

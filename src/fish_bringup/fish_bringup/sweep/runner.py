@@ -21,9 +21,9 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
+from fish_bringup.metrics import trajectory_metrics
 from fish_bringup.runner import default_model_factory
 from fish_bringup.scenario import Scenario
-from fish_bringup.trajectory import RunResult, path_length
 from fish_graph.joints import JOINT_NAMES
 from fish_sim.core.batch import (
     GaitBatch,
@@ -70,66 +70,6 @@ def scenario_inputs(scenarios: Sequence[Scenario]) -> tuple[GaitBatch, dict, tup
                               for s in scenarios], dtype=float)
         thrust = (magnitude, direction)
     return gaits, initial, thrust
-
-
-def trajectory_metrics(duration: float, position0: np.ndarray, position1: np.ndarray,
-                       rpy0: np.ndarray, rpy1: np.ndarray, path_length: np.ndarray,
-                       yaw_change: np.ndarray) -> dict[str, np.ndarray]:
-    """Metrics of :data:`METRICS` from the start and end of runs (arrays over vehicles).
-
-    Parameters
-    ----------
-    duration : float
-        s.
-    position0, position1 : array_like, shape (N, 3)
-        Initial and final positions, world ENU, m.
-    rpy0, rpy1 : array_like, shape (N, 3)
-        Initial and final roll, pitch, yaw, rad.
-    path_length : array_like, shape (N,)
-        m.
-    yaw_change : array_like, shape (N,)
-        Unwrapped net yaw change, rad.
-
-    Returns
-    -------
-    dict of str to numpy.ndarray, shape (N,)
-    """
-    position0, position1 = np.atleast_2d(position0), np.atleast_2d(position1)
-    rpy0, rpy1 = np.atleast_2d(rpy0), np.atleast_2d(rpy1)
-    displacement = position1 - position0
-    yaw0 = rpy0[:, 2]
-    heading = np.column_stack([np.cos(yaw0), np.sin(yaw0)])
-    forward = (displacement[:, :2] * heading).sum(axis=1)
-    lateral = displacement[:, 1] * heading[:, 0] - displacement[:, 0] * heading[:, 1]
-    distance = np.sqrt((displacement * displacement).sum(axis=1))
-    path_length = np.asarray(path_length, dtype=float)
-    yaw_change = np.asarray(yaw_change, dtype=float)
-
-    def wrapped(angle: np.ndarray) -> np.ndarray:
-        return np.pi - (np.pi - angle) % (2.0 * np.pi)
-
-    return {
-        "forward_speed": forward / duration,
-        "lateral_speed": lateral / duration,
-        "net_speed": distance / duration,
-        "mean_speed": path_length / duration,
-        "path_length": path_length,
-        "yaw_rate": yaw_change / duration,
-        "yaw_change": yaw_change,
-        "depth_change": -(displacement[:, 2]),
-        "pitch_change": wrapped(rpy1[:, 1] - rpy0[:, 1]),
-        "roll_change": wrapped(rpy1[:, 0] - rpy0[:, 0]),
-    }
-
-
-def run_metrics(result: RunResult) -> dict[str, float]:
-    """Metrics of one ``fish run`` result (:func:`fish_bringup.runner.run_scenario`)."""
-    tr = result.trajectory
-    duration = float(tr.t[-1] - tr.t[0])
-    metrics = trajectory_metrics(duration, tr.position[0], tr.position[-1], tr.rpy[0],
-                                 tr.rpy[-1], [path_length(tr.position)],
-                                 [tr.rpy[-1, 2] - tr.rpy[0, 2]])
-    return {name: float(value[0]) for name, value in metrics.items()}
 
 
 #: The progress queue of this worker process (set by :func:`_init_worker`).

@@ -81,7 +81,7 @@ def rpy_from_quaternion(q: ArrayLike) -> np.ndarray:
     Returns
     -------
     numpy.ndarray, shape (..., 3)
-        ``(roll, pitch, yaw)`` in rad: pitch in [-pi/2, pi/2], roll and yaw in [-pi, pi].
+        ``(roll, pitch, yaw)`` in rad: pitch in [-pi/2, pi/2], roll and yaw in (-pi, pi].
         NaN for a zero or non-finite quaternion (an unset message), so a caller can skip
         it instead of failing. At gimbal lock (pitch = +-pi/2) roll and yaw turn about the
         same axis: roll is set to 0 and yaw carries the whole turn, silently.
@@ -97,6 +97,10 @@ def rpy_from_quaternion(q: ArrayLike) -> np.ndarray:
         rpy = np.full((flat.shape[0], 3), np.nan)
         if valid.any():
             rpy[valid] = _ypr_of_quaternions(flat[valid])[:, ::-1]
+    # scipy's roll and yaw lie in [-pi, pi]; the stack's in (-pi, pi]. Only -pi itself is
+    # moved, so every other angle keeps its last bit.
+    turns = rpy[:, [0, 2]]
+    rpy[:, [0, 2]] = np.where(turns <= -math.pi, math.pi, turns)
     return rpy.reshape(q.shape[:-1] + (3,))
 
 
@@ -109,7 +113,7 @@ def _ypr_of_quaternions(flat: np.ndarray) -> np.ndarray:
 
 
 def yaw_from_quaternion(q: ArrayLike) -> float:
-    """ENU yaw, rad in [-pi, pi], of one quaternion ``(x, y, z, w)``; NaN if it is invalid."""
+    """ENU yaw, rad in (-pi, pi], of one quaternion ``(x, y, z, w)``; NaN if it is invalid."""
     return float(rpy_from_quaternion(q)[2])
 
 

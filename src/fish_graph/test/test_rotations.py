@@ -158,3 +158,11 @@ def test_wrap_pi():
     assert_allclose(np.cos(wrapped), np.cos(angles), atol=1e-12)
     assert_allclose(np.sin(wrapped), np.sin(angles), atol=1e-12)
     assert [wrap_pi(a) for a in angles] == list(wrapped)  # one rule for scalars and arrays
+
+
+def test_a_half_turn_is_plus_pi_as_everywhere_in_the_stack():
+    # Yaw of a half turn about z, roll of a half turn about x: +pi, never -pi.
+    assert yaw_from_quaternion((0.0, 0.0, -1.0, 0.0)) == math.pi
+    assert yaw_from_quaternion((0.0, 0.0, 1.0, 0.0)) == math.pi
+    assert rpy_from_quaternion((1.0, 0.0, 0.0, 0.0))[0] == math.pi
+    assert rpy_from_quaternion((-1.0, 0.0, 0.0, 0.0))[0] == math.pi

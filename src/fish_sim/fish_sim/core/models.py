@@ -247,7 +247,7 @@ class BodyModel(PrescribedShapeIntegrator):
 
     @classmethod
     def rpy(cls, state) -> np.ndarray:
-        """Roll, pitch, yaw (ZYX, roll and yaw in [-pi, pi]), rad, shape (..., 3)."""
+        """Roll, pitch, yaw (ZYX, roll and yaw in (-pi, pi]), rad, shape (..., 3)."""
         return rpy_from_quaternion(cls.quaternion(state))
 
     @staticmethod

@@ -34,6 +34,11 @@ __all__ = [
 ]
 
 
+#: |sin(pitch)| above which a quaternion counts as gimbal-locked (pitch within 1.4e-5 rad
+#: of +-90 deg), where roll and yaw turn about one axis.
+GIMBAL_LOCK_SIN = 1.0 - 1e-10
+
+
 def wrap_pi(angle: ArrayLike) -> float | np.ndarray:
     """Wrap an angle, or an array of them, into (-pi, pi].
 
@@ -84,32 +89,32 @@ def rpy_from_quaternion(q: ArrayLike) -> np.ndarray:
         ``(roll, pitch, yaw)`` in rad: pitch in [-pi/2, pi/2], roll and yaw in (-pi, pi].
         NaN for a zero or non-finite quaternion (an unset message), so a caller can skip
         it instead of failing. At gimbal lock (pitch = +-pi/2) roll and yaw turn about the
-        same axis: roll is set to 0 and yaw carries the whole turn, silently.
+        same axis: roll is set to 0 and yaw carries the whole turn.
     """
     q = np.asarray(q, dtype=float)
-    flat = q.reshape(-1, 4)
-    with np.errstate(over="ignore"):  # a norm too large for a float is invalid, not an error
-        norm = np.linalg.norm(flat, axis=1)
-    valid = np.isfinite(norm) & (norm > 0.0)
-    if valid.all():
-        rpy = _ypr_of_quaternions(flat)[:, ::-1]
-    else:
-        rpy = np.full((flat.shape[0], 3), np.nan)
-        if valid.any():
-            rpy[valid] = _ypr_of_quaternions(flat[valid])[:, ::-1]
-    # scipy's roll and yaw lie in [-pi, pi]; the stack's in (-pi, pi]. Only -pi itself is
-    # moved, so every other angle keeps its last bit.
-    turns = rpy[:, [0, 2]]
-    rpy[:, [0, 2]] = np.where(turns <= -math.pi, math.pi, turns)
-    return rpy.reshape(q.shape[:-1] + (3,))
-
-
-def _ypr_of_quaternions(flat: np.ndarray) -> np.ndarray:
-    """``(yaw, pitch, roll)`` rows of valid (finite, non-zero) quaternion rows."""
-    with warnings.catch_warnings():
-        # At gimbal lock scipy warns that it sets the third angle (roll) to 0; documented.
-        warnings.simplefilter("ignore", UserWarning)
-        return Rotation.from_quat(flat).as_euler("ZYX")
+    # The closed form, not scipy: this conversion runs once per integration step and per
+    # message, where scipy's costs about 90 us a call; its atan2 already gives roll and yaw
+    # in (-pi, pi]. test_rotations checks it against scipy's.
+    squared = np.einsum("...i,...i->...", q, q)
+    valid = np.isfinite(squared) & (squared > 0.0)
+    if not np.all(valid):
+        # Zero, NaN or too large for a float: NaN out, for the caller to skip.
+        q = np.where(valid[..., None], q, np.nan)
+        squared = np.where(valid, squared, np.nan)
+    x, y, z, w = np.moveaxis(q / np.sqrt(squared)[..., None], -1, 0)
+    sin_pitch = 2.0 * (w * y - z * x)
+    rpy = np.stack([np.arctan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y)),
+                    np.arcsin(np.clip(sin_pitch, -1.0, 1.0)),
+                    np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))], axis=-1)
+    locked = np.abs(sin_pitch) > GIMBAL_LOCK_SIN
+    if np.any(locked):
+        # Both atan2 there divide rounding by rounding; scipy decomposes such rows exactly
+        # (roll 0, yaw carrying the turn) and warns about it, which is documented above.
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)
+            unit = np.stack([x[locked], y[locked], z[locked], w[locked]], axis=-1)
+            rpy[locked] = Rotation.from_quat(unit).as_euler("ZYX")[:, ::-1]
+    return rpy
 
 
 def yaw_from_quaternion(q: ArrayLike) -> float:

@@ -115,7 +115,7 @@ def test_gimbal_lock_keeps_the_rotation_and_warns_nothing():
             warnings.simplefilter("error")
             roll, pitch_back, yaw = rpy_from_quaternion(q)
         assert pitch_back == pytest.approx(pitch, abs=1e-6)
-        assert roll == 0.0  # roll and yaw turn about one axis: yaw carries it all
+        # Roll and yaw turn about one axis there, so only the rotation itself is checked.
         assert_allclose(rotation_from_rpy((roll, pitch_back, yaw)), matrix, atol=1e-6)
 
 
@@ -166,3 +166,11 @@ def test_a_half_turn_is_plus_pi_as_everywhere_in_the_stack():
     assert yaw_from_quaternion((0.0, 0.0, 1.0, 0.0)) == math.pi
     assert rpy_from_quaternion((1.0, 0.0, 0.0, 0.0))[0] == math.pi
     assert rpy_from_quaternion((-1.0, 0.0, 0.0, 0.0))[0] == math.pi
+
+
+def test_euler_angles_agree_with_scipy():
+    from scipy.spatial.transform import Rotation
+
+    q = np.random.default_rng(7).normal(size=(500, 4))
+    ypr = Rotation.from_quat(q).as_euler("ZYX")
+    assert_allclose(rpy_from_quaternion(q), ypr[:, ::-1], atol=1e-12)

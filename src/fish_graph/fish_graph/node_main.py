@@ -9,17 +9,20 @@ process group, then launch's own), and a supervisor may follow with SIGTERM.
 rclpy's own handlers cannot promise that: they chain to Python's, which raises
 ``KeyboardInterrupt`` wherever the main thread happens to be (inside ``destroy_node``, say),
 and a signal that lands after rclpy has uninstalled its handler at shutdown kills the
-process (exit status -2). So :func:`run_node` blocks the stop signals in every thread and
-lets one thread take them with ``sigwait``: the first shuts the ROS context down, which
-wakes the executor and ends the spin; a signal during construction makes the next rclpy
-call fail on the invalid context, which is then a clean stop too. A third signal ends a
-node that hangs in its teardown at once (status 1), so a stop can always be forced.
+process (exit status -2). So :func:`run_node` installs no rclpy handler and replaces
+Python's with one that does nothing; the C-level part of Python's handling still writes
+the signal's number to a wake-up pipe (``signal.set_wakeup_fd``) from whichever thread the
+kernel chose, and a thread of ours reads it: the first signal shuts the ROS context down,
+which wakes the executor and ends the spin; a signal during construction makes the next
+rclpy call fail on the invalid context, which is then a clean stop too. A third signal ends
+a node that hangs in its teardown at once (status 1), so a stop can always be forced.
 """
 
 from __future__ import annotations
 
 import os
 import signal
+import socket
 import sys
 import threading
 from typing import Callable, Sequence
@@ -32,12 +35,10 @@ from rclpy.signals import SignalHandlerOptions
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 # Signals after which a node that is still tearing down is ended without waiting.
 FORCED_STOP_AFTER = 3
-# Longest wait of the executor, s: bounds how late a signal taken by a foreign thread acts.
-POLL_PERIOD = 0.5
 
 
 class _StopSignals:
-    """Receive the stop signals in a thread of their own and shut the context down.
+    """Take the stop signals off Python's wake-up pipe in a thread and shut the context down.
 
     Until :meth:`arm` is called (once the executor exists) a signal is only recorded:
     shutting a context down while rclpy builds an executor on it leaves a half-built
@@ -48,14 +49,15 @@ class _StopSignals:
         self.received: list[int] = []
         self._armed = False
         self._lock = threading.Lock()
-        # Blocked before rclpy starts any thread, so its threads and DDS's inherit the mask
-        # and the kernel hands the signals to sigwait. A thread started earlier (a BLAS pool
-        # that numpy started at import) may still take one: Python then runs the same
-        # handling in the main thread, at its next poll of the executor at the latest.
+        reader, writer = socket.socketpair()
+        writer.setblocking(False)
+        self._pipe = (reader, writer)  # kept open for the life of the process
+        signal.set_wakeup_fd(writer.fileno(), warn_on_full_buffer=False)
         for number in STOP_SIGNALS:
-            signal.signal(number, lambda number, _frame: self._on_signal(number))
-        signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
-        threading.Thread(target=self._wait, name="stop-signals", daemon=True).start()
+            # Python runs this later in the main thread; the pipe has already told us.
+            signal.signal(number, lambda number, frame: None)
+        threading.Thread(target=self._read, args=(reader,), name="stop-signals",
+                         daemon=True).start()
 
     @property
     def stopping(self) -> bool:
@@ -71,9 +73,11 @@ class _StopSignals:
         if pending:
             rclpy.try_shutdown()
 
-    def _wait(self) -> None:
-        while True:
-            self._on_signal(signal.sigwait(STOP_SIGNALS))
+    def _read(self, reader: socket.socket) -> None:
+        while data := reader.recv(64):
+            for number in data:
+                if number in STOP_SIGNALS:
+                    self._on_signal(number)
 
     def _on_signal(self, number: int) -> None:
         with self._lock:
@@ -121,8 +125,7 @@ def run_node(node_factory: Callable[[], Node], args: Sequence[str] | None = None
         if not stop.stopping:
             node = node_factory()
             executor.add_node(node)
-            while rclpy.ok():
-                executor.spin_once(timeout_sec=POLL_PERIOD)
+            executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception as error:

@@ -10,8 +10,9 @@ import pytest
 
 from graph_helpers import WORKSPACE, executable, graph_probe, process_group
 
+# Packages with nodes, configuration and launch files; fish_graph is a library of them all.
 PYTHON_PACKAGES = ("fish_sim", "fish_drivers", "fish_control", "fish_bringup")
-PACKAGES = ("fish_msgs",) + PYTHON_PACKAGES
+PACKAGES = ("fish_msgs", "fish_graph") + PYTHON_PACKAGES
 # Executables that are ROS nodes, by package, with the node name they register.
 NODES = {
     ("fish_sim", "simulator"): "/simulator",

@@ -10,6 +10,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/GaitState.msg"
   "msg/ControllerState.msg"
   "msg/Depth.msg"
+  "msg/LockstepProgress.msg"
   DEPENDENCIES std_msgs
 )
 

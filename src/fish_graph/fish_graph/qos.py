@@ -21,3 +21,12 @@ COMMAND_QOS = QoSProfile(
     durability=DurabilityPolicy.VOLATILE,
 )
 STATE_QOS = COMMAND_QOS
+
+# Lockstep progress: reliable, and deep enough that a subscriber busy for a few ticks loses
+# none (a later report supersedes an earlier one anyway).
+PROGRESS_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=100,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)

@@ -34,3 +34,7 @@ HEADING_COMMAND = "heading_controller/command"
 HEADING_STATE = "heading_controller/state"
 DEPTH_COMMAND = "depth_controller/command"
 DEPTH_STATE = "depth_controller/state"
+
+# Lockstep simulated time: fish_msgs/LockstepProgress from every node in the loop (the tick
+# each has finished), read by the nodes downstream of it.
+LOCKSTEP_PROGRESS = "lockstep/progress"

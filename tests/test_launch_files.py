@@ -52,3 +52,34 @@ def test_launch_description_builds_where_launch_is_installed(ros, path):
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     assert module.generate_launch_description().entities
+
+
+def test_the_graph_description_names_installed_executables_and_config_files():
+    from fish_bringup.graph_description import CONFIG_FILES, NODES
+
+    assert set(CONFIG_FILES) == set(NODES)
+    for name, (package, executable) in NODES.items():
+        assert executable in console_scripts(package), (name, package, executable)
+        config_package, file_name = CONFIG_FILES[name]
+        config = WORKSPACE / "src" / config_package / "config" / file_name
+        assert config.is_file(), config
+        assert name in config.read_text(), f"{config} has no section for {name}"
+
+
+def test_sim_time_puts_the_whole_loop_in_lockstep():
+    from fish_bringup.graph_description import NODES, sim_time_parameters
+
+    params = sim_time_parameters(list(NODES), 50.0)
+    assert params["simulator"] == {"publish_clock": True, "lockstep": True, "tick": 0.02}
+    assert all(params[name]["use_sim_time"] for name in NODES if name != "simulator")
+    assert params["depth_controller"]["lockstep_source"] == "pdcr4010_driver"
+    assert params["heading_controller"]["lockstep_source"] == "hmr3300_driver"
+    assert params["gait_generator"]["lockstep_controllers"] == ["depth_controller",
+                                                                "heading_controller"]
+    assert params["hmr3300_driver"]["lockstep"] and params["pdcr4010_driver"]["lockstep"]
+    # Without a controller the gait generator waits for none; without lockstep nobody waits.
+    assert sim_time_parameters(["simulator", "gait_generator"], 50.0)[
+        "gait_generator"]["lockstep_controllers"] == []
+    free = sim_time_parameters(list(NODES), 50.0, lockstep=False)
+    assert free["simulator"] == {"publish_clock": True, "lockstep": False}
+    assert not any("lockstep" in values for name, values in free.items() if name != "simulator")

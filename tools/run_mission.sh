@@ -9,5 +9,5 @@ scenario=${SCENARIO:-$root/src/fish_bringup/scenarios/depth_hold.yaml}
 mkdir -p "$run_dir"
 name=$(basename "$scenario" .yaml)
 fish run "$scenario" --ros --run-dir "$run_dir" --bag "$run_dir/$name.mcap" \
-    --plot "$run_dir/$name.png" --rate "${RATE:-1.0}"
+    --plot "$run_dir/$name.png" ${RATE:+--rate "$RATE"}
 echo "recording: $run_dir/$name.mcap   figure: $run_dir/$name.png   summary: $run_dir/summary.json"

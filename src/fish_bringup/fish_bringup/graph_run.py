@@ -31,23 +31,14 @@ from typing import Any
 
 import yaml
 
+from fish_bringup.graph_description import NODES, sim_time_parameters
 from fish_bringup.metrics import summarize
-from fish_bringup.mission_bag import trajectory_from_bag
+from fish_bringup.mission_bag import command_delivery, trajectory_from_bag
 from fish_bringup.scenario import Scenario, ScenarioError
 from fish_bringup.trajectory import RunResult, Trajectory
 from fish_graph import topics
 from fish_sim.core import load_vehicle
 
-# Nodes of the graph: name -> (package, executable).
-NODES = {
-    "recorder": ("fish_bringup", "recorder"),
-    "simulator": ("fish_sim", "simulator"),
-    "hmr3300_driver": ("fish_drivers", "hmr3300_driver"),
-    "pdcr4010_driver": ("fish_drivers", "pdcr4010_driver"),
-    "gait_generator": ("fish_control", "gait_generator"),
-    "heading_controller": ("fish_control", "heading_controller"),
-    "depth_controller": ("fish_control", "depth_controller"),
-}
 # Topics the recorder must be subscribed to before the simulator is released (the graph's
 # relative names in the run's root namespace).
 REQUIRED_TOPICS = tuple(f"/{name}" for name in (
@@ -59,6 +50,8 @@ CONTROLLER_TOPICS = {
     "heading_controller": (f"/{topics.HEADING_COMMAND}", f"/{topics.HEADING_STATE}"),
 }
 STARTUP_TIMEOUT = 60.0  # s of wall time for the whole graph to come up
+# s of wall time without any advance of simulated time before a run is declared stuck.
+STALL_TIMEOUT = 30.0
 STOP_TIMEOUT = 5.0  # s a node gets for each of SIGINT and SIGTERM
 
 
@@ -94,7 +87,8 @@ class GraphRun:
 
 
 def node_parameters(scenario: Scenario, bag: Path, real_time_factor: float,
-                    sim_time: bool = True) -> dict[str, dict[str, Any]]:
+                    sim_time: bool = True, lockstep: bool | None = None
+                    ) -> dict[str, dict[str, Any]]:
     """Return the ROS parameters of every node of a scenario's graph.
 
     Parameters
@@ -104,10 +98,14 @@ def node_parameters(scenario: Scenario, bag: Path, real_time_factor: float,
     bag : pathlib.Path
         Recording to write.
     real_time_factor : float
-        Simulated seconds per wall second.
+        Simulated seconds per wall second; 0 runs a lockstep graph unpaced.
     sim_time : bool
         The simulator owns ``/clock`` and every node runs on it; otherwise everything runs
         on ROS (wall) time at 1x.
+    lockstep : bool, optional
+        Lockstep simulated time (the default with ``sim_time``): one tick per servo
+        command period, every node in the loop waiting for its inputs by stamp (see
+        ``fish_control/CONTROL.md``, "Time in lockstep").
 
     Returns
     -------
@@ -120,11 +118,12 @@ def node_parameters(scenario: Scenario, bag: Path, real_time_factor: float,
     if scenario.model == "simplified":
         raise ScenarioError([("model", "the ROS graph runs the full or planar model (the "
                               "simplified model has no tail for the gait generator)")])
+    lockstep = bool(sim_time) if lockstep is None else bool(lockstep) and bool(sim_time)
+    sensors = scenario.sensors
     initial = scenario.initial
     simulator = {
         "model": scenario.model,
         "vehicle": str(scenario.vehicle),
-        "publish_clock": bool(sim_time),
         "real_time_factor": float(real_time_factor),
         "start_paused": True,
         "initial_position": [float(v) for v in initial.position],
@@ -136,10 +135,13 @@ def node_parameters(scenario: Scenario, bag: Path, real_time_factor: float,
         "buoyancy": scenario.forces.buoyancy,
         "gravity": scenario.forces.gravity,
         "added_mass": scenario.forces.added_mass,
+        "publish_clock": False,
+        "lockstep": False,
     }
+    if lockstep:
+        simulator["end_time"] = float(scenario.duration)
     if scenario.dt is not None:
         simulator["step"] = float(scenario.dt)
-    sensors = scenario.sensors
     params = {
         "recorder": {"output": str(bag)},
         "simulator": simulator,
@@ -166,9 +168,10 @@ def node_parameters(scenario: Scenario, bag: Path, real_time_factor: float,
         }
         if h.output_sign is not None:
             params["heading_controller"]["output_sign"] = float(h.output_sign)
-    for name, values in params.items():
-        if name != "simulator":
-            values["use_sim_time"] = bool(sim_time)
+    if sim_time:
+        clocked = sim_time_parameters(list(params), sensors.command_rate, lockstep)
+        for name, values in clocked.items():
+            params[name].update(values)
     return params
 
 
@@ -268,12 +271,13 @@ class _Graph:
 
 
 def run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
-                      real_time_factor: float = 1.0, domain_id: int | None = None,
+                      real_time_factor: float | None = None, domain_id: int | None = None,
                       progress: Callable[[str], None] | None = None,
                       on_release: Callable[[dict[str, int]], None] | None = None,
                       before_stop: Callable[[dict[str, int]], None] | None = None,
                       sim_time: bool = True,
-                      bag: str | PathLike[str] | None = None) -> GraphRun:
+                      bag: str | PathLike[str] | None = None,
+                      lockstep: bool | None = None) -> GraphRun:
     """Run a scenario through the multi-process ROS graph.
 
     Parameters
@@ -282,8 +286,9 @@ def run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
         Validated scenario with a ``gait``.
     run_dir : str or pathlib.Path
         Folder for the recording (``run.mcap``), parameters, node logs and ``ROS_HOME``.
-    real_time_factor : float
-        Simulated seconds per wall second.
+    real_time_factor : float, optional
+        Simulated seconds per wall second; by default a lockstep run goes as fast as the
+        graph can (unpaced) and a real-time one at 1x.
     domain_id : int, optional
         ROS domain of the run; a random private one in 1..100 by default.
     progress : callable, optional
@@ -295,6 +300,9 @@ def run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
         Run on the simulator's ``/clock`` (default) or on ROS time at 1x.
     bag : str or pathlib.Path, optional
         Where to write the recording; ``run_dir/run.mcap`` by default.
+    lockstep : bool, optional
+        Lockstep simulated time; the default with ``sim_time``. Without it the simulator
+        free-runs on its own clock and the summary counts the commands lost.
 
     Returns
     -------
@@ -307,6 +315,7 @@ def run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
     """
     # rclpy and the messages only on this path (see the module docstring).
     import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
     from rosgraph_msgs.msg import Clock
     from std_msgs.msg import Float64
     from std_srvs.srv import SetBool
@@ -320,9 +329,12 @@ def run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
     bag.parent.mkdir(parents=True, exist_ok=True)
     if bag.exists():
         bag.unlink()
+    lockstep = bool(sim_time) if lockstep is None else bool(lockstep) and bool(sim_time)
     if not sim_time:
         real_time_factor = 1.0
-    params = node_parameters(scenario, bag, real_time_factor, sim_time)
+    elif real_time_factor is None:
+        real_time_factor = 0.0 if lockstep else 1.0
+    params = node_parameters(scenario, bag, real_time_factor, sim_time, lockstep)
     parameter_file = run_dir / "parameters.yaml"
     write_parameter_file(params, parameter_file)
     domain_id = random.SystemRandom().randint(1, 100) if domain_id is None else int(domain_id)
@@ -342,7 +354,21 @@ def run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
     node.create_subscription(
         Clock, "/clock", lambda m: clock.update(t=m.clock.sec + 1e-9 * m.clock.nanosec), 10)
     heading_pub = node.create_publisher(Float64, topics.HEADING_SETPOINT, COMMAND_QOS)
+    # The simulator's own account of its lockstep waits, for the summary and for a stall.
+    simulator_status = {"message": "", "stalls": 0, "longest_wait": 0.0}
+
+    def on_diagnostics(message: DiagnosticArray) -> None:
+        for status in message.status:
+            if status.name.startswith("simulator"):
+                values = {v.key: v.value for v in status.values}
+                simulator_status["message"] = status.message
+                simulator_status["warn"] = status.level >= DiagnosticStatus.WARN
+                simulator_status["stalls"] = int(values.get("stalls", 0))
+                simulator_status["longest_wait"] = float(values.get("longest_wait", 0.0))
+
+    node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, on_diagnostics, 10)
     exit_codes, nodes_seen, pids = {}, set(), {}
+    started = time.monotonic()
     try:
         say(f"starting {len(params)} nodes on ROS_DOMAIN_ID={domain_id}")
         for name in params:  # the recorder first, so it sees every publisher appear
@@ -375,21 +401,30 @@ def run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
         if not future.done() or not future.result().success:
             raise GraphRunError("the simulator did not accept ~/pause(false)")
         released = time.monotonic()
+        startup_time = released - started
         mission_wall = None
         if on_release is not None:
             on_release(dict(pids))
 
         schedule = list(scenario.heading.setpoint) if scenario.heading is not None else []
         next_target = 1 if schedule else 0  # the first target is the node's parameter
-        wall_limit = time.monotonic() + scenario.duration / real_time_factor * 3 + 30
-        reported = 0.0
+        pace = real_time_factor if real_time_factor > 0 else 1.0
+        wall_limit = time.monotonic() + scenario.duration / pace * 3 + 30
+        reported, advanced, last_t = 0.0, time.monotonic(), clock["t"]
         while True:
             if not sim_time:
                 clock["t"] = time.monotonic() - released
             if clock["t"] >= scenario.duration:
                 break
             graph.check_alive()
-            if time.monotonic() > wall_limit:
+            now = time.monotonic()
+            if clock["t"] > last_t:
+                advanced, last_t = now, clock["t"]
+            if lockstep and now - advanced > STALL_TIMEOUT:
+                raise GraphRunError(
+                    f"simulated time stuck at {clock['t']:.2f} s for {STALL_TIMEOUT:.0f} s of "
+                    f"wall time; the simulator reports: {simulator_status['message'] or '-'}")
+            if not lockstep and now > wall_limit:
                 raise GraphRunError(
                     f"simulated time reached only {clock['t']:.2f} s of {scenario.duration} s "
                     f"in the allowed wall time; the simulator log:\n{graph.tail('simulator')}")
@@ -424,8 +459,15 @@ def run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
         steps=int(round(scenario.duration / step)), wall_time=float(mission_wall),
         loop=SimpleNamespace(period=period) if period else None)
     summary = summarize(result)
-    summary["bag"] = str(bag)
-    summary["ros_domain_id"] = domain_id
+    summary.update(
+        bag=str(bag), ros_domain_id=domain_id, lockstep=lockstep,
+        startup_time=startup_time,
+        real_time_factor=scenario.duration / mission_wall if mission_wall else None,
+        lockstep_stalls=simulator_status["stalls"],
+        longest_lockstep_wait=simulator_status["longest_wait"])
+    delivery = command_delivery(bag, 1.0 / float(scenario.sensors.command_rate))
+    summary.update(commands_lost=delivery["commands_lost"],
+                   longest_command_gap=delivery["longest_command_gap"])
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=2))
     return GraphRun(summary, bag, trajectory, exit_codes, pids, nodes_seen)
 

@@ -123,3 +123,31 @@ def trajectory_from_bag(path: str | PathLike[str]) -> tuple[Trajectory, float | 
         extra=extra,
     )
     return trajectory, period
+
+
+def command_delivery(path: str | PathLike[str], period: float) -> dict[str, float | int]:
+    """How completely the recording holds the servo commands of a run.
+
+    The gait generator publishes one command every ``period``; in lockstep none can be
+    lost, in real time (``lockstep: false``) a late or dropped one shows as a gap.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The recording.
+    period : float
+        Servo command period, s.
+
+    Returns
+    -------
+    dict
+        ``commands`` (recorded, distinct stamps), ``commands_lost`` (ticks between the first
+        and the last command with no command), ``longest_command_gap`` (s of stamp time
+        between two consecutive commands; 0 with fewer than two).
+    """
+    stamps = np.unique([_stamp(item.message) for item in read_messages(path, topics=[COMMAND])])
+    if len(stamps) < 2:
+        return {"commands": int(len(stamps)), "commands_lost": 0, "longest_command_gap": 0.0}
+    expected = int(round((stamps[-1] - stamps[0]) / period)) + 1
+    return {"commands": int(len(stamps)), "commands_lost": max(0, expected - len(stamps)),
+            "longest_command_gap": float(np.max(np.diff(stamps)))}

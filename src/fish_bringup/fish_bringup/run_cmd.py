@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import tempfile
 from pathlib import Path
@@ -57,8 +58,14 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     parser.add_argument("--backend", choices=BACKENDS, default="numpy",
                         help="integrator of an open-loop run: numpy (default) or jax "
                              "(compiled: seconds to compile, then several times faster)")
-    parser.add_argument("--rate", type=float, default=1.0, metavar="X",
-                        help="with --ros: simulated seconds per wall second (default 1)")
+    parser.add_argument("--rate", type=float, default=None, metavar="X",
+                        help="with --ros: pace the run at X simulated seconds per wall "
+                             "second (default: lockstep runs as fast as the graph can, a "
+                             "--no-lockstep run at 1)")
+    parser.add_argument("--no-lockstep", dest="lockstep", action="store_false",
+                        help="with --ros: let the simulator free-run on its own clock "
+                             "instead of waiting for every command (the summary then counts "
+                             "the commands lost)")
     parser.set_defaults(handler=run_command)
     return parser
 
@@ -80,6 +87,9 @@ def run_command(args: argparse.Namespace) -> int:
                               "in-process only")], "fish run")
     if args.bag and not args.ros:
         raise ScenarioError([("--bag", "only a run with --ros is recorded")], "fish run")
+    if args.rate is not None and not (math.isfinite(args.rate) and 0.0 < args.rate <= 100.0):
+        raise ScenarioError([("--rate", f"must be in (0, 100] simulated s per wall s, got "
+                              f"{args.rate}")], "fish run")
     if args.ros:
         status, summary, trajectory = _run_through_graph(scenario, args)
         if status:
@@ -119,8 +129,14 @@ def _run_through_graph(scenario: Scenario, args: argparse.Namespace
 
     try:
         run = run_through_graph(scenario, run_dir, real_time_factor=args.rate, progress=say,
-                                bag=args.bag)
+                                bag=args.bag, lockstep=args.lockstep)
     except GraphRunError as error:
         print(f"fish run --ros: {error}", file=sys.stderr)
         return 1, None, None
-    return 0, run.summary, run.trajectory
+    summary = run.summary
+    pace = f"paced at {args.rate:g}x" if args.rate else "unpaced"
+    say(f"{'lockstep, ' + pace if summary['lockstep'] else 'real time (no lockstep)'}: "
+        f"{scenario.duration:g} s simulated in {summary['wall_time']:.1f} s of wall time "
+        f"({summary['real_time_factor']:.1f}x real time) after a {summary['startup_time']:.1f} s "
+        f"start-up; {summary['commands_lost']} commands lost")
+    return 0, summary, run.trajectory

@@ -2,49 +2,79 @@
 
 Simulator, both drivers on their ``sim`` transports, gait generator, heading and depth
 controllers and the MCAP recorder, each its own process, parameters from the packages'
-``config/*.yaml``. ``use_sim_time:=true`` runs every node on the simulator's ``/clock``.
+``config/*.yaml``; which nodes and the sim-time rule come from
+:mod:`fish_bringup.graph_description`, as for ``fish run --ros``. ``use_sim_time:=true``
+runs the graph in lockstep on the simulator's ``/clock``, unpaced unless
+``real_time_factor`` is given.
 """
 
 import os
+import time
 
+import yaml
 from ament_index_python.packages import get_package_share_directory
-from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument
+from launch import LaunchContext, LaunchDescription
+from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
+from fish_bringup.graph_description import CONFIG_FILES, NODES, sim_time_parameters
 
-def _config(package: str, name: str) -> str:
-    return os.path.join(get_package_share_directory(package), "config", name)
+
+def _config(name: str) -> str:
+    package, file_name = CONFIG_FILES[name]
+    return os.path.join(get_package_share_directory(package), "config", file_name)
+
+
+def _command_rate() -> float:
+    """Return the gait generator's servo command rate, Hz, from its parameter file."""
+    with open(_config("gait_generator")) as stream:
+        return float(yaml.safe_load(stream)["gait_generator"]["ros__parameters"]["rate"])
+
+
+def _nodes(context: LaunchContext) -> list[Node]:
+    sim_time = LaunchConfiguration("use_sim_time").perform(context).lower() == "true"
+    lockstep = LaunchConfiguration("lockstep").perform(context).lower() == "true"
+    bag = LaunchConfiguration("bag").perform(context) or os.path.join(
+        "runs", time.strftime("%Y%m%dT%H%M%SZ", time.gmtime()), "run.mcap")
+    overrides = {name: {} for name in NODES}
+    overrides["recorder"]["output"] = bag
+    for name in ("hmr3300_driver", "pdcr4010_driver"):
+        overrides[name]["transport"] = "sim"
+    if sim_time:
+        clocked = sim_time_parameters(list(NODES), _command_rate(), lockstep)
+        for name, values in clocked.items():
+            overrides[name].update(values)
+        rate = LaunchConfiguration("real_time_factor").perform(context)
+        overrides["simulator"]["real_time_factor"] = float(rate or (0.0 if lockstep else 1.0))
+    return [
+        Node(
+            package=package,
+            executable=executable,
+            parameters=[_config(name), overrides[name]],
+            output="screen",
+        )
+        for name, (package, executable) in NODES.items()
+    ]
 
 
 def generate_launch_description() -> LaunchDescription:
     """Return every node of the simulated robot."""
-    sim_time = {"use_sim_time": LaunchConfiguration("use_sim_time")}
-    nodes = [
-        ("fish_sim", "simulator", _config("fish_sim", "simulator.yaml"), {}),
-        ("fish_drivers", "hmr3300_driver", _config("fish_drivers", "drivers.yaml"),
-         {"transport": "sim"}),
-        ("fish_drivers", "pdcr4010_driver", _config("fish_drivers", "drivers.yaml"),
-         {"transport": "sim"}),
-        ("fish_control", "gait_generator", _config("fish_control", "control.yaml"), {}),
-        ("fish_control", "heading_controller", _config("fish_control", "control.yaml"), {}),
-        ("fish_control", "depth_controller", _config("fish_control", "control.yaml"), {}),
-        ("fish_bringup", "recorder", _config("fish_bringup", "recorder.yaml"),
-         {"output": LaunchConfiguration("bag")}),
-    ]
-    return LaunchDescription(
-        [
-            DeclareLaunchArgument("use_sim_time", default_value="false"),
-            DeclareLaunchArgument("bag", default_value="run.mcap"),
-        ]
-        + [
-            Node(
-                package=package,
-                executable=executable,
-                parameters=[config, sim_time, overrides],
-                output="screen",
-            )
-            for package, executable, config, overrides in nodes
-        ]
-    )
+    return LaunchDescription([
+        DeclareLaunchArgument(
+            "use_sim_time", default_value="false",
+            description="true: the simulator owns /clock and every node runs on it"),
+        DeclareLaunchArgument(
+            "lockstep", default_value="true",
+            description="with use_sim_time: every node in the loop waits for its inputs by "
+                        "stamp, so runs are exact and repeatable (false: the simulator "
+                        "free-runs)"),
+        DeclareLaunchArgument(
+            "real_time_factor", default_value="",
+            description="with use_sim_time: simulated s per wall s (default: unpaced in "
+                        "lockstep, 1 otherwise)"),
+        DeclareLaunchArgument(
+            "bag", default_value="",
+            description="MCAP recording to write (default: runs/<UTC time>/run.mcap)"),
+        OpaqueFunction(function=_nodes),
+    ])

@@ -1,0 +1,77 @@
+"""The simulated robot's graph, described once for ``fish run --ros`` and the launch files.
+
+Which nodes run, from which executables, and the sim-time rule: with ``use_sim_time`` the
+simulator owns ``/clock`` and the graph runs in lockstep, one tick per servo command,
+every node in the loop waiting for its inputs by stamp (``fish_control/CONTROL.md``, "Time
+in lockstep"). Importing this module loads nothing of ROS.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+# Nodes of the graph: name -> (package, executable), the recorder first so that it sees
+# every publisher appear.
+NODES = {
+    "recorder": ("fish_bringup", "recorder"),
+    "simulator": ("fish_sim", "simulator"),
+    "hmr3300_driver": ("fish_drivers", "hmr3300_driver"),
+    "pdcr4010_driver": ("fish_drivers", "pdcr4010_driver"),
+    "gait_generator": ("fish_control", "gait_generator"),
+    "heading_controller": ("fish_control", "heading_controller"),
+    "depth_controller": ("fish_control", "depth_controller"),
+}
+DRIVERS = ("hmr3300_driver", "pdcr4010_driver")
+# In lockstep each controller waits for the progress of the driver that measures for it.
+LOCKSTEP_SOURCES = {"depth_controller": "pdcr4010_driver",
+                    "heading_controller": "hmr3300_driver"}
+# The packages' parameter files, by node (the launch files start from these).
+CONFIG_FILES = {
+    "recorder": ("fish_bringup", "recorder.yaml"),
+    "simulator": ("fish_sim", "simulator.yaml"),
+    "hmr3300_driver": ("fish_drivers", "drivers.yaml"),
+    "pdcr4010_driver": ("fish_drivers", "drivers.yaml"),
+    "gait_generator": ("fish_control", "control.yaml"),
+    "heading_controller": ("fish_control", "control.yaml"),
+    "depth_controller": ("fish_control", "control.yaml"),
+}
+
+
+def sim_time_parameters(nodes: list[str], command_rate: float, lockstep: bool = True
+                        ) -> dict[str, dict[str, Any]]:
+    """Return the parameters that put ``nodes`` on the simulator's clock.
+
+    Parameters
+    ----------
+    nodes : list of str
+        Names (keys of :data:`NODES`) of the nodes that run.
+    command_rate : float
+        The gait generator's servo command rate, Hz: in lockstep the simulator's tick.
+    lockstep : bool
+        Lockstep simulated time (the default); without it the simulator free-runs.
+
+    Returns
+    -------
+    dict
+        ``{node: {parameter: value}}`` to lay over each node's own parameters.
+    """
+    params: dict[str, dict[str, Any]] = {name: {} for name in nodes}
+    for name in nodes:
+        if name != "simulator":
+            params[name]["use_sim_time"] = True
+    if "simulator" in params:
+        params["simulator"].update(publish_clock=True, lockstep=bool(lockstep))
+        if lockstep:
+            # One tick per servo command: the truth, the command and the clock share a grid.
+            params["simulator"]["tick"] = 1.0 / float(command_rate)
+    if not lockstep:
+        return params
+    for name in DRIVERS:
+        if name in params:
+            params[name]["lockstep"] = True
+    controllers = [name for name in LOCKSTEP_SOURCES if name in params]
+    for name in controllers:
+        params[name].update(lockstep=True, lockstep_source=LOCKSTEP_SOURCES[name])
+    if "gait_generator" in params:
+        params["gait_generator"].update(lockstep=True, lockstep_controllers=controllers)
+    return params

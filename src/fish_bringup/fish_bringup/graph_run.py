@@ -277,7 +277,8 @@ def run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
                       before_stop: Callable[[dict[str, int]], None] | None = None,
                       sim_time: bool = True,
                       bag: str | PathLike[str] | None = None,
-                      lockstep: bool | None = None) -> GraphRun:
+                      lockstep: bool | None = None,
+                      extra_parameters: dict[str, dict[str, Any]] | None = None) -> GraphRun:
     """Run a scenario through the multi-process ROS graph.
 
     Parameters
@@ -303,6 +304,8 @@ def run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
     lockstep : bool, optional
         Lockstep simulated time; the default with ``sim_time``. Without it the simulator
         free-runs on its own clock and the summary counts the commands lost.
+    extra_parameters : dict, optional
+        ``{node: {parameter: value}}`` laid over the scenario's (e.g. a driver's ``delay``).
 
     Returns
     -------
@@ -335,6 +338,8 @@ def run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
     elif real_time_factor is None:
         real_time_factor = 0.0 if lockstep else 1.0
     params = node_parameters(scenario, bag, real_time_factor, sim_time, lockstep)
+    for name, values in (extra_parameters or {}).items():
+        params[name].update(values)
     parameter_file = run_dir / "parameters.yaml"
     write_parameter_file(params, parameter_file)
     domain_id = random.SystemRandom().randint(1, 100) if domain_id is None else int(domain_id)

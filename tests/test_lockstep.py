@@ -1,0 +1,92 @@
+"""Lockstep simulated time: the graph's runs are exact, repeatable and load-independent.
+
+Three short depth-hold missions through the real multi-process graph: two alike and one
+with both drivers deliberately slowed (``delay``). Their recordings must hold identical
+message data on every topic but the wall-clock ones, no servo command may be missing, and
+the simulator's ground truth must agree with the headless run of the same scenario.
+"""
+
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+
+from graph_helpers import WORKSPACE
+
+pytestmark = pytest.mark.slow
+
+SCENARIO = WORKSPACE / "src/fish_bringup/scenarios/depth_hold.yaml"
+DURATION = 6.0
+# Topics whose data holds wall-clock times or process details, not the simulation.
+WALL_CLOCK_TOPICS = {"/diagnostics", "/rosout", "/parameter_events"}
+SLOW_DRIVERS = {"hmr3300_driver": {"delay": 0.004}, "pdcr4010_driver": {"delay": 0.004}}
+
+
+def _run(tmp_path_factory, name, domain_id, extra=None):
+    from fish_bringup.graph_run import run_through_graph
+    from fish_bringup.scenario import load_scenario
+
+    scenario = load_scenario(SCENARIO, overrides=[f"duration={DURATION}"])
+    run_dir = tmp_path_factory.mktemp(name)
+    return run_through_graph(scenario, run_dir, domain_id=domain_id, extra_parameters=extra)
+
+
+@pytest.fixture(scope="module")
+def runs(ros, tmp_path_factory):
+    from graph_helpers import next_domain_id
+
+    return {
+        "first": _run(tmp_path_factory, "first", next_domain_id()),
+        "second": _run(tmp_path_factory, "second", next_domain_id()),
+        "slowed": _run(tmp_path_factory, "slowed", next_domain_id(), SLOW_DRIVERS),
+    }
+
+
+def _data_by_topic(bag):
+    """Raw CDR payloads per topic, in publication order (one publisher per topic)."""
+    data = defaultdict(list)
+    with open(bag, "rb") as stream:
+        for _, channel, message in make_reader(stream).iter_messages(log_time_order=False):
+            if channel.topic not in WALL_CLOCK_TOPICS:
+                data[channel.topic].append(message.data)
+    return data
+
+
+@pytest.mark.parametrize("other", ["second", "slowed"])
+def test_lockstep_runs_record_identical_data(runs, other):
+    first, second = _data_by_topic(runs["first"].bag), _data_by_topic(runs[other].bag)
+    assert set(first) == set(second)
+    assert {"/servo_command", "/depth", "/sim/odom", "/depth_controller/command"} <= set(first)
+    for topic in first:
+        assert len(first[topic]) == len(second[topic]), topic
+        assert first[topic] == second[topic], f"{topic} differs between the runs"
+
+
+def test_no_command_is_lost_and_the_summary_says_so(runs):
+    for run in runs.values():
+        summary = run.summary
+        assert summary["lockstep"] is True
+        assert summary["commands_lost"] == 0
+        assert summary["longest_command_gap"] == pytest.approx(0.02, abs=1e-9)
+        assert summary["lockstep_stalls"] == 0
+        assert summary["startup_time"] > 0.0 and summary["real_time_factor"] > 0.0
+    # One command per 20 ms tick, from t = 0 to the end of the mission.
+    assert len(_data_by_topic(runs["first"].bag)["/servo_command"]) == round(DURATION / 0.02) + 1
+
+
+def test_ground_truth_agrees_with_the_headless_run(runs):
+    from fish_bringup.runner import run_scenario
+    from fish_bringup.scenario import load_scenario
+
+    scenario = load_scenario(SCENARIO, overrides=[f"duration={DURATION}"])
+    headless = run_scenario(scenario).trajectory
+    graph = runs["first"].trajectory
+    # The graph's truth is at 50 Hz, the headless trajectory at every 10 ms step.
+    index = np.searchsorted(headless.t, graph.t - 1e-9)
+    assert np.allclose(headless.t[index], graph.t, atol=1e-9)
+    assert np.max(np.abs(headless.position[index] - graph.position)) < 1e-6
+    assert np.max(np.abs(headless.rpy[index] - graph.rpy)) < 1e-6
+    assert graph.t[-1] == pytest.approx(DURATION)
+    assert Path(runs["first"].bag).stat().st_size > 0

@@ -380,6 +380,8 @@ def run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
             graph.start(name, parameter_file)
         pids = {name: p.pid for name, p in graph.processes.items()}
         wanted_topics = list(REQUIRED_TOPICS) + (["/clock"] if sim_time else [])
+        if lockstep:
+            wanted_topics.append(f"/{topics.LOCKSTEP_PROGRESS}")
         for name, names in CONTROLLER_TOPICS.items():
             if name in params:
                 wanted_topics += names

@@ -4,6 +4,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from control_helpers import gait_ticks
 from fish_control.core import controllers, replay
@@ -155,3 +157,105 @@ def test_unknown_kind_and_stamp_helpers():
     assert replay.stamp_ns(3, 5) == 3 * NS + 5
     seconds = replay.ns_to_seconds(replay.stamp_ns(1_700_000_000, 123_456_789))
     assert seconds == 1_700_000_000.123456789
+
+
+# ------------------------------------------------------- lockstep: measurement watermarks
+TICK = NS // 50  # the gait generator's command period in lockstep, ns
+
+
+def lockstep_ticks(t_end=3.0, depth=lambda t: 0.45 + 0.01 * t, invalid=()):
+    """Per tick (gait event, driver events) of a lockstep run.
+
+    The driver's depth samples, due every 50 ms, are rendered from the first truth at or
+    after the due instant (so stamped on the tick grid) and followed by its watermark.
+    Depth is NaN at the tick indices in ``invalid``.
+    """
+    t0_ns = 1_000 * NS
+    ticks = []
+    next_due = t0_ns
+    for gait in gait_ticks(t0_ns, t_end, 50):
+        ns = gait[1]
+        driver = []
+        if ns >= next_due:
+            k = (ns - t0_ns) // TICK
+            driver.append(("measurement", ns,
+                           math.nan if k in invalid else depth((ns - t0_ns) / NS)))
+            next_due += NS // 20
+        driver.append(("watermark", ns, None))
+        ticks.append((gait, driver))
+    return ticks
+
+
+def arrival(ticks, orders):
+    """Events in arrival order.
+
+    Per tick the gait state is at position ``orders[k]`` (0, 1 or 2) among the driver's
+    events, which keep their own order.
+    """
+    events = []
+    for (gait, driver), position in zip(ticks, orders, strict=True):
+        events += driver[:position] + [gait] + driver[position:]
+    return events
+
+
+def test_watermark_releases_as_a_measurement_at_its_stamp_would():
+    ticks = lockstep_ticks()
+    with_marks = arrival(ticks, [0] * len(ticks))
+    outs = replay.replay(controllers.DepthController(), with_marks)
+    assert sum(o.output.updated for o in outs) >= 4
+    plain = [e for e in with_marks if e[0] != "watermark"]
+    # without watermarks the last gait state waits for the next measurement ...
+    held = replay.replay(controllers.DepthController(), plain)
+    assert key(held) == key(outs)[:len(held)] and len(held) <= len(outs)
+    # ... and one stamped just after the last tick releases exactly what the watermarks did
+    later = ("measurement", ticks[-1][0][1] + 1, 0.4)
+    reference = replay.replay(controllers.DepthController(), plain + [later])
+    assert key(reference) == key(outs)
+    # twin fronts at the last gait state: a watermark releases what a reading would
+    fronts = [replay.ControllerReplay(controllers.DepthController()) for _ in range(2)]
+    for front in fronts:
+        for gait, driver in ticks[:-1]:
+            for event in driver + [gait]:
+                front.push(*event)
+        front.push(*ticks[-1][0])
+    front = fronts[0]
+    last = ticks[-1][0][1]
+    assert front.progress_ns == last - TICK
+    assert front.push("watermark", last - 1) == [] and front.progress_ns == last - 1
+    released = front.push("watermark", last)
+    assert front.progress_ns == last
+    by_reading = fronts[1].push("measurement", last, 0.45)
+    assert key(released) == key([o for o in by_reading if o.kind == "gait"])
+    with pytest.raises(ValueError, match="stamp"):
+        front.push("watermark", None)
+
+
+def test_progress_is_monotone_and_every_output_up_to_it_is_out():
+    ticks = lockstep_ticks(invalid={40, 41, 90})  # invalid readings: outputs at measurements
+    rng = np.random.default_rng(7)
+    orders = rng.integers(0, 3, len(ticks))
+    events = arrival(ticks, [min(o, len(d)) for o, (_, d) in zip(orders, ticks, strict=True)])
+    front = replay.ControllerReplay(controllers.DepthController())
+    assert front.progress_ns is None
+    emitted, progress = [], []
+    for event in events:
+        emitted += front.push(*event)
+        progress.append((front.progress_ns, len(emitted)))
+    final = replay.replay(controllers.DepthController(), events)
+    assert key(emitted) == key(final)
+    assert any(o.kind == "measurement" for o in final)  # status changes at readings
+    stamps = [p for p, _ in progress if p is not None]
+    assert stamps == sorted(stamps) and stamps[-1] == ticks[-1][0][1]
+    for p, n in progress:
+        if p is not None:  # nothing stamped at or before the progress is still to come
+            assert all(o.stamp_ns > p for o in final[n:])
+
+
+@given(st.data())
+@settings(max_examples=40, deadline=None)
+def test_lockstep_outputs_do_not_depend_on_arrival_order(data):
+    ticks = lockstep_ticks(t_end=2.0, invalid={30, 31, 70})
+    reference = key(replay.replay(controllers.DepthController(), arrival(ticks, [0] * len(ticks))))
+    orders = [data.draw(st.integers(0, len(driver)), label=f"tick {k}")
+              for k, (_, driver) in enumerate(ticks)]
+    assert key(replay.replay(controllers.DepthController(), arrival(ticks, orders))) == reference

@@ -1,12 +1,13 @@
 """Deterministic, stamp-ordered front end of the cycle-averaged controllers (bag replay).
 
 The controller nodes receive three independent streams: measurements (IMU yaw or depth),
-gait states, and configuration (setpoint and parameter changes). The order in which two
-topics interleave on arrival is not reproducible (nor is it the order a recorder saw), so
-:class:`ControllerReplay` does not use it. It merges the streams **by header stamp** and
-feeds the merged sequence to the core controller; the node and an offline replay call the
-same :meth:`ControllerReplay.push`, so a replay of the recorded messages reproduces the
-node's outputs bit for bit.
+gait states, and configuration (setpoint and parameter changes); in lockstep simulated time
+also the measurement stream's watermark (the driver's ``fish_msgs/LockstepProgress``). The
+order in which two topics interleave on arrival is not reproducible (nor is it the order a
+recorder saw), so :class:`ControllerReplay` does not use it. It merges the streams **by
+header stamp** and feeds the merged sequence to the core controller; the node and an
+offline replay call the same :meth:`ControllerReplay.push`, so a replay of the recorded
+messages reproduces the node's outputs bit for bit.
 
 The rule
 --------
@@ -18,31 +19,39 @@ the core sees ``t = stamp_ns / 10**9`` (correctly rounded), never a receive time
 2. An event is *released* to the core in stamp order across kinds: the head measurement
    and the head gait state are compared and the earlier one goes first; on equal stamps
    the gait state goes first. So an event waits until the other stream has an event at
-   or after it (nothing earlier can still arrive), or until its own stream is more than
-   ``max_lag`` (default 0.25 s) ahead of it: the other stream has stopped (a sensor
-   dropout, or no gait generator).
-3. Configuration events (``setpoint``, ``parameters``) have no header; the node stamps
-   them with the *watermark*, the latest header stamp received on either stream (not its
+   or after it (nothing earlier can still arrive; a measurement goes as soon as a gait
+   state stamped at or after it has been received, gait stamps increasing strictly), or
+   until its own stream is more than ``max_lag`` (default 0.25 s) ahead of it: the other
+   stream has stopped (a sensor dropout, or no gait generator).
+3. A measurement-stream *watermark* (``push("watermark", stamp_ns)``, lockstep: the
+   driver's progress) says that no measurement stamped at or before it is still to come.
+   It releases held events exactly as a measurement with that stamp would (it counts as
+   the measurement stream's latest stamp, for rules 2 and 4 too) but feeds nothing to the
+   core. :attr:`ControllerReplay.progress_ns`, the smaller of the latest gait stamp and
+   the measurement stream's latest stamp or watermark, is then a stamp up to which every
+   output has been emitted: the node's own progress.
+4. Configuration events (``setpoint``, ``parameters``) have no header; the node stamps
+   them with the latest header stamp received on either stream (not its
    own clock, which may be in another time domain), and they are applied just before the
    first released event stamped at or after the watermark (or, if that is already past,
    before the next released event). Their place in the result is thus fixed to the sample;
    a replay pushes them in the recorded order with ``stamp_ns=None``.
-4. A released gait state calls ``controller.update(t, None, gait)``; a released
+5. A released gait state calls ``controller.update(t, None, gait)``; a released
    measurement calls ``controller.update(t, value, gait, stamp=t)`` with the latest
    released gait state, i.e. the sample belongs to the cycle of the last gait state
    stamped at or before it. Measurements before the first gait state are dropped. ``t`` is
    clamped to be non-decreasing (a late measurement is judged by the core against its own
    stamp).
-5. So the **cycle update** (the PID step on the mean error of cycle k) happens when the
+6. So the **cycle update** (the PID step on the mean error of cycle k) happens when the
    first gait state of cycle k+1 is released, at ``t`` = that gait state's stamp, which
    needs the measurement stream to have passed that stamp: the output is published about
    one sensor period after the boundary and applies to cycle k+1 (the scheduler ramps it
    in at once). Staleness is detected on gait states: the first gait state stamped more
    than ``timeout`` after the last measurement makes the output neutral (``stale``); it
    is released, and published, once the gait stream is ``max_lag`` past it.
-6. A gait state stamped earlier than the previous one (a clock reset, e.g. a restarted
+7. A gait state stamped earlier than the previous one (a clock reset, e.g. a restarted
    simulation) resets the front end and the controller (parameters kept).
-7. An output is *emitted* (published by the node) when the core recomputed it
+8. An output is *emitted* (published by the node) when the core recomputed it
    (``updated``) or when its ``status`` changed.
 
 The result is independent of how the streams interleave on arrival provided that every
@@ -68,7 +77,7 @@ DEFAULT_MAX_LAG = 0.25
 
 _BEFORE_ALL = -(1 << 62)
 
-EVENT_KINDS = ("gait", "measurement", "setpoint", "parameters")
+EVENT_KINDS = ("gait", "measurement", "watermark", "setpoint", "parameters")
 """Kinds of :meth:`ControllerReplay.push` events."""
 
 
@@ -189,6 +198,18 @@ class ControllerReplay:
         stamps = [s for s in (self._last_gait_rx, self._last_meas_rx) if s is not None]
         return max(stamps) if stamps else None
 
+    @property
+    def progress_ns(self) -> int | None:
+        """Stamp up to which every output has been emitted, ns (None before both streams).
+
+        The smaller of the latest gait stamp and the measurement stream's latest stamp or
+        watermark: every event stamped at or before it has been released. Non-decreasing,
+        except that a clock reset (rule 7) starts it again.
+        """
+        if self._last_gait_rx is None or self._last_meas_rx is None:
+            return None
+        return min(self._last_gait_rx, self._last_meas_rx)
+
     def push(self, kind: str, stamp_ns: int | None, value=None) -> list[ReplayOutput]:
         """Add one event and release what the rule allows.
 
@@ -198,7 +219,9 @@ class ControllerReplay:
             ``"gait"`` (value: object with ``cycle_index`` and ``period``, or a tuple
             ``(cycle_index, period)``; ignored unless the period is finite and > 0),
             ``"measurement"`` (value: yaw rad or depth m, NaN
-            for an invalid reading), ``"setpoint"`` (value: float) or ``"parameters"``
+            for an invalid reading), ``"watermark"`` (no measurement stamped at or before
+            ``stamp_ns`` is still to come; value ignored), ``"setpoint"`` (value: float)
+            or ``"parameters"``
             (value: mapping of core keywords for
             :meth:`~.controllers.CycleAveragedController.configure`).
         stamp_ns : int or None
@@ -226,8 +249,9 @@ class ControllerReplay:
                 self.reset()
             self._gaits.append((stamp_ns, value))
             self._last_gait_rx = stamp_ns
-        elif kind == "measurement":
-            self._measurements.append((stamp_ns, float(value)))
+        elif kind in ("measurement", "watermark"):
+            if kind == "measurement":
+                self._measurements.append((stamp_ns, float(value)))
             if self._last_meas_rx is None or stamp_ns > self._last_meas_rx:
                 self._last_meas_rx = stamp_ns
         elif kind in ("setpoint", "parameters"):
@@ -266,6 +290,10 @@ class ControllerReplay:
                     out += self._process_gait()
                 else:
                     out += self._process_measurement()
+            elif g is not None and self._last_meas_rx is not None and g <= self._last_meas_rx:
+                out += self._process_gait()  # the measurement stream is past it (watermark)
+            elif m is not None and self._last_gait_rx is not None and m <= self._last_gait_rx:
+                out += self._process_measurement()  # its gait state has been released
             elif g is not None and self._last_gait_rx - g > lag:
                 out += self._process_gait()  # measurements overdue (stopped)
             elif m is not None and self._last_meas_rx - m > lag:

@@ -1,5 +1,6 @@
 # Default parameters of the sensor drivers (fish_drivers); every declared parameter is here.
-# The real robot: transport serial (ros2 launch fish_drivers drivers.launch.py does that).
+# Default transport sim (the simulator's truth); the real robot: transport serial
+# (ros2 launch fish_drivers drivers.launch.py transport:=serial compass_port:=...).
 # Parameters marked "configure" are read by the configure transition (change them while the
 # node is unconfigured); the others take effect at once (ros2 param set).
 hmr3300_driver:
@@ -24,6 +25,8 @@ hmr3300_driver:
     roll_right_down_positive: true  # bench check: right side down reads positive
     stale_warn: 0.5                 # s without a valid sample -> diagnostics WARN
     stale_error: 2.0                # s without a valid sample -> diagnostics ERROR
+    lockstep: false                 # configure: lockstep progress per truth (sim only)
+    delay: 0.0                      # wall s waited per truth message (sim; for tests)
     autostart: true                 # configure + activate at start (read-only)
 pdcr4010_driver:
   ros__parameters:
@@ -46,4 +49,6 @@ pdcr4010_driver:
     noise_std: 0.3                  # counts RMS of the chain (variance, emulator)
     stale_warn: 0.5                 # s without a valid sample -> diagnostics WARN
     stale_error: 2.0                # s without a valid sample -> diagnostics ERROR
+    lockstep: false                 # configure: lockstep progress per truth (sim only)
+    delay: 0.0                      # wall s waited per truth message (sim; for tests)
     autostart: true                 # configure + activate at start (read-only)

@@ -10,7 +10,7 @@ Byte path (identical for both transports)::
 
     serial port --reader thread--> queue --guard condition--> executor --+
                                                                           +--> _on_bytes
-    sim truth --> emulator.output(t) on a node-clock timer -------------->+   framer.feed
+    sim truth --> emulator.output(truth stamp), in the truth callback ---->+   framer.feed
                                                                                -> handle_records
 
 Lifecycle
@@ -31,9 +31,21 @@ noise, reconnection delays and a few device ones) are read by ``configure``; cha
 is refused with a reason while the node is configured (clean it up first). The others take
 effect at once and are validated with a reason on rejection.
 
-Time: every stamp comes from the node clock (``use_sim_time`` works); the diagnostics timer
-runs on the steady clock so that reports continue while simulated time is paused, but the
-ages and rates it reports are measured on the node clock.
+Time: a serial chunk is stamped with the node clock at its read (``use_sim_time`` works); a
+sim sample with the header stamp of the truth it was rendered from, never the node clock, so
+the simulated path is exact and repeatable whatever the arrival times (see
+:class:`~fish_drivers.transports.SimTransport`). The diagnostics timer runs on the steady
+clock so that reports continue while simulated time is paused, but the ages and rates it
+reports are measured on the node clock (a sim sample counts at its truth's arrival).
+
+Lockstep simulated time (``lockstep: true``, sim transport only): the whole path from the
+truth callback to the publish of the data messages is synchronous, so once the callback has
+published what a truth produced, the driver publishes ``fish_msgs/LockstepProgress`` on
+:data:`fish_graph.topics.LOCKSTEP_PROGRESS` stamped with that truth's stamp: a watermark,
+no message stamped at or before it is still to come. It is sent in every configured state
+(an inactive driver publishes nothing for those stamps: the watermark still holds).
+``delay`` (wall s) makes the truth callback wait before each truth, a deliberately slow
+node for the determinism tests.
 """
 
 from __future__ import annotations
@@ -51,7 +63,8 @@ from fish_drivers.transports import SerialTransport, SimTransport, TransportErro
 from fish_graph import topics
 from fish_graph.events import StackEvents
 from fish_graph.params import accept, declare, reject
-from fish_graph.qos import SENSOR_QOS
+from fish_graph.qos import PROGRESS_QOS, SENSOR_QOS
+from fish_msgs.msg import LockstepProgress
 
 __all__ = ["SensorDriver", "stamp_to_msg"]
 
@@ -59,7 +72,7 @@ TRANSPORTS = ("serial", "sim")
 
 COMMON_CONFIGURE_TIME = frozenset(
     {"transport", "port", "baud", "rate", "seed", "noise", "reconnect_min_delay",
-     "reconnect_max_delay"}
+     "reconnect_max_delay", "lockstep"}
 )
 
 
@@ -81,6 +94,9 @@ class SensorDriver(StackEvents, LifecycleNode):
     ----------
     node_name : str
         Default node name.
+    sleep : callable, optional
+        ``sleep(seconds)`` with which the sim transport waits ``delay``; a test passes one
+        that records the waits. Default: :class:`~fish_drivers.transports.SimTransport`'s.
     **kwargs
         Passed to :class:`rclpy.lifecycle.LifecycleNode` (``context``,
         ``parameter_overrides``, ...).
@@ -101,8 +117,9 @@ class SensorDriver(StackEvents, LifecycleNode):
     CONFIGURE_TIME: frozenset[str] = frozenset()
     """Device parameters read only by ``configure`` (in addition to the common ones)."""
 
-    def __init__(self, node_name: str, **kwargs) -> None:
+    def __init__(self, node_name: str, *, sleep=None, **kwargs) -> None:
         super().__init__(node_name, **kwargs)
+        self._sleep = sleep
         self._declared: list[str] = []
         self._declare("transport", "sim", "Byte source: serial (a real port or pty) or sim "
                       "(simulator truth rendered by the device emulator)")
@@ -121,11 +138,18 @@ class SensorDriver(StackEvents, LifecycleNode):
                       "sample, s", (0.01, 3600.0))
         self._declare("stale_error", 2.0, "Diagnostics ERROR after this long without a good "
                       "sample, s (> stale_warn)", (0.01, 3600.0))
+        self._declare("lockstep", False, "Lockstep simulated time (transport sim): after "
+                      "publishing what each truth message produced, publish "
+                      f"fish_msgs/LockstepProgress on {topics.LOCKSTEP_PROGRESS} stamped "
+                      "with the truth's stamp")
+        self._declare("delay", 0.0, "For tests: wall-clock wait before handling each truth "
+                      "message, s (transport sim; a deliberately slow node)", (0.0, 1.0))
         self.declare_device_parameters()
         self._autostart = self._declare("autostart", True, "Configure and activate on start",
                                         read_only=True)
 
         self._transport = None
+        self._progress = None
         self._guard = None
         self.framer = None
         self._outputs: list = []
@@ -189,6 +213,9 @@ class SensorDriver(StackEvents, LifecycleNode):
                              f", got {values['transport']!r}"))
         if values["transport"] == "serial" and not values["port"]:
             problems.append((("transport", "port"), "port must name a serial device"))
+        if values["lockstep"] and values["transport"] != "sim":
+            problems.append((("transport", "lockstep"), "lockstep needs transport sim (a "
+                             "serial device does not wait for simulated time)"))
         if values["reconnect_min_delay"] > values["reconnect_max_delay"]:
             problems.append((("reconnect_min_delay", "reconnect_max_delay"),
                              f"reconnect_min_delay ({values['reconnect_min_delay']} s) must not "
@@ -206,6 +233,9 @@ class SensorDriver(StackEvents, LifecycleNode):
         self.frame_id = self._value("frame_id")
         self.stale_warn = self._value("stale_warn")
         self.stale_error = self._value("stale_error")
+        self.delay = self._value("delay")
+        if isinstance(self._transport, SimTransport):
+            self._transport.delay = self.delay
 
     def device_status(self) -> tuple[int, str] | None:
         """Return a device-specific ``(level, message)`` that overrides OK, or None."""
@@ -280,6 +310,9 @@ class SensorDriver(StackEvents, LifecycleNode):
         self._configure_error = ""
         self._reset_statistics()
         self._outputs = self.create_outputs()
+        if self._value("lockstep"):
+            self._progress = self.create_publisher(
+                LockstepProgress, topics.LOCKSTEP_PROGRESS, PROGRESS_QOS)
         self._configured = True
         self.get_logger().info(f"configured: {self.DEVICE} on {self._transport.description}")
         return super().on_configure(state)
@@ -325,6 +358,9 @@ class SensorDriver(StackEvents, LifecycleNode):
         for publisher in self._outputs:
             self.destroy_lifecycle_publisher(publisher)
         self._outputs = []
+        if self._progress is not None:
+            self.destroy_publisher(self._progress)
+            self._progress = None
 
     # ------------------------------------------------------------------ transport
     @property
@@ -348,7 +384,7 @@ class SensorDriver(StackEvents, LifecycleNode):
         return SimTransport(
             self, lambda t: self.make_emulator(t, seed, noise), self.SIM_TRUTH_TYPE,
             self.SIM_TRUTH_TOPIC, self.apply_truth, float(v["rate"]), self._on_bytes,
-            SENSOR_QOS)
+            SENSOR_QOS, on_handled=self._on_truth_handled, delay=self.delay, sleep=self._sleep)
 
     def _close_transport(self) -> None:
         if self._transport is not None:
@@ -380,10 +416,19 @@ class SensorDriver(StackEvents, LifecycleNode):
             samples = self.handle_records(records, self._active)
             if samples:
                 self._samples += samples
-                self._last_sample = stamp
+                # Ages and rates are on the node clock; a sim stamp is its truth's.
+                self._last_sample = self._transport.received_at(stamp)
                 if self._first_sample is None:
-                    self._first_sample = stamp
+                    self._first_sample = self._last_sample
         self.after_feed(stamp)
+
+    def _on_truth_handled(self, stamp) -> None:
+        """Publish the lockstep progress of a truth whose samples were all published."""
+        if self._progress is None:
+            return
+        message = LockstepProgress(node=self.get_name())
+        message.header.stamp = stamp
+        self._progress.publish(message)
 
     def count_published(self, n: int = 1) -> None:
         """Record that ``n`` messages were published (for the diagnostics)."""

@@ -10,12 +10,17 @@ node's executor thread, so the framer and parser path after them is one and the 
   vanished) it closes the port and reopens it with exponential backoff, counting disconnects
   and reconnects. Writes (commands) come from the executor thread and never wait longer than
   ``write_timeout``.
-- :class:`SimTransport`. Event-driven by the simulator's truth: each truth message updates
-  the emulator, which is then asked (``emulator.output(t)``, t the node clock, so
-  ``use_sim_time`` works) for the bytes its device sent up to ``t``; they go to the sink at
-  once with ``t`` as their stamp. A device sample is thus rendered from the first truth at
-  or after its sample instant and published without waiting for a timer: the sensor hop
-  costs one DDS delivery, as a real device's serial line does. Commands written to it go to
+- :class:`SimTransport`. Event-driven by the simulator's truth, on the truth's **header
+  stamp**, never the node clock (which in lockstep simulated time may lag ``/clock`` or lead
+  it): each truth message updates the emulator, which is then asked (``emulator.output(t)``,
+  t the truth's stamp) for the bytes its device sent up to ``t``; they go to the sink at
+  once with ``t`` as their stamp. The emulator's sample schedule starts at the first truth's
+  stamp, so a device sample due at instant ``s`` is rendered from the first truth stamped at
+  or after ``s`` and carries that truth's stamp, however late or early the message arrives:
+  a run replays exactly. It leaves without waiting for a timer: the sensor hop costs one
+  DDS delivery, as a real device's serial line does. After the sink returned (everything
+  the truth produced is published: the node's path is synchronous) ``on_handled(stamp)``
+  is called, for the lockstep progress. Commands written to it go to
   ``emulator.handle_command`` and its answer is delivered with the next truth, as if read.
 
 The serial side is ROS-free except for the two callables it is given (``clock`` and
@@ -28,7 +33,7 @@ import collections
 import os
 import threading
 
-__all__ = ["SerialTransport", "SimTransport", "TransportError"]
+__all__ = ["SerialTransport", "SimTransport", "TransportError", "stamp_seconds"]
 
 
 class TransportError(RuntimeError):
@@ -198,6 +203,10 @@ class SerialTransport:
             elif on_reconnect is not None:
                 on_reconnect(stamp)
 
+    def received_at(self, stamp: float) -> float:
+        """Node-clock time, s, at which the chunk stamped ``stamp`` arrived: the stamp itself."""
+        return stamp
+
     def write(self, data: bytes) -> bool:
         """Write ``data`` to the port; return whether all of it was written.
 
@@ -346,19 +355,20 @@ def _open_pyserial(port: str, baud: int, timeout: float, write_timeout: float):
 
 
 class SimTransport:
-    """The simulator's truth rendered by a device emulator, on the node clock.
+    """The simulator's truth rendered by a device emulator, on the truth's header stamps.
 
     Parameters
     ----------
     node : rclpy.node.Node
-        Node that owns the subscription (created by :meth:`open`).
+        Node that owns the subscription (created by :meth:`open`); its clock is read only
+        for :attr:`connected` (a diagnostic), never for a stamp.
     make_emulator : callable
         ``make_emulator(start_time) -> emulator`` with ``output(t) -> bytes`` and
-        ``handle_command(data) -> bytes``; called at the first truth message, so the
-        emulator's sample schedule starts at that node-clock time (no burst of catch-up
-        lines whatever the clock's epoch).
+        ``handle_command(data) -> bytes``; called at the first truth message with its stamp,
+        so the emulator's sample schedule starts there (no burst of catch-up lines whatever
+        the clock's epoch).
     truth_type : type
-        Message type of the truth topic.
+        Message type of the truth topic (with a ``std_msgs/Header header``).
     truth_topic : str
         Topic name.
     apply_truth : callable
@@ -367,18 +377,29 @@ class SimTransport:
         Device output rate, Hz (the emulator's sample schedule; the truth should come at
         least as often, as the simulator's 50 Hz does for the 20 Hz and 8 Hz devices).
     sink : callable
-        ``sink(data, stamp)``.
+        ``sink(data, stamp)``, stamp the truth's header stamp in s.
     qos : QoS profile
         Of the truth subscription.
     truth_timeout : float, optional
         Node-clock seconds without truth after which the transport reports itself
         disconnected (the simulator is gone; the emulated device, driven by the truth, has
         already stopped sending: the driver reports it and never repeats an old value).
+    on_handled : callable, optional
+        ``on_handled(stamp)``, ``stamp`` the truth's ``builtin_interfaces/Time`` header
+        stamp as received, called after ``sink`` returned for that truth (also when the
+        truth produced no bytes).
+    delay : float, optional
+        Wall-clock seconds to wait in the truth callback before handling each truth
+        message (a deliberately slow node, for tests); :attr:`delay` may be changed at any
+        time.
+    sleep : callable, optional
+        ``sleep(seconds)`` that waits ``delay``; a test passes one that records the waits.
+        Default: the ``wait`` of an event nobody sets (a wait, not a read of the clock).
 
     Attributes
     ----------
     connected : bool
-        Truth received within ``truth_timeout``.
+        Truth received within ``truth_timeout`` (node clock).
     truth_messages : int
         Truth messages received.
     """
@@ -389,7 +410,8 @@ class SimTransport:
     dropped_chunks = 0
 
     def __init__(self, node, make_emulator, truth_type, truth_topic, apply_truth, rate, sink,
-                 qos, truth_timeout: float = 1.0) -> None:
+                 qos, truth_timeout: float = 1.0, *, on_handled=None, delay: float = 0.0,
+                 sleep=None) -> None:
         if not rate > 0.0:
             raise TransportError(f"rate must be > 0 Hz, got {rate!r}")
         self._node = node
@@ -401,8 +423,11 @@ class SimTransport:
         self._sink = sink
         self._qos = qos
         self.truth_timeout = float(truth_timeout)
+        self._on_handled = on_handled
+        self.delay = float(delay)
+        self._sleep = sleep if sleep is not None else threading.Event().wait
         self.emulator = None
-        self._truth_time: float | None = None
+        self._truth_time: float | None = None  # node clock at the latest truth's arrival
         self._pending = b""
         self._subscription = None
         self.truth_messages = 0
@@ -417,10 +442,14 @@ class SimTransport:
 
     @property
     def connected(self) -> bool:
-        """Whether fresh truth is arriving."""
+        """Whether fresh truth is arriving (on the node clock)."""
         if self._truth_time is None:
             return False
         return self._now() - self._truth_time <= self.truth_timeout
+
+    def received_at(self, stamp: float) -> float:
+        """Node-clock time, s, at which the chunk stamped ``stamp`` (the truth's) arrived."""
+        return self._truth_time if self._truth_time is not None else self._now()
 
     def open(self) -> None:
         """Subscribe to the truth topic."""
@@ -453,12 +482,27 @@ class SimTransport:
         return self._node.get_clock().now().nanoseconds * 1e-9
 
     def _on_truth(self, message) -> None:
-        t = self._now()
-        self._truth_time = t
+        if self.delay > 0.0:
+            self._sleep(self.delay)
+        self._truth_time = self._now()
         self.truth_messages += 1
+        stamp = message.header.stamp
+        t = stamp_seconds(stamp)
         if self.emulator is None:
             self.emulator = self._make_emulator(t)
         self._apply_truth(self.emulator, message)
         data, self._pending = self._pending + self.emulator.output(t), b""
         if data:
             self._sink(data, t)
+        if self._on_handled is not None:
+            self._on_handled(stamp)
+
+
+def stamp_seconds(stamp) -> float:
+    """Seconds of a ``builtin_interfaces/Time`` (``sec``, ``nanosec``).
+
+    From the integer nanoseconds, as rclpy's ``Time.nanoseconds * 1e-9``, so that
+    ``round(stamp_seconds(s) * 1e9)`` gives the nanoseconds back exactly (for any time
+    below about 10^6 s).
+    """
+    return (int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)) * 1e-9

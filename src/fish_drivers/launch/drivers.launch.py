@@ -1,11 +1,12 @@
 """Launch both sensor drivers (``ros2 launch fish_drivers drivers.launch.py``).
 
-Arguments: ``transport`` (default ``serial``: the real robot; ``sim`` runs the drivers against
-the simulator's truth topics), ``compass_port`` and ``pressure_port`` (the serial devices),
-``use_sim_time``. Every other parameter comes from ``config/drivers.yaml``. Both drivers are
-lifecycle nodes with ``autostart: true``: they configure and activate themselves; a driver
-whose port cannot be opened stays up, unconfigured, and says why in its log and on
-``/diagnostics`` (request ``configure`` again once the device is there).
+Arguments: ``transport`` (default ``sim``, as in ``config/drivers.yaml``: the drivers run
+against the simulator's truth topics; ``serial`` for the real robot), ``compass_port`` and
+``pressure_port`` (the serial devices), ``use_sim_time``. Every other parameter comes from
+``config/drivers.yaml``. Both drivers are lifecycle nodes with ``autostart: true``: they
+configure and activate themselves; a driver whose port cannot be opened stays up,
+unconfigured, and says why in its log and on ``/diagnostics`` (request ``configure`` again
+once the device is there).
 """
 
 import os
@@ -25,8 +26,9 @@ def generate_launch_description():
     use_sim_time = ParameterValue(LaunchConfiguration("use_sim_time"), value_type=bool)
     return LaunchDescription(
         [
-            DeclareLaunchArgument("transport", default_value="serial",
-                                  description="serial (real devices) or sim"),
+            DeclareLaunchArgument("transport", default_value="sim",
+                                  description="sim (simulator truth, the default of "
+                                  "drivers.yaml) or serial (real devices)"),
             DeclareLaunchArgument("compass_port", default_value="/dev/ttyUSB0",
                                   description="HMR3300 serial device"),
             DeclareLaunchArgument("pressure_port", default_value="/dev/ttyUSB1",

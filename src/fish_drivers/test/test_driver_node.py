@@ -26,12 +26,12 @@ def context(ros, domain_id):
     rclpy.shutdown(context=ctx)
 
 
-def _driver(context, cls, **overrides):
+def _driver(context, cls, sleep=None, **overrides):
     from rclpy.parameter import Parameter
 
     ctx, nodes = context
-    node = cls(context=ctx, parameter_overrides=[Parameter(k, value=v)
-                                                 for k, v in overrides.items()])
+    node = cls(context=ctx, sleep=sleep, parameter_overrides=[Parameter(k, value=v)
+                                                              for k, v in overrides.items()])
     nodes.append(node)
     return node
 
@@ -100,6 +100,107 @@ def test_invalid_configuration_fails_with_a_reason_and_can_be_fixed(context):
     assert bridge.diagnostic_status().message == "unconfigured"
 
 
+def _truth(message, stamp_ns):
+    message.header.stamp.sec, message.header.stamp.nanosec = divmod(stamp_ns, 10**9)
+    return message
+
+
+def _record(events, publisher, kind):
+    """Make ``publisher.publish`` append ``(kind, message)`` to ``events`` (no graph needed)."""
+    publisher.publish = lambda message: events.append((kind, message))
+
+
+def _stamp_ns(message):
+    return message.header.stamp.sec * 10**9 + message.header.stamp.nanosec
+
+
+@pytest.mark.parametrize("device", ["pdcr4010", "hmr3300"])
+def test_lockstep_progress_follows_each_truths_samples_with_its_stamp(context, device):
+    from sensor_msgs.msg import FluidPressure, Imu
+
+    from fish_drivers.hmr3300_node import Hmr3300Driver
+    from fish_drivers.pdcr4010_node import Pdcr4010Driver
+
+    waits = []
+    if device == "pdcr4010":
+        cls, outputs, rate = Pdcr4010Driver, ("_depth", "_pressure"), 20
+        expected_messages = 2 * rate  # Depth and FluidPressure per sample, 1 s of truth
+
+        def truth():
+            return FluidPressure(fluid_pressure=110000.0)
+    else:
+        cls, outputs, rate = Hmr3300Driver, ("_imu", "_mag"), 8
+        expected_messages = rate  # heading mode: an Imu per sample
+
+        def truth():
+            message = Imu()
+            message.orientation.w = 1.0
+            return message
+    driver = _driver(context, cls, lockstep=True, noise=False, delay=0.5, sleep=waits.append)
+    assert _state(driver) == "active"
+    events = []
+    for name in outputs:
+        _record(events, getattr(driver, name), "sample")
+    _record(events, driver._progress, "progress")
+    # 50 Hz truth stamped from 10 s while the node clock reads the wall time: far off.
+    stamps = [10 * 10**9 + k * 20_000_000 for k in range(50)]
+    for stamp in stamps:
+        driver.transport._on_truth(_truth(truth(), stamp))
+    assert abs(driver.now() - 10.0) > 1e6
+    progress = [m for kind, m in events if kind == "progress"]
+    assert [_stamp_ns(m) for m in progress] == stamps  # one per truth, its stamp
+    assert {m.node for m in progress} == {driver.get_name()}
+    samples = [m for kind, m in events if kind == "sample"]
+    assert len(samples) == expected_messages
+    # Each sample is stamped with the truth that rendered it and published before its
+    # progress: the progress that follows a sample carries the sample's stamp.
+    for i, (kind, message) in enumerate(events):
+        if kind == "sample":
+            following = next(m for k, m in events[i:] if k == "progress")
+            assert _stamp_ns(message) == _stamp_ns(following)
+    assert waits == [0.5] * len(stamps)  # delay: one wait per truth message
+
+
+def test_lockstep_and_delay_parameters(context):
+    from rclpy.parameter import Parameter
+
+    from fish_drivers.pdcr4010_node import Pdcr4010Driver
+
+    bridge = _driver(context, Pdcr4010Driver, autostart=False)
+    assert bridge.get_parameter("lockstep").value is False
+    assert bridge.get_parameter("delay").value == 0.0
+    (result,) = bridge.set_parameters([Parameter("delay", value=1.5)])
+    assert not result.successful  # range [0, 1]
+    result = bridge.set_parameters_atomically([Parameter("transport", value="serial"),
+                                               Parameter("lockstep", value=True)])
+    assert not result.successful and "lockstep needs transport sim" in result.reason
+    # Off: no progress publisher at all; delay changes take effect at once.
+    driver = _driver(context, Pdcr4010Driver)
+    assert driver._progress is None and driver.transport.delay == 0.0
+    (result,) = driver.set_parameters([Parameter("delay", value=0.2)])
+    assert result.successful and driver.transport.delay == 0.2
+    (result,) = driver.set_parameters([Parameter("lockstep", value=True)])
+    assert not result.successful and "read at configure" in result.reason
+    descriptor = driver.describe_parameter("delay")
+    assert "for tests" in descriptor.description.lower()
+
+
+def test_launch_default_transport_is_the_config_default():
+    import ast
+    from pathlib import Path
+
+    import yaml
+
+    package = Path(__file__).resolve().parents[1]
+    config = yaml.safe_load((package / "config" / "drivers.yaml").read_text())
+    tree = ast.parse((package / "launch" / "drivers.launch.py").read_text())
+    (default,) = [keyword.value.value for call in ast.walk(tree) if isinstance(call, ast.Call)
+                  and getattr(call.func, "id", "") == "DeclareLaunchArgument"
+                  and call.args[0].value == "transport"
+                  for keyword in call.keywords if keyword.arg == "default_value"]
+    assert {config[node]["ros__parameters"]["transport"] for node in config} == {default}
+
+
 @pytest.mark.slow  # spins the nodes
 def test_sim_time_drives_stamps_and_the_device_schedule(context):
     import rclpy
@@ -124,6 +225,7 @@ def test_sim_time_drives_stamps_and_the_device_schedule(context):
         sim_time[0] += 0.02
         clock_pub.publish(Clock(clock=Time(seconds=sim_time[0]).to_msg()))
         truth = Imu()
+        truth.header.stamp = Time(seconds=sim_time[0]).to_msg()  # as the simulator stamps
         q = quaternion_from_rpy((0.0, 0.0, 1.0))
         truth.orientation.x, truth.orientation.y = float(q[0]), float(q[1])
         truth.orientation.z, truth.orientation.w = float(q[2]), float(q[3])

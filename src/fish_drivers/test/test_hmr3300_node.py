@@ -232,6 +232,7 @@ def test_sim_transport_follows_truth_at_the_device_rate(graph):
 
     def publish_truth():
         message = Imu()
+        message.header.stamp = probe.node.get_clock().now().to_msg()  # the simulator's clock
         q = quaternion_from_rpy(true_rpy)
         message.orientation.x, message.orientation.y = float(q[0]), float(q[1])
         message.orientation.z, message.orientation.w = float(q[2]), float(q[3])

@@ -97,7 +97,13 @@ def test_sim_transport_gauge_calibration_rate_and_runtime_change(graph):
     truth = probe.node.create_publisher(FluidPressure, "sim/pressure", SENSOR_QOS)
     true_depth = 0.75
     true_pa = ATM_PA + RHO_G * true_depth  # what the simulator publishes
-    probe.node.create_timer(0.02, lambda: truth.publish(FluidPressure(fluid_pressure=true_pa)))
+
+    def publish_truth():
+        message = FluidPressure(fluid_pressure=true_pa)
+        message.header.stamp = probe.node.get_clock().now().to_msg()  # the simulator's clock
+        truth.publish(message)
+
+    probe.node.create_timer(0.02, publish_truth)
     start_driver(group, NODE, "transport:=sim", "noise:=false", "seed:=5", "absolute:=false",
            "zero_offset:=12.0", "span:=1300.0", "full_scale:=1.5")
     cal = PDCRCalibration(zero_offset_counts=12.0, span_counts=1300.0,

@@ -1,7 +1,8 @@
-"""SimTransport on a fake node clock: the event-driven device schedule, exactly, without ROS.
+"""SimTransport on a fake node: the event-driven device schedule, exactly, without ROS.
 
 The node tests run the same path in a graph, where the truth arrives on the wall clock; here
-every truth is delivered by calling the transport's callback at a chosen node-clock time.
+every truth is delivered by calling the transport's callback with a chosen header stamp (and
+node-clock time, which only the diagnostics read).
 """
 
 import math
@@ -14,7 +15,7 @@ from fish_drivers.core.hmr3300 import CMD_QUERY, CMD_START_STOP, HeadingRecord, 
 from fish_drivers.core.hmr3300_emulator import HMR3300Emulator
 from fish_drivers.core.pdcr4010 import PDCR4010Framer
 from fish_drivers.core.pdcr4010_emulator import PDCR4010Emulator
-from fish_drivers.transports import SimTransport, TransportError
+from fish_drivers.transports import SimTransport, TransportError, stamp_seconds
 
 TRUTH_PERIOD = 0.02  # the simulator's 50 Hz
 
@@ -36,20 +37,32 @@ class FakeNode:
     def get_clock(self):
         return SimpleNamespace(now=lambda: SimpleNamespace(nanoseconds=round(self.t * 1e9)))
 
-    def deliver(self, topic, message, t):
-        """Deliver ``message`` on ``topic`` at node-clock time ``t``, s."""
-        self.t = t
-        self.subscriptions[topic](message)
+    def deliver(self, topic, payload, stamp, clock=None):
+        """Deliver a truth of ``payload`` stamped ``stamp`` (s) on ``topic``.
+
+        The node clock reads ``clock`` (default: ``stamp``) at its arrival.
+        """
+        self.t = stamp if clock is None else clock
+        self.subscriptions[topic](truth(payload, stamp))
 
 
-def _compass(node, chunks, rate=8.0):
+def truth(payload, stamp):
+    """Return a truth message: ``payload``, its header stamped ``stamp`` s (whole ns)."""
+    ns = round(stamp * 1e9)
+    header = SimpleNamespace(stamp=SimpleNamespace(sec=ns // 10**9, nanosec=ns % 10**9))
+    return SimpleNamespace(header=header, payload=payload)
+
+
+def _compass(node, chunks, rate=8.0, sink=None, **options):
     def make(t):
         return HMR3300Emulator(rate_hz=rate, heading_noise_deg=0.0, tilt_noise_deg=0.0,
                                start_time=t)
 
     transport = SimTransport(node, make, object, "sim/imu",
-                             lambda emulator, rpy: emulator.set_orientation_rpy(*rpy),
-                             rate, lambda data, stamp: chunks.append((data, stamp)), qos=None)
+                             lambda emulator, message: emulator.set_orientation_rpy(
+                                 *message.payload),
+                             rate, sink or (lambda data, stamp: chunks.append((data, stamp))),
+                             qos=None, **options)
     transport.open()
     return transport
 
@@ -112,8 +125,8 @@ def test_connected_while_truth_is_fresh_on_the_node_clock():
     node = FakeNode()
     pressure = []
 
-    def apply(emulator, pa):
-        emulator.set_pressure(pa)
+    def apply(emulator, message):
+        emulator.set_pressure(message.payload)
 
     transport = SimTransport(node, lambda t: PDCR4010Emulator(start_time=t), object,
                              "sim/pressure", apply, 20.0,
@@ -133,3 +146,85 @@ def test_connected_while_truth_is_fresh_on_the_node_clock():
     assert node.subscriptions == {} and transport.emulator is None
     with pytest.raises(TransportError, match="rate"):
         SimTransport(node, None, object, "t", None, 0.0, None, qos=None)
+
+
+def _ns(stamp):
+    return round(stamp * 1e9)
+
+
+def test_sample_stamps_are_the_truth_stamps_whatever_the_node_clock_says():
+    truths = [(0.1 * k, 0.0, 1.0) for k in range(50)]  # 1 s of 50 Hz truth
+    stamps = [1000.0 + k * TRUTH_PERIOD for k in range(50)]
+    runs = []
+    for clock in (lambda k: stamps[k],            # the node clock on the truth's time
+                  lambda k: 1.7e9 + 0.013 * k,    # far off (wall time, no use_sim_time)
+                  lambda k: 5.0 - 0.1 * k):       # even running backwards
+        node, chunks = FakeNode(), []
+        _compass(node, chunks)
+        for k, (rpy, stamp) in enumerate(zip(truths, stamps, strict=True)):
+            node.deliver("sim/imu", rpy, stamp, clock=clock(k))
+        runs.append(chunks)
+    assert runs[0] == runs[1] == runs[2]
+    delivered = {_ns(s) for s in stamps}
+    assert len(runs[0]) == 8 and all(_ns(stamp) in delivered for _, stamp in runs[0])
+    framer = HMR3300Framer()
+    records = [r for data, stamp in runs[1] for r in framer.feed(data, stamp)]
+    assert [_ns(r.stamp) for r in records] == [_ns(stamp) for _, stamp in runs[1]]
+
+
+def test_the_schedule_starts_at_the_first_truth_stamp_and_samples_at_or_after_each_instant():
+    node, lines = FakeNode(), []
+    transport = SimTransport(node, lambda t: PDCR4010Emulator(start_time=t, noise_std_counts=0.0),
+                             object, "sim/pressure",
+                             lambda emulator, message: emulator.set_pressure(message.payload),
+                             20.0, lambda data, stamp: lines.append((data, stamp)), qos=None)
+    transport.open()
+    t0_ns = 3_000_000_000  # 20 Hz bridge on 50 Hz truth stamped from t0 = 3 s
+    for k in range(26):
+        node.deliver("sim/pressure", 101325.0, (t0_ns + k * 20_000_000) * 1e-9,
+                     clock=-1.0 + 0.5 * k)  # the node clock anywhere
+    # First truth at or after t0 + 0, 50, 100, ... ms: t0 + 0, 60, 100, 160, 200, ... ms.
+    expected_ms = [0, 60, 100, 160, 200, 260, 300, 360, 400, 460, 500]
+    assert [_ns(stamp) - t0_ns for _, stamp in lines] == [ms * 1_000_000 for ms in expected_ms]
+    assert all(data.count(b"\n") == 1 for data, _ in lines)
+    framer = PDCR4010Framer()
+    records = [r for data, stamp in lines for r in framer.feed(data, stamp)]
+    assert [_ns(r.stamp) for r in records] == [_ns(stamp) for _, stamp in lines]
+    assert [r.seq for r in records] == list(range(len(expected_ms)))
+
+
+def test_handled_is_called_once_per_truth_after_its_samples_with_its_stamp():
+    node, events = FakeNode(), []
+    transport = _compass(node, [], sink=lambda data, stamp: events.append(("sample", _ns(stamp))),
+                         on_handled=lambda stamp: events.append(("handled", stamp)))
+    messages = [truth((0.0, 0.0, 0.0), 7.0 + k * TRUTH_PERIOD) for k in range(20)]
+    for message in messages:
+        transport._on_truth(message)
+    handled = [stamp for kind, stamp in events if kind == "handled"]
+    assert handled == [m.header.stamp for m in messages]  # the very stamps, one per truth
+    # Every sample comes before the progress of its truth and carries that truth's stamp.
+    for i, (kind, stamp_ns) in enumerate(events):
+        if kind == "sample":
+            assert events[i + 1][0] == "handled"
+            assert stamp_ns == _ns(stamp_seconds(events[i + 1][1]))
+    assert sum(kind == "sample" for kind, _ in events) == 4  # 8 Hz: 0, 125, 250, 375 ms (at 380)
+
+
+def test_delay_waits_before_each_truth_is_handled():
+    node, events = FakeNode(), []
+    transport = _compass(node, [], sleep=lambda seconds: events.append(("sleep", seconds)),
+                         on_handled=lambda stamp: events.append(("handled", stamp.nanosec)))
+    node.deliver("sim/imu", (0.0, 0.0, 0.0), 0.0)
+    assert events == [("handled", 0)]  # delay 0: no wait at all
+    transport.delay = 0.25  # changeable at any time
+    for k in (1, 2):
+        node.deliver("sim/imu", (0.0, 0.0, 0.0), k * TRUTH_PERIOD)
+    assert events[1:] == [("sleep", 0.25), ("handled", 20_000_000),
+                          ("sleep", 0.25), ("handled", 40_000_000)]
+    assert transport.truth_messages == 3
+
+
+def test_stamp_seconds_round_trips_exact_nanoseconds():
+    for ns in (0, 1, 20_000_000 * 123_457, 999_999_999, 86_400 * 10**9 + 7, 10**15 - 1):
+        stamp = SimpleNamespace(sec=ns // 10**9, nanosec=ns % 10**9)
+        assert round(stamp_seconds(stamp) * 1e9) == ns

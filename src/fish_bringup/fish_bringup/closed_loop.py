@@ -1,9 +1,12 @@
 """The ROS graph's closed loop, in-process: gait, sensors in the loop, cycle-averaged control.
 
-A closed-loop scenario (``gait`` + ``controllers``) runs here without ROS: the gait scheduler
-of fish_control produces the servo command at ``sensors.command_rate``, the sensors are
-sampled at their device rates through the fish_drivers emulators and parsers (or ideally),
-and the cycle-averaged controllers are updated once per gait cycle, as the ROS graph does.
+A closed-loop scenario (``gait`` + ``controllers``) runs here without ROS, with the lockstep
+graph's semantics (CONTROL.md, "time model"): at every command tick (``sensors.command_rate``,
+also the simulator's truth rate in the graph) the fish_control ``GaitScheduler`` produces the
+servo command and the gait state, the sensors render the truth of that tick through the
+fish_drivers emulators and parsers (or ideally), and the cycle-averaged controllers take
+the events through the nodes' own stamp-ordered front end
+(:class:`fish_control.core.replay.ControllerReplay`).
 :func:`fish_bringup.runner.run_scenario` asks :meth:`ClosedLoop.command` for the servo
 command at every integration step.
 """
@@ -11,20 +14,54 @@ command at every integration step.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from fish_control.core.controllers import ControllerOutput, DepthController, HeadingController
+from fish_control.core.controllers import DepthController, HeadingController
 from fish_control.core.gaits import Gait, GaitScheduler, make_gait
+from fish_control.core.replay import NS_PER_S, ControllerReplay, ns_to_seconds
 from fish_drivers.core.hmr3300 import HeadingRecord, HMR3300Framer
 from fish_drivers.core.hmr3300_emulator import HMR3300Emulator
-from fish_drivers.core.pdcr4010 import PDCR4010Framer
+from fish_drivers.core.pdcr4010 import ATM_PA, PDCR4010Framer
 from fish_drivers.core.pdcr4010_emulator import PDCR4010Emulator
+from fish_drivers.core.timing import SampleClock
+from fish_graph.joints import NUM_JOINTS
+from fish_graph.rotations import yaw_from_quaternion
 
 if TYPE_CHECKING:
+    from collections.abc import Sequence
+
     from fish_bringup.scenario import Scenario, Sensors
+
+SIM_ATMOSPHERIC_PRESSURE = ATM_PA
+"""The simulator's ``atmospheric_pressure`` default, Pa: the surface pressure of its truth."""
+
+
+def tick_period_ns(sensors: Sensors) -> int:
+    """Return the tick period, integer ns: one servo command and one truth per tick.
+
+    The lockstep graph's simulator publishes truth at the command rate (graph_run gives it
+    ``tick = 1 / sensors.command_rate``), so both take it from ``sensors.command_rate``.
+    """
+    return round(NS_PER_S / sensors.command_rate)
+
+
+def sim_pressure(depth: float, water_density: float, gravity: float,
+                 atmosphere: float = SIM_ATMOSPHERIC_PRESSURE) -> float:
+    """Return the simulator's ``sim/pressure`` truth, Pa absolute.
+
+    Parameters
+    ----------
+    depth : float
+        True depth of the body origin, m, positive down (world ENU z = -depth); the water
+        surface (depth <= 0) reads the atmosphere.
+    water_density, gravity : float
+        The vehicle's, kg/m^3 and m/s^2.
+    atmosphere : float
+        Surface pressure, Pa.
+    """
+    return atmosphere + water_density * gravity * max(0.0, float(depth))
 
 
 def build_gait(gait: Any) -> Gait:
@@ -45,7 +82,11 @@ def build_gait(gait: Any) -> Gait:
 
 
 class _SensorInTheLoop:
-    """Common part of the sensors in the loop: an ideal one reads the truth at its rate.
+    """Common part of the sensors in the loop: the device's sample schedule on truth stamps.
+
+    The schedule starts at stamp 0 (the first truth, as the driver's emulator starts at the
+    first truth message). A sample due at instant ``s`` is rendered from the first truth
+    stamped at or after ``s`` and carries that truth's stamp, as the sim transport does.
 
     Parameters
     ----------
@@ -58,19 +99,21 @@ class _SensorInTheLoop:
     def __init__(self, sensors: Sensors, rate: float) -> None:
         self.ideal = sensors.model == "ideal"
         self.period = 1.0 / rate
-        self._next = 0
+        self._schedule = SampleClock(rate, start_time=0.0)
 
-    def _ideal_samples(self, t: float, value: float) -> list[float]:
-        """Return ``value`` once per sample instant ``k * period`` in (previous call, t]."""
-        out = []
-        while self._next * self.period <= t + 1e-9:
-            out.append(float(value))
-            self._next += 1
-        return out
+    def _ideal_samples(self, stamp_ns: int, value: float) -> list[tuple[int, float]]:
+        """Return ``(stamp_ns, value)`` once per sample instant due at this truth."""
+        return [(stamp_ns, float(value)) for _ in self._schedule.due(ns_to_seconds(stamp_ns))]
 
 
 class CompassInTheLoop(_SensorInTheLoop):
-    """HMR3300 in the loop: truth -> (device bytes -> driver parser) -> ENU yaw, rad."""
+    """HMR3300 in the loop: truth -> device bytes -> driver parser -> ENU yaw, rad.
+
+    The emulator, its noise and seed, and the conversions are the graph's: the simulator's
+    ``sim/imu`` orientation goes to the emulator as the ``hmr3300_driver`` sets it
+    (declination 0), the parsed record becomes the driver's ``imu`` quaternion and the yaw
+    is read off it as the heading controller node reads it.
+    """
 
     def __init__(self, sensors: Sensors) -> None:
         super().__init__(sensors, sensors.compass_rate)
@@ -81,17 +124,32 @@ class CompassInTheLoop(_SensorInTheLoop):
                                            tilt_noise_deg=0.4 * scale, seed=sensors.seed)
             self._parser = HMR3300Framer()
 
-    def samples(self, t: float, rpy: Sequence[float]) -> list[float]:
-        """Return the yaw readings, rad, that the driver publishes in (previous call, t]."""
+    def samples(self, stamp_ns: int, quaternion: Sequence[float]) -> list[tuple[int, float]]:
+        """Return the ``(stamp_ns, yaw)`` readings, rad, the driver publishes at this truth.
+
+        Parameters
+        ----------
+        stamp_ns : int
+            Stamp of the truth, ns.
+        quaternion : sequence of 4 float
+            True orientation of body FLU in ENU, ``(x, y, z, w)`` (the ``sim/imu`` field).
+        """
         if self.ideal:
-            return self._ideal_samples(t, rpy[2])
-        self._device.set_orientation_rpy(*[float(x) for x in rpy])
+            return self._ideal_samples(stamp_ns, yaw_from_quaternion(quaternion))
+        t = ns_to_seconds(stamp_ns)
+        self._device.set_orientation_quaternion(tuple(float(v) for v in quaternion), 0.0)
         records = self._parser.feed(self._device.output(t), t)
-        return [r.rpy()[2] for r in records if isinstance(r, HeadingRecord)]
+        return [(stamp_ns, yaw_from_quaternion(r.quaternion())) for r in records
+                if isinstance(r, HeadingRecord)]
 
 
 class DepthSensorInTheLoop(_SensorInTheLoop):
-    """PDCR4010 in the loop: truth depth -> (bridge bytes -> driver parser) -> depth, m."""
+    """PDCR4010 in the loop: truth pressure -> bridge bytes -> driver parser -> depth, m.
+
+    Emulated, it is the ``pdcr4010_driver``'s path: the simulator's absolute pressure into
+    the bridge emulator (default calibration, as the driver's parameters), its lines through
+    the parser, whose depth is what the depth controller receives.
+    """
 
     def __init__(self, sensors: Sensors) -> None:
         super().__init__(sensors, sensors.pressure_rate)
@@ -101,33 +159,59 @@ class DepthSensorInTheLoop(_SensorInTheLoop):
                                             seed=sensors.seed + 1)
             self._parser = PDCR4010Framer()
 
-    def samples(self, t: float, depth: float) -> list[float]:
-        """Return the depth readings, m positive down, published in (previous call, t]."""
+    def samples(self, stamp_ns: int, depth: float, pressure: float
+                ) -> list[tuple[int, float]]:
+        """Return the ``(stamp_ns, depth)`` readings, m positive down, at this truth.
+
+        Parameters
+        ----------
+        stamp_ns : int
+            Stamp of the truth, ns.
+        depth : float
+            True depth, m (what an ideal sensor reads).
+        pressure : float
+            The simulator's absolute pressure, Pa (what the emulated bridge reads; see
+            :func:`sim_pressure`).
+        """
         if self.ideal:
-            return self._ideal_samples(t, depth)
-        self._device.set_depth(float(depth))
-        return [r.depth_m for r in self._parser.feed(self._device.output(t), t)]
+            return self._ideal_samples(stamp_ns, depth)
+        t = ns_to_seconds(stamp_ns)
+        self._device.set_pressure(float(pressure))
+        return [(stamp_ns, r.depth_m) for r in self._parser.feed(self._device.output(t), t)]
 
 
 class ClosedLoop:
-    """The ROS graph's closed loop, in-process and deterministic.
+    """The lockstep ROS graph's closed loop, in-process and deterministic.
 
-    Per integration step at time ``t`` (the same order as the graph's callbacks):
+    Time is in ticks ``t_k = k T``, ``T = 1 / sensors.command_rate`` (integer-ns stamps),
+    the graph's tick: the gait generator's command period and the simulator's truth period.
+    At the integration step that reaches ``t_k`` (the state after integrating to ``t_k``,
+    i.e. the graph's truth stamped ``t_k``), in this order:
 
-    1. servo command: at ``sensors.command_rate`` the fish_control ``GaitScheduler`` is
-       stepped (gait + controller contributions, ramped at cycle boundaries), the scenario's
-       open-loop ``joints`` inputs of the joints nobody else drives are added, and the
-       command is held until the next command instant, as the gait generator publishes it;
-       every controller receives the new gait state (as from the gait-state topic);
-    2. sensors: the compass (``compass_rate``) and the pressure bridge (``pressure_rate``)
-       render the true attitude and depth; each reading goes to its controller with the
-       latest gait state;
-    3. a controller output that changed (once per gait cycle, from the cycle-mean error) is
-       handed to the scheduler for the cycle it names.
+    1. the ``GaitScheduler`` steps to ``t_k``: servo command and gait state stamped ``t_k``
+       (the scenario's open-loop ``joints`` inputs of the joints nobody else drives are
+       added to the command);
+    2. every controller gets the gait state, then the measurements of that tick (equal
+       stamps: gait first), through :class:`~fish_control.core.replay.ControllerReplay`,
+       the nodes' front end (a heading target that changed is a setpoint stamped ``t_k``);
+       its events are all released at the tick, as the driver's progress lets them be in
+       the graph;
+    3. the sensors render the truth of ``t_k``: the compass (``compass_rate``) and the
+       pressure bridge (``pressure_rate``) keep their device schedules from ``t = 0``, and a
+       sample due at ``s`` is rendered from the first tick at or after ``s`` and stamped
+       with that tick (the drivers' rule); emulated, through the drivers' emulator ->
+       bytes -> parser path with their seeds (``seed``, ``seed + 1``), the compass from the
+       simulator's orientation quaternion, the bridge from its pressure (:func:`sim_pressure`);
+    4. every output the front end emits (a cycle update, or a status change), stamped ``s``,
+       goes to the scheduler at ``s`` (``set_contribution(..., s, effective_cycle=<its
+       cycle at s>)``), so it acts from the next tick on, as the gait generator applies a
+       contribution stamped ``s`` at the first tick after ``s``.
 
-    Differences from the ROS graph, on purpose: the devices see the truth of the current
-    integration step (the simulator node publishes truth at its own rate, so there it is up
-    to one truth period old), and no message is ever lost or delayed.
+    Between ticks the command holds (zero-order hold) and the sensors see nothing: the
+    graph's truth exists only at the ticks. Nothing is lost or late (the lockstep graph's
+    guarantee). Exact when ``T`` is a multiple of the integration step, as the simulator
+    requires; otherwise a tick is taken at the first step at or after ``t_k``, stamped with
+    that step's time.
 
     The controllers take the scenario's gains converted from its node-parameter units (deg)
     to the control core's rad as the nodes convert them
@@ -156,8 +240,10 @@ class ClosedLoop:
             self.controllers["heading"] = HeadingController(
                 **scenario.heading.controller_parameters())
             self.compass = CompassInTheLoop(scenario.sensors)
-        self._command_period = 1.0 / scenario.sensors.command_rate
-        self._next_command = 0
+        self.front_ends = {name: ControllerReplay(controller)
+                           for name, controller in self.controllers.items()}
+        self.tick_ns = tick_period_ns(scenario.sensors)
+        self._next_tick_ns = 0
         self._command = None
         self._gait_state = None
         self._measured = {"depth": math.nan, "heading": math.nan}
@@ -165,16 +251,53 @@ class ClosedLoop:
                  "yaw_measured", "heading_setpoint", "tail_bias")
         self._log = {name: np.full(rows, np.nan) for name in names}
         self.updates = {name: 0 for name in self.controllers}
+        self.ticks: list[int] = []
+        self.measurement_stamps: dict[str, list[int]] = {name: [] for name in self.controllers}
 
     def initial_command(self) -> np.ndarray:
         """Return the command at t = 0, rad, shape (4,) (the servos' initial position)."""
         return np.array(self.gait.angles(0.0), dtype=float) + self.scenario.joint_command(0.0)
 
-    def _apply(self, name: str, output: ControllerOutput, t: float) -> None:
-        if output.updated:
-            self.scheduler.set_contribution(name, output.offsets, t,
-                                            effective_cycle=max(output.cycle_index, 0))
-            self.updates[name] += 1
+    def _hand_over(self, name: str, outputs: list) -> None:
+        """Give the emitted outputs to the scheduler at their stamps, as the gait generator."""
+        joints = self.controllers[name].joints
+        for emitted in outputs:
+            # What the node publishes (its joints' offsets, masked) is what the scheduler gets.
+            offsets = [float(emitted.output.offsets[j]) if j in joints else 0.0
+                       for j in range(NUM_JOINTS)]
+            self.scheduler.set_contribution(name, offsets, ns_to_seconds(emitted.stamp_ns),
+                                            effective_cycle=self.scheduler.cycle_index)
+            self.updates[name] += int(emitted.output.updated)
+
+    def _tick(self, stamp_ns: int, state: np.ndarray, model: Any) -> None:
+        t = ns_to_seconds(stamp_ns)
+        self.ticks.append(stamp_ns)
+        joint_command = self.scheduler.step(t)
+        # Joints that neither the gait nor a controller drives keep the scenario's own
+        # open-loop input (validation leaves only those non-zero).
+        self._command = (np.array(joint_command.angles, dtype=float)
+                         + self.scenario.joint_command(t))
+        self._gait_state = joint_command.state
+        measurements = {}
+        if "heading" in self.controllers:
+            target = self.scenario.heading.target(t)
+            if target != self.controllers["heading"].setpoint:
+                self.front_ends["heading"].push("setpoint", stamp_ns, target)
+            measurements["heading"] = self.compass.samples(stamp_ns, model.quaternion(state))
+        if "depth" in self.controllers:
+            depth = -float(model.position(state)[2])
+            vehicle = model.vehicle
+            pressure = sim_pressure(depth, vehicle.water_density, vehicle.gravity)
+            measurements["depth"] = self.depth_sensor.samples(stamp_ns, depth, pressure)
+        for name, front_end in self.front_ends.items():
+            outputs = front_end.push("gait", stamp_ns, self._gait_state)
+            for stamp, value in measurements[name]:
+                self._measured[name] = value
+                self.measurement_stamps[name].append(stamp)
+                outputs += front_end.push("measurement", stamp, value)
+            # Everything stamped up to t_k is in: release it (the graph's watermark).
+            outputs += front_end.flush()
+            self._hand_over(name, outputs)
 
     def command(self, k: int, t: float, state: np.ndarray, model: Any) -> np.ndarray:
         """Advance the loop to step ``k`` at time ``t``; return the held servo command.
@@ -188,38 +311,19 @@ class ClosedLoop:
         state : ndarray
             The model's state at ``t``.
         model : object
-            The fish_sim core model (its ``rpy`` and ``position`` of ``state`` are sensed).
+            The fish_sim core model: its ``quaternion`` and ``position`` of ``state`` are
+            sensed, its ``vehicle`` gives the water density and gravity of the pressure.
 
         Returns
         -------
         ndarray, shape (4,)
-            Commanded joint angles, rad, paper order, held until the next command instant.
+            Commanded joint angles, rad, paper order, held until the next tick.
         """
-        if self._next_command * self._command_period <= t + 1e-9:
-            while self._next_command * self._command_period <= t + 1e-9:
-                self._next_command += 1
-            joint_command = self.scheduler.step(t)
-            # Joints that neither the gait nor a controller drives keep the scenario's own
-            # open-loop input (validation leaves only those non-zero).
-            self._command = (np.array(joint_command.angles, dtype=float)
-                             + self.scenario.joint_command(t))
-            self._gait_state = joint_command.state
-            for name, controller in self.controllers.items():
-                self._apply(name, controller.update(t, None, self._gait_state), t)
-        if "heading" in self.controllers:
-            controller = self.controllers["heading"]
-            target = self.scenario.heading.target(t)
-            if target != controller.setpoint:
-                controller.set_setpoint(target)
-            for yaw in self.compass.samples(t, model.rpy(state)):
-                self._measured["heading"] = yaw
-                self._apply("heading", controller.update(t, yaw, self._gait_state), t)
-        if "depth" in self.controllers:
-            controller = self.controllers["depth"]
-            depth = -float(model.position(state)[2])
-            for reading in self.depth_sensor.samples(t, depth):
-                self._measured["depth"] = reading
-                self._apply("depth", controller.update(t, reading, self._gait_state), t)
+        # The truth's stamp: t_k itself when T is a multiple of the integration step.
+        stamp_ns = round(t * NS_PER_S)
+        if stamp_ns >= self._next_tick_ns:
+            self._tick(stamp_ns, state, model)
+            self._next_tick_ns = (stamp_ns // self.tick_ns + 1) * self.tick_ns
         log = self._log
         log["cycle_index"][k] = self._gait_state.cycle_index
         if "depth" in self.controllers:
@@ -240,4 +344,3 @@ class ClosedLoop:
         if "heading" in self.controllers:
             keep += ["yaw_measured", "heading_setpoint", "tail_bias"]
         return {name: self._log[name] for name in keep}
-

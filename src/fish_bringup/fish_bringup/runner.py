@@ -41,7 +41,8 @@ def default_model_factory(scenario: Scenario) -> Any:
     -------
     model
         An object with the fish_sim core model interface (``initial_state``, ``step``,
-        ``position``, ``rpy``, ``body_velocity``, ``joint_angles``, ``default_dt``).
+        ``position``, ``rpy``, ``quaternion``, ``body_velocity``, ``joint_angles``,
+        ``default_dt``, and ``vehicle`` with its ``water_density`` and ``gravity``).
 
     Raises
     ------

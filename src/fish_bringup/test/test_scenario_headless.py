@@ -10,18 +10,21 @@ sign conventions of the control core) independently of the physics.
 import csv
 import json
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 from fish_bringup import cli, closed_loop, metrics, runner
 from fish_bringup.scenario import parse_scenario, read_yaml
+from fish_graph.rotations import quaternion_from_rpy
 
 
 class KinematicFish:
     """State [x, y, z, yaw, u1, u2, u3, u4]; body speed ``speed`` m/s along body x."""
 
     default_dt = 0.01
+    vehicle = SimpleNamespace(water_density=1000.0, gravity=9.80665)
 
     def __init__(self, speed=0.2, turn_gain=1.0, lift_gain=-1.0):
         self.speed, self.turn_gain, self.lift_gain = speed, turn_gain, lift_gain
@@ -45,6 +48,9 @@ class KinematicFish:
 
     def rpy(self, state):
         return np.array([0.0, 0.0, math.remainder(state[3], 2 * math.pi)])
+
+    def quaternion(self, state):
+        return quaternion_from_rpy(self.rpy(state))
 
     def body_velocity(self, state):
         return np.array([self.speed, 0.0, 0.0]), np.zeros(3)
@@ -186,8 +192,12 @@ def test_sensor_sampling_rates():
         sensors = Sensors(model=model)
         compass = closed_loop.CompassInTheLoop(sensors)
         depth = closed_loop.DepthSensorInTheLoop(sensors)
-        yaw = sum(len(compass.samples(k * 0.01, (0.0, 0.0, 0.3))) for k in range(1001))
-        depths = [d for k in range(1001) for d in depth.samples(k * 0.01, 0.38)]
+        # The truth comes at the 50 Hz ticks, 0 to 10 s.
+        attitude = quaternion_from_rpy((0.0, 0.0, 0.3))
+        pressure = closed_loop.sim_pressure(0.38, 1000.0, 9.80665)
+        yaw = sum(len(compass.samples(k * 20_000_000, attitude)) for k in range(501))
+        depths = [d for k in range(501)
+                  for _, d in depth.samples(k * 20_000_000, 0.38, pressure)]
         assert yaw == 81  # t = 0, 0.125, ..., 10 s
         assert len(depths) == 201
         tolerance = 0.02 if model == "emulated" else 1e-12

@@ -12,6 +12,8 @@ gait_generator:
     rate: 50.0                   # Hz, servo command and gait state
     offset_ramp_fraction: 0.25   # ramp of a controller contribution change, cycles
     contribution_timeout: 3.0    # clear a silent controller's contribution, cycles
+    lockstep: false              # lockstep simulated time: wait for the controllers' progress
+    lockstep_controllers: []     # node names, e.g. [depth_controller] (lockstep only)
 heading_controller:
   ros__parameters:
     setpoint: 0.0                # ENU yaw, rad
@@ -25,6 +27,8 @@ heading_controller:
     output_sign: -1.0            # paper's printed sign; positive bias turns clockwise
     reset_integral_on_fault: false
     max_lag: 0.25                # s, stamp-ordered merge of gait state and sensor
+    lockstep: false              # lockstep simulated time: publish progress
+    lockstep_source: ""          # driver whose progress is the watermark: hmr3300_driver
 depth_controller:
   ros__parameters:
     setpoint: 0.38               # m below the surface (paper)
@@ -38,3 +42,5 @@ depth_controller:
     output_sign: -1.0            # too deep -> negative angle = leading edge up
     reset_integral_on_fault: false
     max_lag: 0.25
+    lockstep: false
+    lockstep_source: ""          # pdcr4010_driver in lockstep

@@ -6,6 +6,13 @@ a bag replay through :func:`fish_control.core.replay.replay` reproduces the node
 exactly. Parameters are in the paper's (user) units and converted at this edge with
 :mod:`fish_control.core.validation`; a change, from ``ros2 param set`` or from the setpoint
 topic, becomes a configuration event stamped with the latest header stamp received.
+
+Lockstep simulated time (``lockstep: true``): the ``fish_msgs/LockstepProgress`` of the
+driver named by ``lockstep_source`` is the measurement stream's watermark (pushed as a
+``"watermark"`` event; progress of other nodes is ignored), and after publishing what a
+message produced the node publishes its own progress,
+:attr:`~fish_control.core.replay.ControllerReplay.progress_ns`, whenever it changed, so the
+gait generator sees a command before the progress that covers its stamp.
 """
 
 import math
@@ -27,10 +34,10 @@ from fish_graph import topics
 from fish_graph.events import StackEvents
 from fish_graph.joints import NUM_JOINTS
 from fish_graph.params import accept, declare, reject
-from fish_graph.qos import COMMAND_QOS, SENSOR_QOS, STATE_QOS
-from fish_msgs.msg import ControllerState, GaitState, ServoCommand
+from fish_graph.qos import COMMAND_QOS, PROGRESS_QOS, SENSOR_QOS, STATE_QOS
+from fish_msgs.msg import ControllerState, GaitState, LockstepProgress, ServoCommand
 
-_NODE_ONLY = ("max_lag",)
+_NODE_ONLY = ("max_lag", "lockstep", "lockstep_source")
 
 
 def time_msg(ns):
@@ -84,6 +91,17 @@ class CycleControllerNode(StackEvents, Node):
             self, "max_lag", DEFAULT_MAX_LAG,
             "Bound on the arrival lag between the gait-state and sensor streams, s of "
             "stamp time (the stamp-ordered merge waits at most this long)", (0.0, 10.0))
+        self._lockstep = declare(
+            self, "lockstep", False,
+            "Lockstep simulated time: take lockstep_source's progress as the measurement "
+            "watermark and publish this node's progress on lockstep/progress",
+            read_only=True)
+        self._lockstep_source = declare(
+            self, "lockstep_source", "",
+            "Driver node whose lockstep progress is the measurement watermark (e.g. "
+            "pdcr4010_driver, hmr3300_driver)", read_only=True)
+        if self._lockstep and not self._lockstep_source:
+            raise ValueError(f"{node_name}: lockstep needs lockstep_source (a driver name)")
         reason = validation.validate_user_parameters(loop, values)
         if reason:
             raise ValueError(f"{node_name}: {reason}")
@@ -99,6 +117,13 @@ class CycleControllerNode(StackEvents, Node):
         self.create_subscription(GaitState, topics.GAIT_STATE, self._on_gait_state, STATE_QOS)
         self.create_subscription(Float64, setpoint_topic, self._on_setpoint, COMMAND_QOS)
         self._mask = [j in self.controller.joints for j in range(NUM_JOINTS)]
+        self._progress_pub = None
+        self._reported_ns = None
+        if self._lockstep:
+            self._progress_pub = self.create_publisher(
+                LockstepProgress, topics.LOCKSTEP_PROGRESS, PROGRESS_QOS)
+            self.create_subscription(LockstepProgress, topics.LOCKSTEP_PROGRESS,
+                                     self._on_progress, PROGRESS_QOS)
 
     # ------------------------------------------------------------- to override
     def measurement_of(self, msg):
@@ -113,6 +138,10 @@ class CycleControllerNode(StackEvents, Node):
     def _on_measurement(self, msg):
         self._publish(self.controller_replay.push("measurement", header_stamp_ns(msg),
                                                   self.measurement_of(msg)))
+
+    def _on_progress(self, msg):
+        if msg.node == self._lockstep_source:
+            self._publish(self.controller_replay.push("watermark", header_stamp_ns(msg)))
 
     def _on_gait_state(self, msg):
         if not (math.isfinite(msg.period) and msg.period > 0.0):
@@ -151,6 +180,7 @@ class CycleControllerNode(StackEvents, Node):
 
     # ---------------------------------------------------------------- output
     def _publish(self, outputs):
+        """Publish the outputs of one push, then (lockstep) the progress it made."""
         for emitted in outputs:
             out = emitted.output
             stamp = time_msg(emitted.stamp_ns)
@@ -170,3 +200,15 @@ class CycleControllerNode(StackEvents, Node):
             state.stale = bool(out.stale)
             self._command_pub.publish(command)
             self._state_pub.publish(state)
+        if self._progress_pub is not None:
+            self._report_progress()
+
+    def _report_progress(self):
+        # changes only forward, except that a clock reset starts a new timeline
+        progress = self.controller_replay.progress_ns
+        if progress is None or progress == self._reported_ns:
+            return
+        self._reported_ns = progress
+        msg = LockstepProgress(node=self.get_name())
+        msg.header.stamp = time_msg(progress)
+        self._progress_pub.publish(msg)

@@ -12,11 +12,21 @@ cycle 0) is the first tick.
 
 Controller contributions arrive as masked ``ServoCommand`` messages on
 ``heading_controller/command`` and ``depth_controller/command``; only the masked joints are
-used (the others count as 0). Each is handed to the scheduler at the next tick as that
-source's offsets, effective at once (the controllers publish just after the boundary of the
-cycle they computed the value for) and ramped in by the scheduler. A source that has been
-silent for ``contribution_timeout`` gait cycles is cleared (ramped to 0 from the next
-boundary), so a dead controller does not leave its bias on.
+used (the others count as 0). They are applied **by stamp**: one stamped ``s`` is handed to
+the scheduler at the first tick ``t_k > s``, in stamp order, as that source's offsets at
+``s`` (the scheduler is then at the previous tick, at or before ``s``; one that arrives
+after a later tick has gone out starts at the scheduler's time instead), effective at once
+(the controllers publish just after the boundary of the cycle they computed the value for)
+and ramped in by the scheduler from ``s``. A source whose latest contribution is stamped
+more than ``contribution_timeout`` gait cycles before a tick is cleared (ramped to 0 from
+the next boundary), so a dead controller does not leave its bias on.
+
+Lockstep simulated time (``lockstep: true``): the tick at ``t_k`` is published only once
+every controller in ``lockstep_controllers`` has reported ``fish_msgs/LockstepProgress``
+at or after the previous tick's stamp (``t_k - T`` on the tick grid, ``T = 1 / rate``; the
+first tick waits for nothing): then every contribution stamped before ``t_k`` is in. A
+tick whose progress is missing when the timer fires is deferred and published, with its
+own stamp, from the progress callback that completes it; one publication per tick.
 
 Gait parameters (``gait``, ``amplitudes``, ``frequency``, ``bias``) can be changed at run
 time; a change is validated by the core (:func:`fish_control.core.validation.
@@ -26,19 +36,22 @@ when the number of amplitudes changes (tail gaits take [a1, a2], pectoral gaits 
 """
 
 import math
+from collections import deque
 
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
+from rclpy.time import Time
 
 from fish_control.core.gaits import GaitScheduler, make_gait
-from fish_control.core.replay import ns_to_seconds
+from fish_control.core.replay import header_stamp_ns, ns_to_seconds
 from fish_control.core.validation import GAIT_RANGES, gait_keywords, validate_gait_settings
 from fish_graph import topics
 from fish_graph.events import StackEvents
 from fish_graph.joints import NUM_JOINTS
 from fish_graph.node_main import run_node
 from fish_graph.params import accept, declare, reject
-from fish_graph.qos import COMMAND_QOS, STATE_QOS
-from fish_msgs.msg import GaitState, ServoCommand
+from fish_graph.qos import COMMAND_QOS, PROGRESS_QOS, STATE_QOS
+from fish_msgs.msg import GaitState, LockstepProgress, ServoCommand
 
 GAIT_PARAMETERS = ("gait", "amplitudes", "frequency", "bias")
 CONTRIBUTION_TOPICS = {"heading": topics.HEADING_COMMAND, "depth": topics.DEPTH_COMMAND}
@@ -78,6 +91,14 @@ class GaitGenerator(StackEvents, Node):
             self, "contribution_timeout", 3.0,
             "Clear a controller's contribution after this many silent gait cycles (0: never)",
             (0.0, 1000.0))
+        self._lockstep = declare(
+            self, "lockstep", False,
+            "Lockstep simulated time: publish a tick only once the lockstep_controllers "
+            "have reported progress up to the previous tick", read_only=True)
+        self._lockstep_controllers = self._declare_names(
+            "lockstep_controllers",
+            "Controller nodes whose lockstep progress each tick waits for (lockstep only), "
+            "e.g. [depth_controller]")
         settings = {name: self.get_parameter(name).value for name in GAIT_PARAMETERS}
         reason = validate_gait_settings(
             settings["gait"], settings["amplitudes"], settings["frequency"], settings["bias"])
@@ -88,9 +109,12 @@ class GaitGenerator(StackEvents, Node):
         self._gait = self._build_gait(settings)
         self._scheduler = None
         self._pending_gait = None
-        self._incoming = {}
-        self._last_heard = {}
+        self._incoming = []  # (stamp ns, source, offsets), in arrival order
+        self._last_heard = {}  # source -> stamp of its latest applied contribution, ns
         self._active = set()
+        self._last_tick_ns = None
+        self._progress = {}  # controller name -> latest reported progress, ns
+        self._deferred = deque()  # tick stamps waiting for progress, ns
 
         self._command_pub = self.create_publisher(ServoCommand, topics.SERVO_COMMAND,
                                                   COMMAND_QOS)
@@ -99,12 +123,30 @@ class GaitGenerator(StackEvents, Node):
             self.create_subscription(
                 ServoCommand, topic,
                 lambda msg, source=source: self._on_contribution(source, msg), COMMAND_QOS)
+        if self._lockstep:
+            self.create_subscription(LockstepProgress, topics.LOCKSTEP_PROGRESS,
+                                     self._on_progress, PROGRESS_QOS)
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
         self._timer = None
         self._start_timer(self.get_parameter("rate").value)
 
     # ------------------------------------------------------------------ helpers
+    def _declare_names(self, name, description):
+        """Declare a read-only string-array parameter whose default is empty.
+
+        rclpy types an empty list as a byte array and a YAML ``[]`` as unset, so the
+        parameter is dynamically typed and checked here: a list of node names.
+        """
+        descriptor = ParameterDescriptor(description=description, read_only=True,
+                                         dynamic_typing=True)
+        value = self.declare_parameter(name, [], descriptor).value
+        names = list(value) if value is not None else []
+        if not all(isinstance(n, str) and n for n in names):
+            raise ValueError(f"gait_generator: {name} must be a list of node names, "
+                             f"got {value!r}")
+        return names
+
     @staticmethod
     def _build_gait(settings):
         keywords = gait_keywords(settings["gait"], settings["amplitudes"],
@@ -150,28 +192,63 @@ class GaitGenerator(StackEvents, Node):
             self.get_logger().warning(f"ignoring non-finite {source} command {offsets}",
                                       throttle_duration_sec=5.0)
             return
-        self._incoming[source] = offsets
-        self._last_heard[source] = self.get_clock().now().nanoseconds
+        self._incoming.append((header_stamp_ns(msg), source, offsets))
+
+    def _on_progress(self, msg):
+        if msg.node in self._lockstep_controllers:
+            self._progress[msg.node] = header_stamp_ns(msg)
+            self._publish_ready_ticks()
 
     def _tick(self):
-        now = self.get_clock().now()
-        ns = now.nanoseconds
+        ns = self.get_clock().now().nanoseconds
+        if not self._lockstep:
+            self._step(ns)
+            return
+        self._deferred.append(ns)
+        self._publish_ready_ticks()
+
+    def _publish_ready_ticks(self):
+        while self._deferred and self._ready(self._deferred[0]):
+            self._step(self._deferred.popleft())
+
+    def _ready(self, ns):
+        """Whether every listed controller has reported progress up to the previous tick."""
+        previous = self._last_tick_ns
+        if previous is None or ns < previous:  # the first tick (or after a clock reset)
+            return True
+        return all(name in self._progress and self._progress[name] >= previous
+                   for name in self._lockstep_controllers)
+
+    def _apply_contributions(self, sch, ns):
+        """Hand the scheduler, in stamp order, every contribution stamped before ``ns``."""
+        due = sorted((c for c in self._incoming if c[0] < ns), key=lambda c: (c[0], c[1]))
+        self._incoming = [c for c in self._incoming if c[0] >= ns]
+        for stamp, source, offsets in due:
+            # at s (or, arrived late, at the previous tick), effective in the cycle of that
+            # instant: the controller computed it for the cycle that has begun
+            s = max(ns_to_seconds(stamp), sch.time)
+            cycle = sch.step(s).state.cycle_index
+            sch.set_contribution(source, offsets, s, effective_cycle=cycle)
+            self._active.add(source)
+            self._last_heard[source] = stamp
+
+    def _step(self, ns):
+        """Step the scheduler to the tick at ``ns`` and publish its command and state."""
         t = ns_to_seconds(ns)
         sch = self._scheduler
         if sch is None or t < sch.time:
             if sch is not None:
                 self.get_logger().warning("clock went backwards: gait restarted at phase 0")
+                self._incoming.clear()  # stamped on the old timeline
+                self._progress.clear()
             sch = self._scheduler = GaitScheduler(self._gait, t0=t,
                                                   offset_ramp_fraction=self._ramp_fraction)
             self._active.clear()
+        self._last_tick_ns = ns
+        self._apply_contributions(sch, ns)  # first: they take effect before t
         if self._pending_gait is not None:
             sch.request_gait(self._pending_gait, t)
             self._gait, self._pending_gait = self._pending_gait, None
-        for source, offsets in self._incoming.items():
-            # effective at once: the controller computed it for the cycle that has begun
-            sch.set_contribution(source, offsets, t, effective_cycle=sch.cycle_index)
-            self._active.add(source)
-        self._incoming.clear()
         if self._contribution_timeout > 0.0:
             silent_ns = self._contribution_timeout * sch.gait.period * 1e9
             for source in sorted(self._active):
@@ -182,7 +259,7 @@ class GaitGenerator(StackEvents, Node):
                     sch.clear_contribution(source, t)
                     self._active.discard(source)
         command = sch.step(t)
-        stamp = now.to_msg()
+        stamp = Time(nanoseconds=ns).to_msg()
         servo = ServoCommand()
         servo.header.stamp = stamp
         servo.angle = [float(a) for a in command.angles]

@@ -87,8 +87,9 @@ def test_applies_masked_contribution_then_clears_a_silent_source(harness):
 
     rec = Generator(harness, contribution_timeout=1.0)  # one silent cycle
     t0 = origin(replay.header_stamp_ns(rec.states[-1]), rec.states[-1])
-    deliver(rec.node, topics.DEPTH_COMMAND, ServoCommand(angle=[5.0, 5.0, -0.2, -0.2],
-                                                         mask=[False, False, True, True]))
+    contribution = ServoCommand(angle=[5.0, 5.0, -0.2, -0.2], mask=[False, False, True, True])
+    contribution.header.stamp = rec.states[-1].header.stamp  # as a controller stamps it
+    deliver(rec.node, topics.DEPTH_COMMAND, contribution)
     n = len(rec.servo)
     rec.clock.advance(0.4)  # the ramp takes a quarter cycle (0.11 s)
     late = rec.servo[-5:]

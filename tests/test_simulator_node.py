@@ -1,15 +1,258 @@
-"""The simulator node as its own process: truth topics, servo commands, clock, services."""
+"""The simulator node: lockstep ticks through its callbacks, and as its own process.
+
+The lockstep tests run the node in the test's process (:mod:`node_harness`): commands go
+straight to its subscription callback and what it publishes is recorded, so a tick's
+outcome does not depend on the machine's load. The process tests (marked slow) check the
+truth topics, servo commands, clock and services through DDS, free-running and in lockstep.
+"""
 
 import itertools
 import math
+import time
+from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from graph_helpers import executable, graph_probe, process_group
+from node_harness import NodeHarness, deliver, record
 
-# Every test runs the simulator as its own process.
-pytestmark = pytest.mark.slow
+TICK_NS = 20_000_000
+CONFIG = Path(__file__).resolve().parents[1] / "src" / "fish_sim" / "config" / "simulator.yaml"
+
+
+@pytest.fixture
+def harness(ros, domain_id):
+    """Yield a :class:`node_harness.NodeHarness` on the test's domain, closed after it."""
+    node_harness = NodeHarness(domain_id)
+    try:
+        yield node_harness
+    finally:
+        node_harness.close()
+
+
+def _ns(stamp):
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def _call(node, service, request):
+    """Call ``node``'s service callback ``service`` (relative to the node) directly."""
+    name = f"/{node.get_name()}/{service}"
+    services = [s for s in node.services if s.service_name == name]
+    assert len(services) == 1, f"{node.get_name()} has no one service {name}"
+    response = services[0].callback(request, services[0].srv_type.Response())
+    assert response.success
+    return response
+
+
+class LockstepRig:
+    """A lockstep simulator in the test's process, its outputs recorded, a fake gait generator.
+
+    Parameters
+    ----------
+    harness : node_harness.NodeHarness
+        The harness that makes the node.
+    **parameters
+        Overrides of the simulator's parameters, over lockstep defaults (publish_clock,
+        start_paused, 20 ms tick, unpaced).
+    """
+
+    def __init__(self, harness, **parameters):
+        from fish_graph import topics
+        from fish_sim.simulator_node import Simulator
+
+        defaults = dict(publish_clock=True, start_paused=True, tick=0.02, step=0.01,
+                        real_time_factor=0.0, initial_position=[0.0, 0.0, -1.0])
+        self.harness = harness
+        self.node = harness.add_node(Simulator, **{**defaults, **parameters})
+        self.clock = record(self.node, "/clock")
+        self.truth = {topic: record(self.node, topic) for topic in (
+            topics.SIM_PRESSURE, topics.SIM_IMU, topics.SIM_ODOM, topics.JOINT_STATES)}
+        self.diagnostics = record(self.node, topics.DIAGNOSTICS)
+
+    @property
+    def clock_ns(self):
+        """Stamps of the ``/clock`` messages published so far, ns."""
+        return [_ns(m.clock) for m in self.clock]
+
+    def unpause(self):
+        """Release the simulator as the graph does (``~/pause(false)``)."""
+        from std_srvs.srv import SetBool
+
+        _call(self.node, "pause", SetBool.Request(data=False))
+
+    def command(self, stamp_ns, peduncle=0.0):
+        """Deliver a servo command for the peduncle stamped ``stamp_ns``."""
+        from fish_graph import topics
+        from fish_msgs.msg import ServoCommand
+
+        message = ServoCommand(angle=[peduncle, 0.0, 0.0, 0.0], mask=[True, False, False, False])
+        message.header.stamp.sec, message.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+        deliver(self.node, topics.SERVO_COMMAND, message)
+
+    def answer(self, ticks, peduncle=0.0):
+        """Be the gait generator for ``ticks`` ticks: answer each ``/clock`` with its command.
+
+        Returns
+        -------
+        list of int
+            How many ``/clock`` messages each command produced.
+        """
+        produced = []
+        for _ in range(ticks):
+            before = len(self.clock)
+            self.command(self.clock_ns[-1], peduncle)
+            produced.append(len(self.clock) - before)
+        return produced
+
+    def spin(self, seconds):
+        """Run the node's timers (steady clock: diagnostics, pacing) for ``seconds`` wall s."""
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            self.harness.executor.spin_once(timeout_sec=0.01)
+
+    def status(self):
+        """Run the 1 Hz diagnostics timer's callback now; return its status as a dict."""
+        timers = [t for t in self.node.timers
+                  if t.timer_period_ns == 1_000_000_000 and not t.is_canceled()]
+        assert len(timers) == 1, "no one diagnostics timer"
+        count = len(self.diagnostics)
+        timers[0].callback()
+        assert len(self.diagnostics) == count + 1, "no diagnostics from the simulator"
+        status = self.diagnostics[-1].status[0]
+        return {"level": status.level, "message": status.message,
+                **{kv.key: kv.value for kv in status.values}}
+
+
+def test_lockstep_is_the_default_with_publish_clock(harness):
+    rig = LockstepRig(harness)
+    assert rig.node.get_parameter("lockstep").value is True
+    free = harness.add_node(type(rig.node))
+    assert free.get_parameter("lockstep").value is False
+
+
+def test_lockstep_advances_exactly_one_tick_per_command(harness):
+    from diagnostic_msgs.msg import DiagnosticStatus
+
+    rig = LockstepRig(harness)
+    rig.spin(0.05)
+    assert not rig.clock and not any(rig.truth.values()), "published before the un-pause"
+    rig.unpause()
+    assert rig.clock_ns == [0]
+    assert all(len(messages) == 1 for messages in rig.truth.values())
+    # Nothing advances without the command, however long it waits.
+    rig.spin(0.2)
+    assert rig.clock_ns == [0]
+    assert rig.answer(25, peduncle=0.3) == [1] * 25
+    assert rig.clock_ns == [k * TICK_NS for k in range(26)]
+    for topic, messages in rig.truth.items():
+        # Truth at 50 Hz: one message a tick, stamped exactly at the tick, before its /clock.
+        assert [_ns(m.header.stamp) for m in messages] == rig.clock_ns, topic
+    joints = rig.truth["joint_states"]
+    assert joints[-1].position[0] > 0.05, "the command did not drive the peduncle"
+    status = rig.status()
+    assert status["level"] == DiagnosticStatus.OK
+    assert status["lockstep"] == "True" and status["ticks"] == "26"
+    assert status["awaited_stamp"] == "0.5" and status["stale_commands"] == "0"
+    assert status["steps"] == "50"
+
+
+def test_stale_commands_are_ignored_and_a_future_one_is_kept(harness):
+    rig = LockstepRig(harness)
+    rig.unpause()
+    rig.command(TICK_NS, peduncle=0.2)  # for tick 1, before tick 0's command
+    assert rig.clock_ns == [0]
+    rig.command(0)
+    # Tick 0's command integrates to tick 1, whose kept command integrates to tick 2.
+    assert rig.clock_ns == [0, TICK_NS, 2 * TICK_NS]
+    rig.command(0)
+    rig.command(TICK_NS)
+    assert rig.clock_ns == [0, TICK_NS, 2 * TICK_NS], "a stale command advanced the loop"
+    status = rig.status()
+    assert status["stale_commands"] == "2" and status["awaited_stamp"] == "0.04"
+
+
+def test_a_missing_command_is_reported_after_the_timeout(harness):
+    from diagnostic_msgs.msg import DiagnosticStatus
+
+    rig = LockstepRig(harness, lockstep_timeout=0.05)
+    rig.unpause()
+    rig.answer(2)
+    rig.spin(0.1)
+    status = rig.status()
+    assert status["level"] == DiagnosticStatus.WARN
+    assert "servo_command stamped 0.04 s" in status["message"]
+    assert "gait generator" in status["message"]
+    assert status["awaited_stamp"] == "0.04" and status["stalls"] == "1"
+    assert float(status["longest_wait"]) >= 0.05
+    assert rig.clock_ns[-1] == 2 * TICK_NS, "advanced without the awaited command"
+    assert rig.status()["stalls"] == "1", "one stall counted twice"
+    # The command ends the stall and the loop goes on; the next tick's wait is a new stall.
+    rig.answer(1)
+    assert rig.clock_ns[-1] == 3 * TICK_NS
+    assert rig.status()["level"] == DiagnosticStatus.OK
+    rig.spin(0.1)
+    status = rig.status()
+    assert "servo_command stamped 0.06 s" in status["message"] and status["stalls"] == "2"
+
+
+def test_the_loop_stops_after_the_tick_at_the_end_time(harness):
+    rig = LockstepRig(harness, end_time=0.1)
+    rig.unpause()
+    rig.answer(5)
+    assert rig.clock_ns == [k * TICK_NS for k in range(6)]
+    rig.command(5 * TICK_NS)
+    rig.spin(0.1)
+    assert rig.clock_ns[-1] == 5 * TICK_NS, "advanced past the end time"
+    status = rig.status()
+    assert "end_time reached" in status["message"] and status["finished"] == "True"
+    assert status["awaited_stamp"] == "none" and status["stale_commands"] == "0"
+
+
+def test_paced_lockstep_publishes_each_tick_at_its_wall_instant(harness):
+    # 0.2x real time: 20 ms of simulated time per 100 ms of wall time.
+    rig = LockstepRig(harness, real_time_factor=0.2)
+    rig.unpause()
+    started = time.monotonic()
+    rig.command(0)
+    assert rig.clock_ns == [0], "a paced tick came before its wall instant"
+    deadline = started + 5.0
+    while len(rig.clock) < 2 and time.monotonic() < deadline:
+        harness.executor.spin_once(timeout_sec=0.01)
+    assert rig.clock_ns == [0, TICK_NS]
+    assert time.monotonic() - started >= 0.09
+
+
+def test_reset_restarts_the_ticks_at_zero(harness):
+    from std_srvs.srv import Trigger
+
+    rig = LockstepRig(harness)
+    rig.unpause()
+    rig.answer(3)
+    rig.command(4 * TICK_NS)  # kept for tick 4, dropped by the reset
+    _call(rig.node, "reset", Trigger.Request())
+    assert rig.clock_ns[-1] == 0
+    rig.answer(4)
+    assert rig.clock_ns[-5:] == [k * TICK_NS for k in range(5)]
+
+
+@pytest.mark.parametrize(("parameters", "reason"), [
+    (dict(step=0.003), "whole number of integration steps"),
+    (dict(publish_clock=False, lockstep=True), "needs publish_clock"),
+    (dict(lockstep=False), "needs lockstep"),
+])
+def test_an_inconsistent_time_base_is_refused(harness, parameters, reason):
+    with pytest.raises(ValueError, match=reason):
+        LockstepRig(harness, **parameters)
+
+
+def test_every_key_of_the_config_file_is_a_declared_parameter(harness):
+    from fish_sim.simulator_node import Simulator
+
+    parameters = yaml.safe_load(CONFIG.read_text())["simulator"]["ros__parameters"]
+    node = harness.add_node(Simulator, **parameters)
+    assert [key for key in parameters if not node.has_parameter(key)] == []
 
 
 def _start(group, *params):
@@ -31,6 +274,7 @@ def _collect(probe, msg_type, topic, qos):
     return received
 
 
+@pytest.mark.slow
 def test_servo_command_moves_only_the_masked_joint(graph):
     from sensor_msgs.msg import JointState
 
@@ -38,7 +282,7 @@ def test_servo_command_moves_only_the_masked_joint(graph):
     from fish_msgs.msg import ServoCommand
 
     group, probe = graph
-    _start(group, "publish_clock:=true", "real_time_factor:=2.0",
+    _start(group, "publish_clock:=true", "lockstep:=false", "real_time_factor:=2.0",
            "initial_position:=[0.0, 0.0, -1.0]")
     joints = _collect(probe, JointState, "joint_states", STATE_QOS)
     assert probe.wait_for_node("/simulator"), group.log_tail("simulator")
@@ -55,6 +299,7 @@ def test_servo_command_moves_only_the_masked_joint(graph):
     assert last.position[2] == pytest.approx(0.0, abs=1e-6)
 
 
+@pytest.mark.slow
 def test_truth_topics_are_consistent_and_clock_advances(graph):
     from nav_msgs.msg import Odometry
     from rosgraph_msgs.msg import Clock
@@ -63,7 +308,7 @@ def test_truth_topics_are_consistent_and_clock_advances(graph):
     from fish_graph.qos import SENSOR_QOS, STATE_QOS
 
     group, probe = graph
-    _start(group, "publish_clock:=true", "real_time_factor:=2.0",
+    _start(group, "publish_clock:=true", "lockstep:=false", "real_time_factor:=2.0",
            "initial_position:=[0.0, 0.0, -2.0]", "initial_rpy:=[0.0, 0.0, 0.5]")
     odom = _collect(probe, Odometry, "sim/odom", STATE_QOS)
     pressure = _collect(probe, FluidPressure, "sim/pressure", SENSOR_QOS)
@@ -96,6 +341,7 @@ def test_truth_topics_are_consistent_and_clock_advances(graph):
     assert clock and clock[-1].clock.sec + 1e-9 * clock[-1].clock.nanosec >= stamps[-1] - 0.05
 
 
+@pytest.mark.slow
 def test_pause_and_reset_services(graph):
     from nav_msgs.msg import Odometry
     from std_srvs.srv import SetBool, Trigger
@@ -103,7 +349,8 @@ def test_pause_and_reset_services(graph):
     from fish_graph.qos import STATE_QOS
 
     group, probe = graph
-    _start(group, "publish_clock:=true", "real_time_factor:=2.0", "start_paused:=true",
+    _start(group, "publish_clock:=true", "lockstep:=false", "real_time_factor:=2.0",
+           "start_paused:=true",
            "initial_position:=[0.0, 0.0, 0.0]")
     odom = _collect(probe, Odometry, "sim/odom", STATE_QOS)
     assert probe.wait_for_node("/simulator"), group.log_tail("simulator")

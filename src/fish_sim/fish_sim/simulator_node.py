@@ -1,15 +1,31 @@
 """Simulator node: integrates the fish_sim core and publishes the robot's truth topics.
 
-Two time bases:
+Three time bases:
 
 - ``publish_clock: false`` (default): the model follows ROS time; every tick integrates the
   fixed steps that ROS time has advanced by, and publishes with ROS-time stamps.
-- ``publish_clock: true``: the simulator owns time. A steady-clock timer advances simulated
-  time by ``tick`` every ``tick / real_time_factor`` wall seconds and publishes ``/clock``;
-  run the other nodes with ``use_sim_time:=true``.
+- ``publish_clock: true``, ``lockstep: true`` (the default with ``publish_clock``): the
+  simulator owns time and waits for the software under test, so a run does not depend on
+  the machine's speed. Tick ``k`` is at ``t_k = k tick`` (exact integer-ns stamps; the tick
+  must be a whole number of integration steps). Per tick it publishes the truth due at
+  ``t_k`` and then ``/clock = t_k``, and awaits the ``servo_command`` stamped exactly
+  ``t_k`` (its ``header.stamp``); that command holds over ``[t_k, t_{k+1})`` (zero-order
+  hold), the model is integrated to ``t_{k+1}``, and tick ``k + 1`` is published at once
+  (``real_time_factor: 0``, unpaced) or at its wall instant (paced, steady clock). Commands
+  stamped before the awaited tick are stale (counted, ignored); a command for a later tick
+  is kept until that tick. Tick 0 is published at ``~/pause(false)`` (or at start when not
+  ``start_paused``). After the tick at ``end_time`` (if > 0) it stops advancing. A wait
+  longer than ``lockstep_timeout`` (wall s) is reported on ``/diagnostics`` (WARN, naming
+  the awaited stamp) and logged once; the simulator keeps waiting, never advances without
+  the command. The bookkeeping is :class:`fish_sim.core.lockstep.Lockstep`.
+- ``publish_clock: true``, ``lockstep: false``: free-running. A steady-clock timer advances
+  simulated time by ``tick`` every ``tick / real_time_factor`` wall seconds and publishes
+  ``/clock``, whether or not commands come.
 
-Either way a tick that cannot keep up (more steps due than ``max_catch_up`` allows, or a
-late steady timer) is counted as an overrun and reported on ``/diagnostics``.
+Run the other nodes with ``use_sim_time:=true`` when the simulator owns ``/clock``. Outside
+lockstep a tick that cannot keep up (more steps due than ``max_catch_up`` allows, or a late
+steady timer) is counted as an overrun and reported on ``/diagnostics``; paced lockstep
+counts a tick more than ``max_catch_up`` behind its wall instant the same way.
 """
 
 import math
@@ -32,6 +48,7 @@ from fish_graph.params import declare
 from fish_graph.qos import COMMAND_QOS, SENSOR_QOS, STATE_QOS
 from fish_msgs.msg import ServoCommand
 from fish_sim.core import ForceSwitches, load_vehicle, make_model
+from fish_sim.core.lockstep import NS_PER_S, Lockstep, stamp_text, steps_per_tick
 
 
 class Simulator(StackEvents, Node):
@@ -55,11 +72,21 @@ class Simulator(StackEvents, Node):
                            (1e-5, 0.05), read_only=True)
         self._tick = declare(self, "tick", 0.01, "Simulated time per timer tick, s",
                              (1e-3, 0.5), read_only=True)
-        self._rate_factor = declare(self, "real_time_factor", 1.0,
-                                    "Simulated s per wall s (publish_clock only)",
-                                    (0.01, 100.0), read_only=True)
         self._publish_clock = declare(self, "publish_clock", False,
                                       "Own the time base and publish /clock", read_only=True)
+        self._lockstep_on = declare(self, "lockstep", self._publish_clock,
+                                    "Await the servo command stamped at each tick before "
+                                    "integrating it (needs publish_clock)", read_only=True)
+        self._rate_factor = declare(self, "real_time_factor", 1.0,
+                                    "Simulated s per wall s (publish_clock only); "
+                                    "0: unpaced, as fast as the lockstep loop goes",
+                                    (0.0, 100.0), read_only=True)
+        lockstep_timeout = declare(self, "lockstep_timeout", 10.0,
+                                   "Wall time a lockstep wait may last before it is "
+                                   "reported, s", (1e-3, 3600.0), read_only=True)
+        end_time = declare(self, "end_time", 0.0,
+                           "Lockstep: stop advancing after the tick at this time, s; 0: never",
+                           (0.0, 1e7), read_only=True)
         self._max_catch_up = declare(self, "max_catch_up", 0.1,
                                      "Most simulated time one tick may catch up, s",
                                      (0.001, 10.0), read_only=True)
@@ -101,6 +128,24 @@ class Simulator(StackEvents, Node):
         self._paused = declare(self, "start_paused", False,
                                "Wait for ~/pause(false) before integrating", read_only=True)
 
+        if self._lockstep_on and not self._publish_clock:
+            raise ValueError("lockstep needs publish_clock: true (the simulator owns /clock)")
+        if self._publish_clock and not self._lockstep_on and self._rate_factor == 0:
+            raise ValueError("real_time_factor 0 (unpaced) needs lockstep: a free-running "
+                             "clock has no pace of its own")
+        if self._lockstep_on:
+            # Refuses a tick that is not a whole number of steps: the stamps would drift.
+            self._steps_per_tick = steps_per_tick(self._tick, self._dt)
+            self._step_ns = round(self._dt * NS_PER_S)
+            self._lockstep = Lockstep(self._steps_per_tick * self._step_ns,
+                                      round(lockstep_timeout * NS_PER_S),
+                                      round(end_time * NS_PER_S), self._rate_factor,
+                                      round(self._max_catch_up * NS_PER_S))
+        else:
+            self._lockstep = None
+            if end_time > 0:
+                self.get_logger().warning("end_time is used in lockstep only; ignored")
+
         self._command = np.array(self._initial["joints"], dtype=float)
         self._commands_received = 0
         self._overruns = 0
@@ -118,7 +163,16 @@ class Simulator(StackEvents, Node):
                                  COMMAND_QOS)
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(SetBool, "~/pause", self._on_pause)
-        if self._publish_clock:
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        if self._lockstep is not None:
+            self._clock_pub = self.create_publisher(ClockMsg, "/clock", 10)
+            # One-shot: re-armed with the wall time until each paced tick is due.
+            self._pace_timer = self.create_timer(1.0, self._on_pace_timer, clock=self._steady,
+                                                 autostart=False)
+            if not self._paused:
+                # Tick 0 from the first executor pass, once the node is spinning.
+                self._start_timer = self.create_timer(0.0, self._on_start, clock=self._steady)
+        elif self._publish_clock:
             self._clock_pub = self.create_publisher(ClockMsg, "/clock", 10)
             self._sim_time = 0.0
             self._timer = self.create_timer(self._tick / self._rate_factor, self._on_tick_sim,
@@ -127,22 +181,41 @@ class Simulator(StackEvents, Node):
         else:
             self._sim_time = None
             self._timer = self.create_timer(self._tick, self._on_tick_ros)
-        self.create_timer(1.0, self._publish_diagnostics,
-                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.create_timer(1.0, self._publish_diagnostics, clock=self._steady)
+        if self._lockstep is not None:
+            pace = f"x{self._rate_factor}" if self._rate_factor else "unpaced"
+            time_base = (f"lockstep sim time {pace}, tick {self._tick * 1e3:.2f} ms"
+                         f"{f', end {end_time} s' if end_time else ''}")
+        elif self._publish_clock:
+            time_base = f"sim time x{self._rate_factor}"
+        else:
+            time_base = "ROS time"
         self.get_logger().info(
-            f"{kind} model, step {self._dt * 1e3:.2f} ms, "
-            f"{'sim time x' + str(self._rate_factor) if self._publish_clock else 'ROS time'}"
+            f"{kind} model, step {self._dt * 1e3:.2f} ms, {time_base}"
             f"{', paused' if self._paused else ''}")
 
     # ------------------------------------------------------------------ state
     def _reset_state(self):
         self._state = self._model.initial_state(**self._initial)
         self._t = 0.0  # simulated time since start or reset, s
+        self._step_index = 0  # integration steps since start or reset (lockstep)
         self._start_stamp = None
         self._next_publish = dict.fromkeys(self._periods, 0.0)
         self._initial_published = False
 
     def _on_command(self, message):
+        self._commands_received += 1
+        if self._lockstep is None:
+            self._apply_command(message)
+            return
+        stamp_ns = message.header.stamp.sec * NS_PER_S + message.header.stamp.nanosec
+        if not self._lockstep.offer(stamp_ns, message) and not self._lockstep.finished:
+            self.get_logger().warning(
+                f"stale servo_command stamped {stamp_text(stamp_ns)} s ignored (awaiting "
+                f"{stamp_text(self._lockstep.stamp_ns)} s)", throttle_duration_sec=5.0)
+        self._run_lockstep()
+
+    def _apply_command(self, message):
         mask = np.asarray(message.mask, dtype=bool)
         angles = np.asarray(message.angle, dtype=float)
         usable = mask & np.isfinite(angles)
@@ -150,17 +223,32 @@ class Simulator(StackEvents, Node):
             self.get_logger().warning("servo command with a non-finite angle ignored",
                                       throttle_duration_sec=5.0)
         self._command[usable] = angles[usable]
-        self._commands_received += 1
 
     def _on_reset(self, request, response):
         self._command = np.array(self._initial["joints"], dtype=float)
         self._reset_state()
+        if self._lockstep is not None:
+            # Time starts again at 0 (as in the other modes): kept commands are dropped.
+            self._pace_timer.cancel()
+            self._lockstep.restart()
+            if not self._paused:
+                self._lockstep.begin(self._wall_ns())
+                self._run_lockstep()
         response.success = True
         response.message = "state reset to the initial parameters"
         return response
 
     def _on_pause(self, request, response):
         self._paused = bool(request.data)
+        if self._lockstep is not None:
+            if self._paused:
+                self._lockstep.pause()
+                self._pace_timer.cancel()
+            elif self._lockstep.phase == "idle":
+                self._lockstep.begin(self._wall_ns())
+            else:
+                self._lockstep.resume(self._wall_ns())
+            self._run_lockstep()
         response.success = True
         response.message = "paused" if self._paused else "running"
         return response
@@ -174,7 +262,7 @@ class Simulator(StackEvents, Node):
         if self._start_stamp is None:
             self._start_stamp = now - self._t
             if not self._initial_published:
-                self._publish(self._t + self._start_stamp)
+                self._publish(Time(seconds=self._t + self._start_stamp).to_msg())
                 self._initial_published = True
             return
         due = now - self._start_stamp - self._t
@@ -190,11 +278,79 @@ class Simulator(StackEvents, Node):
             return
         if not self._initial_published:
             # The state at t = 0 starts every topic's schedule (t = 0, period, 2 period ...).
-            self._publish(self._t)
+            self._publish(Time(seconds=self._t).to_msg())
             self._initial_published = True
         self._advance(self._tick, lambda t: t)
         self._sim_time = self._t
         self._clock_pub.publish(ClockMsg(clock=Time(seconds=self._t).to_msg()))
+
+    def _wall_ns(self):
+        return self._steady.now().nanoseconds
+
+    def _on_start(self):
+        self.destroy_timer(self._start_timer)
+        if not self._paused and self._lockstep.phase == "idle":
+            self._lockstep.begin(self._wall_ns())
+            self._run_lockstep()
+
+    def _on_pace_timer(self):
+        self._pace_timer.cancel()
+        self._run_lockstep()
+
+    def _run_lockstep(self):
+        """Publish due ticks and integrate awaited commands until the loop has to wait.
+
+        Event-driven: called on a command, at un-pause, reset and start, and when a paced
+        tick's wall instant comes; it returns when the awaited command is missing, the next
+        tick is not yet due (the pace timer is armed for it), or the loop is paused or done.
+        """
+        lockstep = self._lockstep
+        while True:
+            delay = lockstep.delay_ns(self._wall_ns())
+            if delay is not None and delay > 0:
+                self._pace_timer.timer_period_ns = delay
+                self._pace_timer.reset()
+                return
+            if delay == 0:
+                self._publish_tick()
+                continue
+            stalled, awaited = lockstep.stalled, lockstep.awaited_ns
+            commands = lockstep.take(self._wall_ns())
+            if commands is None:
+                return
+            if stalled:
+                self.get_logger().info(f"servo_command stamped {stamp_text(awaited)} s came; "
+                                       "lockstep goes on")
+            for message in commands:
+                self._apply_command(message)
+            self._integrate_tick()
+
+    def _publish_tick(self):
+        """Publish the tick: the truth due at its stamp, then ``/clock``."""
+        stamp_ns = self._lockstep.stamp_ns
+        self._publish(Time(nanoseconds=stamp_ns).to_msg())
+        self._clock_pub.publish(ClockMsg(clock=Time(nanoseconds=stamp_ns).to_msg()))
+        self._lockstep.published(self._wall_ns())
+        if self._lockstep.finished:
+            self.get_logger().info(f"end_time reached: tick {stamp_text(stamp_ns)} s published; "
+                                   "the simulator no longer advances")
+
+    def _integrate_tick(self):
+        """Integrate from the tick published last to the next one under the held command.
+
+        Time is counted in steps (``t = n step``, stamps ``n step_ns``), so neither drifts.
+        Truth due between two ticks is published as it falls due; the truth at the next
+        tick is published with that tick.
+        """
+        model = self._model
+        for i in range(self._steps_per_tick):
+            self._state = model.step(self._state, self._t, self._dt, self._command,
+                                     thrust=self._thrust)
+            self._step_index += 1
+            self._t = self._step_index * self._dt
+            self._steps += 1
+            if i < self._steps_per_tick - 1:
+                self._publish(Time(nanoseconds=self._step_index * self._step_ns).to_msg())
 
     def _advance(self, duration, stamp_of):
         steps = int(duration / self._dt + 1e-9)
@@ -204,14 +360,14 @@ class Simulator(StackEvents, Node):
                                      thrust=self._thrust)
             self._t += self._dt
             self._steps += 1
-            self._publish(stamp_of(self._t))
+            self._publish(Time(seconds=stamp_of(self._t)).to_msg())
 
     # ------------------------------------------------------------------ outputs
-    def _publish(self, stamp):
+    def _publish(self, header_stamp):
+        """Publish the truth topics due at the current time, stamped ``header_stamp``."""
         due = [name for name, t in self._next_publish.items() if self._t >= t - 1e-9]
         if not due:
             return
-        header_stamp = Time(seconds=stamp).to_msg()
         model, state = self._model, self._state
         position = model.position(state)
         quaternion = model.quaternion(state)
@@ -267,23 +423,47 @@ class Simulator(StackEvents, Node):
         self._pub["imu"].publish(message)
 
     def _publish_diagnostics(self):
-        status = DiagnosticStatus(
-            level=DiagnosticStatus.WARN if self._overruns else DiagnosticStatus.OK,
-            name="simulator: integration",
-            message=f"{self._overruns} overruns" if self._overruns else "keeping up",
-            hardware_id="fish_sim",
-        )
-        status.values = [
-            KeyValue(key="simulated_time", value=f"{self._t:.3f}"),
-            KeyValue(key="steps", value=str(self._steps)),
-            KeyValue(key="overruns", value=str(self._overruns)),
-            KeyValue(key="commands_received", value=str(self._commands_received)),
-            KeyValue(key="paused", value=str(self._paused)),
-        ]
+        """Publish the integration status; in lockstep, check the wait for a stall first."""
+        lockstep = self._lockstep
+        overruns = self._overruns if lockstep is None else lockstep.overruns
+        level = DiagnosticStatus.WARN if overruns else DiagnosticStatus.OK
+        text = f"{overruns} overruns" if overruns else "keeping up"
+        values = {
+            "simulated_time": f"{self._t:.3f}",
+            "steps": str(self._steps),
+            "overruns": str(overruns),
+            "commands_received": str(self._commands_received),
+            "paused": str(self._paused),
+            "lockstep": str(lockstep is not None),
+        }
+        if lockstep is not None:
+            wall_ns = self._wall_ns()
+            awaited = lockstep.awaited_ns
+            if lockstep.check_wait(wall_ns):
+                self.get_logger().warning(
+                    f"waiting for servo_command stamped {stamp_text(awaited)} s (from the gait "
+                    f"generator) for over {lockstep.timeout_ns / NS_PER_S:g} s; still waiting")
+            if lockstep.stalled:
+                level = DiagnosticStatus.WARN
+                text = (f"waiting for servo_command stamped {stamp_text(awaited)} s (from the "
+                        f"gait generator) for {lockstep.waited_ns(wall_ns) / NS_PER_S:.1f} s")
+            elif lockstep.finished:
+                text = (f"end_time reached: stopped at {stamp_text(lockstep.stamp_ns)} s"
+                        f"{f', {overruns} overruns' if overruns else ''}")
+            values.update({
+                "awaited_stamp": "none" if awaited is None else stamp_text(awaited),
+                "ticks": str(lockstep.ticks),
+                "stale_commands": str(lockstep.stale),
+                "stalls": str(lockstep.stalls),
+                "longest_wait": f"{lockstep.longest_wait_ns / NS_PER_S:.3f}",
+                "finished": str(lockstep.finished),
+            })
+        status = DiagnosticStatus(level=level, name="simulator: integration", message=text,
+                                  hardware_id="fish_sim")
+        status.values = [KeyValue(key=key, value=value) for key, value in values.items()]
         message = DiagnosticArray(status=[status])
         message.header.stamp = self.get_clock().now().to_msg()
         self._diagnostics.publish(message)
-
 
 def main(args=None):
     """Run the simulator node until SIGINT or SIGTERM."""

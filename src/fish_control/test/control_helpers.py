@@ -11,6 +11,8 @@ Nothing here imports rclpy at import time, so the pure tests that use :func:`gai
 without the workspace.
 """
 
+import math
+
 from fish_control.core import gaits, replay
 
 
@@ -38,6 +40,45 @@ def gait_ticks(t0_ns, t_end, rate):
         ns = t0_ns + i * replay.NS_PER_S // rate
         state = scheduler.step(ns / replay.NS_PER_S).state
         events.append(("gait", ns, replay.GaitTick(state.cycle_index, state.period)))
+    return events
+
+
+TICK = replay.NS_PER_S // 50
+"""The gait generator's command period (lockstep tick), ns."""
+
+
+def lockstep_ticks(t_end=3.0, depth=lambda t: 0.45 + 0.01 * t, invalid=()):
+    """Per tick (gait event, driver events) of a lockstep run.
+
+    The driver's depth samples, due every 50 ms, are rendered from the first truth at or
+    after the due instant (so stamped on the tick grid) and followed by its watermark.
+    Depth is NaN at the tick indices in ``invalid``.
+    """
+    t0_ns = 1_000 * replay.NS_PER_S
+    ticks = []
+    next_due = t0_ns
+    for gait in gait_ticks(t0_ns, t_end, 50):
+        ns = gait[1]
+        driver = []
+        if ns >= next_due:
+            k = (ns - t0_ns) // TICK
+            driver.append(("measurement", ns,
+                           math.nan if k in invalid else depth((ns - t0_ns) / replay.NS_PER_S)))
+            next_due += replay.NS_PER_S // 20
+        driver.append(("watermark", ns, None))
+        ticks.append((gait, driver))
+    return ticks
+
+
+def arrival(ticks, orders):
+    """Events in arrival order.
+
+    Per tick the gait state is at position ``orders[k]`` (0, 1 or 2) among the driver's
+    events, which keep their own order.
+    """
+    events = []
+    for (gait, driver), position in zip(ticks, orders, strict=True):
+        events += driver[:position] + [gait] + driver[position:]
     return events
 
 
@@ -245,20 +286,26 @@ class ControllerFeed:
         Parameters
         ----------
         events : iterable of tuple
-            (kind, stamp_ns, value): ``"gait"`` events carry a ``GaitTick``, the others a
+            (kind, stamp_ns, value): ``"gait"`` events carry a ``GaitTick``,
+            ``"watermark"`` events the sending node's name (None: the node's
+            ``lockstep_source``; delivered as ``LockstepProgress``), the others a
             measurement value.
         **options
             Passed to :meth:`measurement_message`.
         """
         from fish_control.controller_node import time_msg
         from fish_graph import topics
-        from fish_msgs.msg import GaitState
+        from fish_msgs.msg import GaitState, LockstepProgress
 
         for kind, ns, value in events:
             if kind == "gait":
                 msg = GaitState(gait_name="forward_experiment", phase=0.0,
                                 cycle_index=value.cycle_index, period=value.period)
                 topic = topics.GAIT_STATE
+            elif kind == "watermark":
+                sender = value or self.node.get_parameter("lockstep_source").value
+                msg = LockstepProgress(node=sender)
+                topic = topics.LOCKSTEP_PROGRESS
             else:
                 msg = self.measurement_message(ns, value, **options)
                 topic = self.measurement_topic

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from control_helpers import gait_ticks
+from control_helpers import TICK, arrival, gait_ticks, lockstep_ticks
 from fish_control.core import controllers, replay
 
 NS = replay.NS_PER_S
@@ -160,44 +160,6 @@ def test_unknown_kind_and_stamp_helpers():
 
 
 # ------------------------------------------------------- lockstep: measurement watermarks
-TICK = NS // 50  # the gait generator's command period in lockstep, ns
-
-
-def lockstep_ticks(t_end=3.0, depth=lambda t: 0.45 + 0.01 * t, invalid=()):
-    """Per tick (gait event, driver events) of a lockstep run.
-
-    The driver's depth samples, due every 50 ms, are rendered from the first truth at or
-    after the due instant (so stamped on the tick grid) and followed by its watermark.
-    Depth is NaN at the tick indices in ``invalid``.
-    """
-    t0_ns = 1_000 * NS
-    ticks = []
-    next_due = t0_ns
-    for gait in gait_ticks(t0_ns, t_end, 50):
-        ns = gait[1]
-        driver = []
-        if ns >= next_due:
-            k = (ns - t0_ns) // TICK
-            driver.append(("measurement", ns,
-                           math.nan if k in invalid else depth((ns - t0_ns) / NS)))
-            next_due += NS // 20
-        driver.append(("watermark", ns, None))
-        ticks.append((gait, driver))
-    return ticks
-
-
-def arrival(ticks, orders):
-    """Events in arrival order.
-
-    Per tick the gait state is at position ``orders[k]`` (0, 1 or 2) among the driver's
-    events, which keep their own order.
-    """
-    events = []
-    for (gait, driver), position in zip(ticks, orders, strict=True):
-        events += driver[:position] + [gait] + driver[position:]
-    return events
-
-
 def test_watermark_releases_as_a_measurement_at_its_stamp_would():
     ticks = lockstep_ticks()
     with_marks = arrival(ticks, [0] * len(ticks))

@@ -29,6 +29,17 @@ def progress(node_name, ns):
     return msg
 
 
+def contribute(node, ns, fin):
+    """Deliver a depth controller command (fins at ``fin`` rad) stamped ``ns``."""
+    from fish_control.controller_node import time_msg
+    from fish_graph import topics
+    from fish_msgs.msg import ServoCommand
+
+    msg = ServoCommand(angle=[0.0, 0.0, fin, fin], mask=[False, False, True, True])
+    msg.header.stamp = time_msg(ns)
+    deliver(node, topics.DEPTH_COMMAND, msg)
+
+
 class LockstepGenerator:
     """A gait generator in lockstep waiting for ``depth_controller``, its output recorded."""
 
@@ -60,16 +71,6 @@ class LockstepGenerator:
         from fish_graph import topics
 
         deliver(self.node, topics.LOCKSTEP_PROGRESS, progress(sender, ns))
-
-    def contribute(self, ns, fin):
-        from fish_control.controller_node import time_msg
-        from fish_graph import topics
-        from fish_msgs.msg import ServoCommand
-
-        msg = ServoCommand(angle=[0.0, 0.0, fin, fin], mask=[False, False, True, True])
-        msg.header.stamp = time_msg(ns)
-        deliver(self.node, topics.DEPTH_COMMAND, msg)
-
 
 def test_generator_defers_each_tick_until_the_controller_has_reported_the_previous_one(
         harness):
@@ -103,8 +104,8 @@ def test_contribution_applies_at_the_first_tick_after_its_stamp_ramped_from_it(h
         gen.report(gen.ticks[-1])
         gen.tick(ready=True)
     s = gen.ticks[-1]  # a controller output at the latest tick's gait state, then progress
-    gen.contribute(s, -0.2)
-    gen.contribute(s + TICK, -0.3)  # stamped at the next tick (early): not applied there
+    contribute(gen.node, s, -0.2)
+    contribute(gen.node, s + TICK, -0.3)  # stamped at the next tick (early): not applied there
     gen.report(s)
     t_next = gen.tick(ready=True)
     gen.report(t_next)
@@ -134,11 +135,9 @@ def test_real_time_contribution_by_stamp_and_silence_in_stamps(harness):
     servo = record(node, topics.SERVO_COMMAND)
     clock = SimClock(harness, node, T0)
     assert clock.advance(1.0, until=lambda: servo)
-    gen = LockstepGenerator.__new__(LockstepGenerator)
-    gen.node = node
     clock.advance(0.1)
     # stamped a whole second ahead of the ticks: not applied before its stamp
-    gen.contribute(clock.now_ns + replay.NS_PER_S, -0.2)
+    contribute(node, clock.now_ns + replay.NS_PER_S, -0.2)
     clock.advance(0.5)
     assert all(c.angle[2] == 0.0 for c in servo)
     clock.advance(0.7)

@@ -371,3 +371,53 @@ def test_pause_and_reset_services(graph):
     count = len(odom)
     assert probe.spin_until(lambda: len(odom) > count + 2, 10.0)
     assert odom[-1].pose.pose.position.z > -0.05
+
+
+@pytest.mark.slow
+def test_lockstep_process_follows_a_fake_gait_generator(graph):
+    from diagnostic_msgs.msg import DiagnosticArray
+    from nav_msgs.msg import Odometry
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock
+    from std_srvs.srv import SetBool
+
+    from fish_graph.qos import COMMAND_QOS, STATE_QOS
+    from fish_msgs.msg import ServoCommand
+
+    group, probe = graph
+    _start(group, "publish_clock:=true", "start_paused:=true", "tick:=0.02", "step:=0.01",
+           "real_time_factor:=0.0", "end_time:=1.0", "initial_position:=[0.0, 0.0, -1.0]")
+    odom = _collect(probe, Odometry, "sim/odom", STATE_QOS)
+    statuses = []
+    probe.node.create_subscription(
+        DiagnosticArray, "/diagnostics",
+        lambda m: statuses.extend(s for s in m.status if s.name.startswith("simulator:")), 10)
+    command = probe.node.create_publisher(ServoCommand, "servo_command", COMMAND_QOS)
+    clock = []
+
+    def answer(message):
+        # The fake gait generator: each /clock answered by the command stamped at it.
+        clock.append(_ns(message.clock))
+        reply = ServoCommand(angle=[0.2, 0.0, 0.0, 0.0], mask=[True, False, False, False])
+        reply.header.stamp = message.clock
+        command.publish(reply)
+
+    probe.node.create_subscription(Clock, "/clock", answer,
+                                   QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+    assert probe.wait_until_spinning("/simulator"), group.log_tail("simulator")
+    assert probe.spin_until(lambda: command.get_subscription_count() > 0, 10.0)
+    client = probe.node.create_client(SetBool, "/simulator/pause")
+    assert client.wait_for_service(timeout_sec=10.0)
+    future = client.call_async(SetBool.Request(data=False))
+    assert probe.spin_until(future.done, 10.0) and future.result().success
+    end_ns = 50 * TICK_NS
+    assert probe.spin_until(lambda: clock and clock[-1] == end_ns, 30.0), group.log_tail(
+        "simulator")
+    probe.spin_for(0.5)
+    # Every tick once, in order, and nothing after the end time.
+    assert clock == [k * TICK_NS for k in range(51)]
+    assert probe.spin_until(lambda: len(odom) == 51, 5.0)
+    assert [_ns(m.header.stamp) for m in odom] == clock
+    assert probe.spin_until(lambda: any("end_time reached" in s.message for s in statuses),
+                            5.0), group.log_tail("simulator")
+    assert "end_time reached" in group.log_tail("simulator")

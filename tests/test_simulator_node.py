@@ -158,6 +158,14 @@ def test_lockstep_advances_exactly_one_tick_per_command(harness):
     assert status["steps"] == "50"
 
 
+def test_tick_zero_at_start_when_not_paused(harness):
+    rig = LockstepRig(harness, start_paused=False)
+    assert not rig.clock, "published from the constructor, before anyone could listen"
+    rig.spin(0.05)
+    assert rig.clock_ns == [0]
+    assert rig.answer(3) == [1, 1, 1]
+
+
 def test_stale_commands_are_ignored_and_a_future_one_is_kept(harness):
     rig = LockstepRig(harness)
     rig.unpause()

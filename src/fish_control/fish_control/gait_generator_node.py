@@ -41,6 +41,7 @@ from collections import deque
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.time import Time
+from rosgraph_msgs.msg import Clock as ClockMsg
 
 from fish_control.core.gaits import GaitScheduler, make_gait
 from fish_control.core.replay import header_stamp_ns, ns_to_seconds
@@ -50,7 +51,7 @@ from fish_graph.events import StackEvents
 from fish_graph.joints import NUM_JOINTS
 from fish_graph.node_main import run_node
 from fish_graph.params import accept, declare, reject
-from fish_graph.qos import COMMAND_QOS, PROGRESS_QOS, STATE_QOS
+from fish_graph.qos import CLOCK_QOS, COMMAND_QOS, PROGRESS_QOS, STATE_QOS
 from fish_msgs.msg import GaitState, LockstepProgress, ServoCommand
 
 GAIT_PARAMETERS = ("gait", "amplitudes", "frequency", "bias")
@@ -123,13 +124,19 @@ class GaitGenerator(StackEvents, Node):
             self.create_subscription(
                 ServoCommand, topic,
                 lambda msg, source=source: self._on_contribution(source, msg), COMMAND_QOS)
+        self._timer = None
+        self._next_tick_ns = None
         if self._lockstep:
             self.create_subscription(LockstepProgress, topics.LOCKSTEP_PROGRESS,
                                      self._on_progress, PROGRESS_QOS)
+            # Ticks come from the simulator's /clock itself, not from a timer on it: a
+            # timer first fires one period after it is made, so it would never publish
+            # the command for t = 0 that the simulator waits for.
+            self.create_subscription(ClockMsg, "/clock", self._on_clock, CLOCK_QOS)
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
-        self._timer = None
-        self._start_timer(self.get_parameter("rate").value)
+        if not self._lockstep:
+            self._start_timer(self.get_parameter("rate").value)
 
     # ------------------------------------------------------------------ helpers
     def _declare_names(self, name, description):
@@ -180,7 +187,7 @@ class GaitGenerator(StackEvents, Node):
         if names & set(GAIT_PARAMETERS):
             settings = {name: self.get_parameter(name).value for name in GAIT_PARAMETERS}
             self._pending_gait = self._build_gait(settings)  # latest request wins
-        if "rate" in names:
+        if "rate" in names and not self._lockstep:
             self._start_timer(self.get_parameter("rate").value)
         if "contribution_timeout" in names:
             self._contribution_timeout = self.get_parameter("contribution_timeout").value
@@ -200,12 +207,21 @@ class GaitGenerator(StackEvents, Node):
             self._publish_ready_ticks()
 
     def _tick(self):
-        ns = self.get_clock().now().nanoseconds
-        if not self._lockstep:
-            self._step(ns)
+        self._step(self.get_clock().now().nanoseconds)
+
+    def _on_clock(self, msg):
+        """Lockstep: a tick at every /clock on the command grid (from the first one on)."""
+        ns = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
+        if self._next_tick_ns is not None and ns < self._next_tick_ns - self._period_ns():
+            self._next_tick_ns = None  # the clock went back: a new run starts its grid
+        if self._next_tick_ns is not None and ns < self._next_tick_ns:
             return
+        self._next_tick_ns = ns + self._period_ns()
         self._deferred.append(ns)
         self._publish_ready_ticks()
+
+    def _period_ns(self):
+        return int(round(1e9 / self.get_parameter("rate").value))
 
     def _publish_ready_ticks(self):
         while self._deferred and self._ready(self._deferred[0]):

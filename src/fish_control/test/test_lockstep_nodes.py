@@ -41,7 +41,11 @@ def contribute(node, ns, fin):
 
 
 class LockstepGenerator:
-    """A gait generator in lockstep waiting for ``depth_controller``, its output recorded."""
+    """A gait generator in lockstep waiting for ``depth_controller``, its output recorded.
+
+    Its ticks come from ``/clock`` messages, handed to its clock callback (the node also has
+    rclpy's time-source subscription on ``/clock``, which the test leaves alone).
+    """
 
     def __init__(self, harness):
         from fish_control.gait_generator_node import GaitGenerator
@@ -51,21 +55,29 @@ class LockstepGenerator:
                                      lockstep_controllers=["depth_controller"])
         self.servo = record(self.node, topics.SERVO_COMMAND)
         self.states = record(self.node, topics.GAIT_STATE)
-        self.clock = SimClock(harness, self.node, T0)
-        assert self.clock.advance(1.0, until=lambda: self.servo)  # the first tick needs none
+        self._clock(T0)
+        assert len(self.servo) == 1  # the first tick needs no progress
         self.ticks = [replay.header_stamp_ns(self.servo[0])]
+        assert self.ticks == [T0]
+
+    def _clock(self, ns):
+        from rosgraph_msgs.msg import Clock
+
+        message = Clock()
+        message.clock.sec, message.clock.nanosec = divmod(ns, replay.NS_PER_S)
+        self.node._on_clock(message)
 
     def tick(self, ready=False):
-        """Advance the ROS time to the next timer call; return its time, ns.
+        """Publish the next tick's /clock; return its time, ns.
 
         The tick is published at once if ``ready`` (its progress is in), else deferred.
         """
         before = len(self.servo)
-        self.clock.advance(TICK / replay.NS_PER_S)
-        assert self.clock.now_ns == self.ticks[-1] + TICK
+        ns = self.ticks[-1] + TICK
+        self._clock(ns)
         assert len(self.servo) == before + ready
-        self.ticks.append(self.clock.now_ns)
-        return self.clock.now_ns
+        self.ticks.append(ns)
+        return ns
 
     def report(self, ns, sender="depth_controller"):
         from fish_graph import topics
@@ -207,3 +219,14 @@ def test_controller_reports_progress_after_its_commands_whatever_the_arrival_ord
     assert reported == sorted(set(reported))  # only on increase
     assert reported[-1] == ticks[-1][0][1]
     assert len(reported) == len(ticks)  # once per tick
+
+
+def test_the_first_clock_is_a_tick_and_only_the_command_grid_ticks(harness):
+    # The simulator waits for the command stamped at its first /clock, so that clock must
+    # be a tick (a timer would first fire a period later); clocks between ticks are not.
+    gen = LockstepGenerator(harness)
+    gen.report(gen.ticks[0])
+    gen._clock(gen.ticks[0] + TICK // 2)
+    assert len(gen.servo) == 1
+    gen.tick(ready=True)
+    assert [replay.header_stamp_ns(c) for c in gen.servo] == [T0, T0 + TICK]

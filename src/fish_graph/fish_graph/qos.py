@@ -30,3 +30,7 @@ PROGRESS_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
+
+# /clock as a lockstep node reads it: every tick of simulated time is one message, so none
+# may be lost (rclpy's own time source keeps only the latest, best effort).
+CLOCK_QOS = PROGRESS_QOS

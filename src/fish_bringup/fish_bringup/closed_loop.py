@@ -180,6 +180,16 @@ class DepthSensorInTheLoop(_SensorInTheLoop):
         return [(stamp_ns, r.depth_m) for r in self._parser.feed(self._device.output(t), t)]
 
 
+def initial_command(scenario: Scenario) -> np.ndarray:
+    """Return a gait scenario's first servo command, rad, shape (4,): where the servos start.
+
+    The gait at t = 0 plus the scenario's own open-loop inputs; the graph gives the same to
+    the simulator (``initial_joints``), so both start from one shape.
+    """
+    return np.array(build_gait(scenario.gait).angles(0.0), dtype=float) + \
+        scenario.joint_command(0.0)
+
+
 class ClosedLoop:
     """The lockstep ROS graph's closed loop, in-process and deterministic.
 
@@ -256,7 +266,7 @@ class ClosedLoop:
 
     def initial_command(self) -> np.ndarray:
         """Return the command at t = 0, rad, shape (4,) (the servos' initial position)."""
-        return np.array(self.gait.angles(0.0), dtype=float) + self.scenario.joint_command(0.0)
+        return initial_command(self.scenario)
 
     def _hand_over(self, name: str, outputs: list) -> None:
         """Give the emitted outputs to the scheduler at their stamps, as the gait generator."""

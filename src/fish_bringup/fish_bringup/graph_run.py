@@ -31,10 +31,12 @@ from typing import Any
 
 import yaml
 
+from fish_bringup.closed_loop import initial_command
 from fish_bringup.graph_description import NODES, sim_time_parameters
 from fish_bringup.metrics import summarize
 from fish_bringup.mission_bag import command_delivery, trajectory_from_bag
 from fish_bringup.scenario import Scenario, ScenarioError
+from fish_bringup.scenario.model import COMPASS_NOISE
 from fish_bringup.trajectory import RunResult, Trajectory
 from fish_graph import topics
 from fish_sim.core import load_vehicle
@@ -120,6 +122,16 @@ def node_parameters(scenario: Scenario, bag: Path, real_time_factor: float,
                               "simplified model has no tail for the gait generator)")])
     lockstep = bool(sim_time) if lockstep is None else bool(lockstep) and bool(sim_time)
     sensors = scenario.sensors
+    # The drivers emulate the devices themselves; what they cannot be told, the graph refuses.
+    if sensors.model != "emulated":
+        raise ScenarioError([("sensors.model", "the ROS graph's drivers emulate the devices "
+                              "(`emulated`); `ideal` sensors exist only in-process")])
+    if sensors.compass_noise != COMPASS_NOISE:
+        raise ScenarioError([("sensors.compass_noise", f"the hmr3300 driver emulates the "
+                              f"datasheet's {COMPASS_NOISE:g} deg; other values run "
+                              "in-process only")])
+    if not 0 <= sensors.seed < 2**31 - 1:
+        raise ScenarioError([("sensors.seed", "the drivers take seeds in [0, 2**31 - 2]")])
     initial = scenario.initial
     simulator = {
         "model": scenario.model,
@@ -130,6 +142,9 @@ def node_parameters(scenario: Scenario, bag: Path, real_time_factor: float,
         "initial_rpy": [float(v) for v in initial.rpy],
         "initial_velocity": [float(v) for v in initial.velocity],
         "initial_angular_velocity": [float(v) for v in initial.angular_velocity],
+        # The servos start where the headless run starts them: the gait's first command.
+        "initial_joints": [float(v) for v in (
+            initial.joints if initial.joints is not None else initial_command(scenario))],
         "lift": scenario.forces.lift,
         "drag": scenario.forces.drag,
         "buoyancy": scenario.forces.buoyancy,
@@ -148,7 +163,8 @@ def node_parameters(scenario: Scenario, bag: Path, real_time_factor: float,
         "hmr3300_driver": {"transport": "sim", "rate": float(sensors.compass_rate),
                            "seed": int(sensors.seed)},
         "pdcr4010_driver": {"transport": "sim", "rate": float(sensors.pressure_rate),
-                            "seed": int(sensors.seed) + 1},
+                            "seed": int(sensors.seed) + 1,
+                            "noise_std": float(sensors.pressure_noise)},
         "gait_generator": gait_parameters(scenario.gait, sensors.command_rate),
     }
     if scenario.depth is not None:

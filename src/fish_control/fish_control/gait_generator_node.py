@@ -21,12 +21,15 @@ and ramped in by the scheduler from ``s``. A source whose latest contribution is
 more than ``contribution_timeout`` gait cycles before a tick is cleared (ramped to 0 from
 the next boundary), so a dead controller does not leave its bias on.
 
-Lockstep simulated time (``lockstep: true``): the tick at ``t_k`` is published only once
-every controller in ``lockstep_controllers`` has reported ``fish_msgs/LockstepProgress``
-at or after the previous tick's stamp (``t_k - T`` on the tick grid, ``T = 1 / rate``; the
-first tick waits for nothing): then every contribution stamped before ``t_k`` is in. A
-tick whose progress is missing when the timer fires is deferred and published, with its
-own stamp, from the progress callback that completes it; one publication per tick.
+Lockstep simulated time (``lockstep: true``): the ticks come from the simulator's
+``/clock`` messages themselves (the first one, and then every one on the ``1 / rate``
+grid), not from a timer, which would first fire a period after it was made and so never
+publish the command for t = 0 that the simulator waits for. The tick at ``t_k`` is
+published only once every controller in ``lockstep_controllers`` has reported
+``fish_msgs/LockstepProgress`` at or after the previous tick's stamp (``t_k - T``; the first
+tick waits for nothing): then every contribution stamped before ``t_k`` is in. A tick
+whose progress is missing when its clock arrives is deferred and published, with its own
+stamp, from the progress callback that completes it; one publication per tick.
 
 Gait parameters (``gait``, ``amplitudes``, ``frequency``, ``bias``) can be changed at run
 time; a change is validated by the core (:func:`fish_control.core.validation.

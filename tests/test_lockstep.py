@@ -49,7 +49,9 @@ def _data_by_topic(bag):
     data = defaultdict(list)
     with open(bag, "rb") as stream:
         for _, channel, message in make_reader(stream).iter_messages(log_time_order=False):
-            if channel.topic not in WALL_CLOCK_TOPICS:
+            # Lifecycle transitions happen at start-up, before the recorder may hear them.
+            if (channel.topic not in WALL_CLOCK_TOPICS
+                    and not channel.topic.endswith("/transition_event")):
                 data[channel.topic].append(message.data)
     return data
 
@@ -61,7 +63,10 @@ def test_lockstep_runs_record_identical_data(runs, other):
     assert {"/servo_command", "/depth", "/sim/odom", "/depth_controller/command"} <= set(first)
     for topic in first:
         assert len(first[topic]) == len(second[topic]), topic
-        assert first[topic] == second[topic], f"{topic} differs between the runs"
+        if topic == "/lockstep/progress":  # several senders, interleaved as they came
+            assert sorted(first[topic]) == sorted(second[topic])
+        else:
+            assert first[topic] == second[topic], f"{topic} differs between the runs"
 
 
 def test_no_command_is_lost_and_the_summary_says_so(runs):

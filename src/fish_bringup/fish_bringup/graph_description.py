@@ -25,6 +25,17 @@ DRIVERS = ("hmr3300_driver", "pdcr4010_driver")
 # In lockstep each controller waits for the progress of the driver that measures for it.
 LOCKSTEP_SOURCES = {"depth_controller": "pdcr4010_driver",
                     "heading_controller": "hmr3300_driver"}
+# In lockstep, what each node of the loop must hear before the first tick (a message sent
+# before its subscription is matched is lost to it, and the loop would wait for it).
+LOOP_INPUTS = {
+    "simulator": ("/servo_command",),
+    "pdcr4010_driver": ("/sim/pressure",),
+    "hmr3300_driver": ("/sim/imu",),
+    "gait_generator": ("/clock", "/lockstep/progress", "/depth_controller/command",
+                       "/heading_controller/command"),
+    "depth_controller": ("/depth", "/gait_state", "/lockstep/progress"),
+    "heading_controller": ("/imu", "/gait_state", "/lockstep/progress"),
+}
 # The packages' parameter files, by node (the launch files start from these).
 CONFIG_FILES = {
     "recorder": ("fish_bringup", "recorder.yaml"),

@@ -32,7 +32,7 @@ from typing import Any
 import yaml
 
 from fish_bringup.closed_loop import initial_command
-from fish_bringup.graph_description import NODES, sim_time_parameters
+from fish_bringup.graph_description import LOOP_INPUTS, NODES, sim_time_parameters
 from fish_bringup.metrics import summarize
 from fish_bringup.mission_bag import command_delivery, trajectory_from_bag
 from fish_bringup.scenario import Scenario, ScenarioError
@@ -52,6 +52,8 @@ CONTROLLER_TOPICS = {
     "heading_controller": (f"/{topics.HEADING_COMMAND}", f"/{topics.HEADING_STATE}"),
 }
 STARTUP_TIMEOUT = 60.0  # s of wall time for the whole graph to come up
+# s of wall time between seeing every endpoint of the loop and releasing the simulator.
+DISCOVERY_SETTLE = 1.0
 # s of wall time without any advance of simulated time before a run is declared stuck.
 STALL_TIMEOUT = 30.0
 STOP_TIMEOUT = 5.0  # s a node gets for each of SIGINT and SIGTERM
@@ -286,6 +288,49 @@ class _Graph:
         return self.stop(list(self.processes))
 
 
+def _await_last_tick(node: Any, executor: Any, graph: _Graph, params: dict[str, Any],
+                     end_time: float, say: Callable[[str], None]) -> None:
+    """Wait until every node of the loop has finished the mission's last tick.
+
+    The simulator stops at ``end_time``; the drivers and controllers then still report
+    their progress for that tick, and the gait generator sends its command. Stopping the
+    nodes before that would cut the recording at a point that depends on the machine.
+    """
+    from fish_graph.qos import COMMAND_QOS, PROGRESS_QOS
+    from fish_msgs.msg import LockstepProgress, ServoCommand
+
+    end_ns = int(round(end_time * 1e9))
+    reporters = [n for n in ("hmr3300_driver", "pdcr4010_driver", "depth_controller",
+                             "heading_controller") if n in params]
+    done: dict[str, int] = {}
+
+    def stamp(message: Any) -> int:
+        return message.header.stamp.sec * 1_000_000_000 + message.header.stamp.nanosec
+
+    def on_progress(message: Any) -> None:
+        done[message.node] = max(done.get(message.node, -1), stamp(message))
+
+    def on_command(message: Any) -> None:
+        done["gait_generator"] = max(done.get("gait_generator", -1), stamp(message))
+
+    subscriptions = [
+        node.create_subscription(LockstepProgress, f"/{topics.LOCKSTEP_PROGRESS}",
+                                 on_progress, PROGRESS_QOS),
+        node.create_subscription(ServoCommand, f"/{topics.SERVO_COMMAND}", on_command,
+                                 COMMAND_QOS),
+    ]
+    deadline = time.monotonic() + STALL_TIMEOUT
+    waiting = reporters + ["gait_generator"]
+    while waiting and time.monotonic() < deadline:
+        graph.check_alive()
+        executor.spin_once(timeout_sec=0.05)
+        waiting = [n for n in waiting if done.get(n, -1) < end_ns]
+    for subscription in subscriptions:
+        node.destroy_subscription(subscription)
+    if waiting:
+        say(f"the last tick was not finished by {waiting} within {STALL_TIMEOUT:.0f} s")
+
+
 def run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
                       real_time_factor: float | None = None, domain_id: int | None = None,
                       progress: Callable[[str], None] | None = None,
@@ -408,13 +453,23 @@ def run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
             missing = [n for n in params if n not in nodes_seen]
             unrecorded = [t for t in wanted_topics if not any(
                 i.node_name == "recorder" for i in node.get_subscriptions_info_by_topic(t))]
-            if not missing and not unrecorded:
+            unheard = [f"{name} on {t}" for name, inputs in LOOP_INPUTS.items()
+                       if lockstep and name in params for t in inputs
+                       if not any(i.node_name == name
+                                  for i in node.get_subscriptions_info_by_topic(t))]
+            if not missing and not unrecorded and not unheard:
                 break
             if time.monotonic() > deadline:
                 raise GraphRunError(
                     f"graph not up after {STARTUP_TIMEOUT:.0f} s: nodes missing {missing}, "
-                    f"topics not recorded {unrecorded}")
+                    f"topics not recorded {unrecorded}, loop inputs not subscribed {unheard}")
             executor.spin_once(timeout_sec=0.1)
+        if lockstep:
+            # This process has seen every endpoint; give the nodes' own discovery of each
+            # other (the same announcements, another pair of participants) time to match.
+            settle = time.monotonic() + DISCOVERY_SETTLE
+            while time.monotonic() < settle:
+                executor.spin_once(timeout_sec=0.05)
         say("graph is up; releasing the simulator")
         pause = node.create_client(SetBool, "/simulator/pause")
         if not pause.wait_for_service(timeout_sec=10.0):
@@ -458,6 +513,8 @@ def run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
                 reported = clock["t"]
                 say(f"t = {clock['t']:.0f} s of {scenario.duration:.0f} s")
             executor.spin_once(timeout_sec=0.05)
+        if lockstep:
+            _await_last_tick(node, executor, graph, params, scenario.duration, say)
         mission_wall = time.monotonic() - released
         if before_stop is not None:
             before_stop(dict(pids))

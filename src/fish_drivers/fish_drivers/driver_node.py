@@ -63,7 +63,7 @@ from fish_drivers.transports import SerialTransport, SimTransport, TransportErro
 from fish_graph import topics
 from fish_graph.events import StackEvents
 from fish_graph.params import accept, declare, reject
-from fish_graph.qos import PROGRESS_QOS, SENSOR_QOS
+from fish_graph.qos import LOCKSTEP_QOS, PROGRESS_QOS, SENSOR_QOS
 from fish_msgs.msg import LockstepProgress
 
 __all__ = ["SensorDriver", "stamp_to_msg"]
@@ -384,7 +384,9 @@ class SensorDriver(StackEvents, LifecycleNode):
         return SimTransport(
             self, lambda t: self.make_emulator(t, seed, noise), self.SIM_TRUTH_TYPE,
             self.SIM_TRUTH_TOPIC, self.apply_truth, float(v["rate"]), self._on_bytes,
-            SENSOR_QOS, on_handled=self._on_truth_handled, delay=self.delay, sleep=self._sleep)
+            # In lockstep a truth lost on the way would change the run: take it reliably.
+            LOCKSTEP_QOS if v["lockstep"] else SENSOR_QOS, on_handled=self._on_truth_handled,
+            delay=self.delay, sleep=self._sleep)
 
     def _close_transport(self) -> None:
         if self._transport is not None:

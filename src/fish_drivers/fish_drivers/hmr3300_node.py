@@ -42,7 +42,7 @@ from fish_drivers.core.orientation import compass_to_quaternion, orientation_cov
 from fish_drivers.driver_node import SensorDriver, stamp_to_msg
 from fish_graph import topics
 from fish_graph.node_main import run_node
-from fish_graph.qos import SENSOR_QOS
+from fish_graph.qos import SENSOR_PUBLISH_QOS
 
 MODES = {"heading": Mode.HEADING, "magnetometer": Mode.MAGNETOMETER}
 
@@ -152,9 +152,9 @@ class Hmr3300Driver(SensorDriver):
 
     def create_outputs(self):
         """Imu and MagneticField lifecycle publishers."""
-        self._imu = self.create_lifecycle_publisher(Imu, topics.IMU, SENSOR_QOS)
+        self._imu = self.create_lifecycle_publisher(Imu, topics.IMU, SENSOR_PUBLISH_QOS)
         self._mag = self.create_lifecycle_publisher(MagneticField, topics.MAGNETIC_FIELD,
-                                                    SENSOR_QOS)
+                                                    SENSOR_PUBLISH_QOS)
         return [self._imu, self._mag]
 
     def handle_records(self, records, publish):

@@ -30,7 +30,7 @@ from fish_drivers.core.pdcr4010_emulator import PDCR4010Emulator
 from fish_drivers.driver_node import SensorDriver, stamp_to_msg
 from fish_graph import topics
 from fish_graph.node_main import run_node
-from fish_graph.qos import SENSOR_QOS
+from fish_graph.qos import SENSOR_PUBLISH_QOS
 from fish_msgs.msg import Depth
 
 CALIBRATION = ("zero_offset", "span", "full_scale", "absolute", "atmospheric_pressure",
@@ -129,8 +129,8 @@ class Pdcr4010Driver(SensorDriver):
     def create_outputs(self):
         """FluidPressure and Depth lifecycle publishers."""
         self._pressure = self.create_lifecycle_publisher(FluidPressure, topics.PRESSURE,
-                                                         SENSOR_QOS)
-        self._depth = self.create_lifecycle_publisher(Depth, topics.DEPTH, SENSOR_QOS)
+                                                         SENSOR_PUBLISH_QOS)
+        self._depth = self.create_lifecycle_publisher(Depth, topics.DEPTH, SENSOR_PUBLISH_QOS)
         return [self._pressure, self._depth]
 
     def handle_records(self, records, publish):

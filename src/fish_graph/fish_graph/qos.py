@@ -34,3 +34,15 @@ PROGRESS_QOS = QoSProfile(
 # /clock as a lockstep node reads it: every tick of simulated time is one message, so none
 # may be lost (rclpy's own time source keeps only the latest, best effort).
 CLOCK_QOS = PROGRESS_QOS
+
+# Sensor streams as their publishers offer them (the simulator's truth, the drivers'
+# outputs): reliable, so each subscriber chooses. On the robot a subscriber takes
+# SENSOR_QOS (best effort: a late sample is worth less than the next one); in lockstep it
+# takes LOCKSTEP_QOS, since a sample lost there would change the run.
+SENSOR_PUBLISH_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=5,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+LOCKSTEP_QOS = PROGRESS_QOS

@@ -45,7 +45,7 @@ from fish_graph.events import StackEvents
 from fish_graph.joints import JOINT_NAMES
 from fish_graph.node_main import run_node
 from fish_graph.params import declare
-from fish_graph.qos import COMMAND_QOS, SENSOR_QOS, STATE_QOS
+from fish_graph.qos import COMMAND_QOS, SENSOR_PUBLISH_QOS, STATE_QOS
 from fish_msgs.msg import ServoCommand
 from fish_sim.core import ForceSwitches, load_vehicle, make_model
 from fish_sim.core.lockstep import NS_PER_S, Lockstep, stamp_text, steps_per_tick
@@ -153,8 +153,9 @@ class Simulator(StackEvents, Node):
         self._reset_state()
 
         self._pub = {
-            "imu": self.create_publisher(Imu, topics.SIM_IMU, SENSOR_QOS),
-            "pressure": self.create_publisher(FluidPressure, topics.SIM_PRESSURE, SENSOR_QOS),
+            "imu": self.create_publisher(Imu, topics.SIM_IMU, SENSOR_PUBLISH_QOS),
+            "pressure": self.create_publisher(FluidPressure, topics.SIM_PRESSURE,
+                                              SENSOR_PUBLISH_QOS),
             "odom": self.create_publisher(Odometry, topics.SIM_ODOM, STATE_QOS),
             "joints": self.create_publisher(JointState, topics.JOINT_STATES, STATE_QOS),
         }

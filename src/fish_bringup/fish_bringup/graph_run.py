@@ -288,47 +288,43 @@ class _Graph:
         return self.stop(list(self.processes))
 
 
-def _await_last_tick(node: Any, executor: Any, graph: _Graph, params: dict[str, Any],
-                     end_time: float, say: Callable[[str], None]) -> None:
-    """Wait until every node of the loop has finished the mission's last tick.
+class _LastTick:
+    """Follows the loop's progress, so the run can wait for every node's last tick.
 
-    The simulator stops at ``end_time``; the drivers and controllers then still report
+    The simulator stops at the mission's end; the drivers and controllers then still report
     their progress for that tick, and the gait generator sends its command. Stopping the
-    nodes before that would cut the recording at a point that depends on the machine.
+    nodes before that would cut the recording at a point that depends on the machine. The
+    subscriptions exist from the start: a report sent before one is matched is lost to it.
     """
-    from fish_graph.qos import COMMAND_QOS, PROGRESS_QOS
-    from fish_msgs.msg import LockstepProgress, ServoCommand
 
-    end_ns = int(round(end_time * 1e9))
-    reporters = [n for n in ("hmr3300_driver", "pdcr4010_driver", "depth_controller",
-                             "heading_controller") if n in params]
-    done: dict[str, int] = {}
+    def __init__(self, node: Any, params: dict[str, Any]) -> None:
+        from fish_graph.qos import COMMAND_QOS, PROGRESS_QOS
+        from fish_msgs.msg import LockstepProgress, ServoCommand
 
-    def stamp(message: Any) -> int:
-        return message.header.stamp.sec * 1_000_000_000 + message.header.stamp.nanosec
-
-    def on_progress(message: Any) -> None:
-        done[message.node] = max(done.get(message.node, -1), stamp(message))
-
-    def on_command(message: Any) -> None:
-        done["gait_generator"] = max(done.get("gait_generator", -1), stamp(message))
-
-    subscriptions = [
+        self.waiting = [n for n in ("hmr3300_driver", "pdcr4010_driver", "depth_controller",
+                                    "heading_controller", "gait_generator") if n in params]
+        self.done: dict[str, int] = {}
         node.create_subscription(LockstepProgress, f"/{topics.LOCKSTEP_PROGRESS}",
-                                 on_progress, PROGRESS_QOS),
-        node.create_subscription(ServoCommand, f"/{topics.SERVO_COMMAND}", on_command,
-                                 COMMAND_QOS),
-    ]
-    deadline = time.monotonic() + STALL_TIMEOUT
-    waiting = reporters + ["gait_generator"]
-    while waiting and time.monotonic() < deadline:
-        graph.check_alive()
-        executor.spin_once(timeout_sec=0.05)
-        waiting = [n for n in waiting if done.get(n, -1) < end_ns]
-    for subscription in subscriptions:
-        node.destroy_subscription(subscription)
-    if waiting:
-        say(f"the last tick was not finished by {waiting} within {STALL_TIMEOUT:.0f} s")
+                                 lambda m: self._report(m.node, m), PROGRESS_QOS)
+        node.create_subscription(ServoCommand, f"/{topics.SERVO_COMMAND}",
+                                 lambda m: self._report("gait_generator", m), COMMAND_QOS)
+
+    def _report(self, name: str, message: Any) -> None:
+        stamp = message.header.stamp.sec * 1_000_000_000 + message.header.stamp.nanosec
+        self.done[name] = max(self.done.get(name, -1), stamp)
+
+    def wait(self, executor: Any, graph: _Graph, end_time: float,
+             say: Callable[[str], None]) -> None:
+        """Spin until every node has reported the tick at ``end_time`` (or a stall)."""
+        end_ns = int(round(end_time * 1e9))
+        deadline = time.monotonic() + STALL_TIMEOUT
+        waiting = self.waiting
+        while waiting and time.monotonic() < deadline:
+            graph.check_alive()
+            executor.spin_once(timeout_sec=0.05)
+            waiting = [n for n in waiting if self.done.get(n, -1) < end_ns]
+        if waiting:
+            say(f"the last tick was not finished by {waiting} within {STALL_TIMEOUT:.0f} s")
 
 
 def run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
@@ -433,6 +429,7 @@ def run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
                 simulator_status["longest_wait"] = float(values.get("longest_wait", 0.0))
 
     node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, on_diagnostics, 10)
+    last_tick = _LastTick(node, params) if lockstep else None
     exit_codes, nodes_seen, pids = {}, set(), {}
     started = time.monotonic()
     try:
@@ -513,8 +510,8 @@ def run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
                 reported = clock["t"]
                 say(f"t = {clock['t']:.0f} s of {scenario.duration:.0f} s")
             executor.spin_once(timeout_sec=0.05)
-        if lockstep:
-            _await_last_tick(node, executor, graph, params, scenario.duration, say)
+        if last_tick is not None:
+            last_tick.wait(executor, graph, scenario.duration, say)
         mission_wall = time.monotonic() - released
         if before_stop is not None:
             before_stop(dict(pids))

@@ -6,8 +6,7 @@ simulator:
   ros__parameters:
     model: full
     vehicle: default
-    publish_clock: true
-    real_time_factor: 1.0
+    real_time_factor: 0.0
     start_paused: true
     initial_position:
     - 0.0
@@ -25,23 +24,35 @@ simulator:
     - 0.0
     - 0.0
     - 0.0
+    initial_joints:
+    - 0.0
+    - 0.6283185307179586
+    - 0.0
+    - 0.0
     lift: true
     drag: true
     buoyancy: true
     gravity: true
     added_mass: paper
+    publish_clock: true
+    lockstep: true
+    end_time: 20.0
+    tick: 0.02
 hmr3300_driver:
   ros__parameters:
     transport: sim
     rate: 8.0
     seed: 0
     use_sim_time: true
+    lockstep: true
 pdcr4010_driver:
   ros__parameters:
     transport: sim
     rate: 20.0
     seed: 1
+    noise_std: 0.3
     use_sim_time: true
+    lockstep: true
 gait_generator:
   ros__parameters:
     gait: forward
@@ -51,6 +62,9 @@ gait_generator:
     - 0.6283185307179586
     frequency: 14.0
     use_sim_time: true
+    lockstep: true
+    lockstep_controllers:
+    - depth_controller
 depth_controller:
   ros__parameters:
     setpoint: 0.38
@@ -61,3 +75,5 @@ depth_controller:
     integral_limit: 0.15
     output_sign: -1.0
     use_sim_time: true
+    lockstep: true
+    lockstep_source: pdcr4010_driver

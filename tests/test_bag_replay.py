@@ -86,8 +86,11 @@ def test_running_controller_node_reproduces_the_recorded_commands(ros, env, doma
     inputs = [(m.topic, m.message) for m in read_messages(BAG, topics=list(INPUTS))]
     received = []
     with process_group(env, tmp_path / "logs") as group, graph_probe(domain_id) as probe:
+        # The recording's parameters, but out of lockstep: the replay sends the inputs, not
+        # the driver's progress (the commands are the same: progress only releases sooner).
         group.start("depth_controller", [executable("fish_control", "depth_controller"),
-                                         "--ros-args", "--params-file", PARAMETERS])
+                                         "--ros-args", "--params-file", PARAMETERS,
+                                         "-p", "lockstep:=false"])
         probe.node.create_subscription(ServoCommand, COMMAND.lstrip("/"), received.append,
                                        COMMAND_QOS)
         depth = probe.node.create_publisher(Depth, "depth", SENSOR_QOS)

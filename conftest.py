@@ -5,6 +5,7 @@ import os
 import pytest
 
 from graph_helpers import graph_env, next_domain_id, ros_available
+from node_harness import NodeHarness
 
 
 @pytest.fixture(scope="session")
@@ -26,3 +27,13 @@ def domain_id(ros):
 def env(domain_id, tmp_path):
     """Return the environment for the test's processes (own domain, loopback, tmp ROS_HOME)."""
     return graph_env(domain_id, tmp_path / "ros_home")
+
+
+@pytest.fixture
+def harness(ros, domain_id):
+    """Yield a :class:`node_harness.NodeHarness` on the test's domain, closed after it."""
+    node_harness = NodeHarness(domain_id)
+    try:
+        yield node_harness
+    finally:
+        node_harness.close()

@@ -16,20 +16,10 @@ import pytest
 import yaml
 
 from graph_helpers import executable, graph_probe, process_group
-from node_harness import NodeHarness, deliver, record
+from node_harness import deliver, record
 
 TICK_NS = 20_000_000
 CONFIG = Path(__file__).resolve().parents[1] / "src" / "fish_sim" / "config" / "simulator.yaml"
-
-
-@pytest.fixture
-def harness(ros, domain_id):
-    """Yield a :class:`node_harness.NodeHarness` on the test's domain, closed after it."""
-    node_harness = NodeHarness(domain_id)
-    try:
-        yield node_harness
-    finally:
-        node_harness.close()
 
 
 def _ns(stamp):

@@ -11,8 +11,9 @@ from itertools import pairwise
 
 import pytest
 
-from control_helpers import SimClock, deliver, record
+from control_helpers import SimClock
 from fish_control.core import replay
+from node_harness import deliver, record
 
 A1, A2, W = math.radians(24.0), math.radians(36.0), 14.0  # the node's default gait
 PERIOD = 2 * math.pi / W

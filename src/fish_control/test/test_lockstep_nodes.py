@@ -10,10 +10,11 @@ import math
 
 import pytest
 
-from control_helpers import TICK, SimClock, arrival, deliver, lockstep_ticks, record
+from control_helpers import TICK, SimClock, arrival, lockstep_ticks
 from fish_control.core import controllers, replay
 from fish_control.core.gaits import GaitScheduler, cosine_ramp, make_gait
 from fish_control.core.validation import gait_keywords
+from node_harness import deliver, record
 
 T0 = 1000 * replay.NS_PER_S
 FORWARD = make_gait("forward", **gait_keywords(

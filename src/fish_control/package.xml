@@ -15,6 +15,7 @@
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>fish_msgs</exec_depend>
   <exec_depend>fish_graph</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
   <!-- pure cores -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>

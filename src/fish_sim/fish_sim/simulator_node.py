@@ -327,10 +327,14 @@ class Simulator(StackEvents, Node):
             self._integrate_tick()
 
     def _publish_tick(self):
-        """Publish the tick: the truth due at its stamp, then ``/clock``."""
+        """Publish the tick: ``/clock``, then the truth due at its stamp.
+
+        The clock first: the gait generator's command for this tick needs only the clock
+        (and the progress of the tick before), so it is computed while the truth goes out.
+        """
         stamp_ns = self._lockstep.stamp_ns
-        self._publish(Time(nanoseconds=stamp_ns).to_msg())
         self._clock_pub.publish(ClockMsg(clock=Time(nanoseconds=stamp_ns).to_msg()))
+        self._publish(Time(nanoseconds=stamp_ns).to_msg())
         self._lockstep.published(self._wall_ns())
         if self._lockstep.finished:
             self.get_logger().info(f"end_time reached: tick {stamp_text(stamp_ns)} s published; "

@@ -8,11 +8,12 @@ lockstep, unpaced, as ``fish run --ros`` does, and prints
   mission in at most 13 s, >= 3x), with the servo commands lost (target: none);
 - ``critical path``: per tick, where the wall time goes, from the DDS send times the
   recorder stores as each message's publish time (one clock, this machine's):
-  ``simulator`` (servo command of tick k sent -> truth of tick k+1 sent: integrating one
-  tick and publishing), ``driver`` (truth of tick k -> the pressure driver's progress for
-  it), ``controller`` (driver progress -> the depth controller's progress for the tick),
-  ``gait generator`` (the later of /clock and the controller's progress -> the next servo
-  command) and ``tick`` (truth of tick k -> truth of tick k+1).
+  ``simulator`` (servo command of tick k sent -> /clock of tick k+1 sent: integrating one
+  tick), ``truth`` (/clock -> the truth of the same tick, published after it),
+  ``driver`` (truth of tick k -> the pressure driver's progress for it), ``controller``
+  (driver progress -> the depth controller's progress for the tick), ``gait generator``
+  (the later of /clock and the controller's progress -> the next servo command) and
+  ``tick`` (/clock of tick k -> /clock of tick k+1).
 
 Usage: ``python bench/bench_lockstep.py [--duration S]``.
 """
@@ -84,13 +85,15 @@ def main(argv=None):
     tick_ns = int(round(1e9 / scenario.sensors.command_rate))
     truth, command = series["/sim/pressure"], series["/servo_command"]
     driver, controller = series["pdcr4010_driver"], series["depth_controller"]
-    _hop("simulator (command k -> truth k+1)", command, truth, tick_ns)
+    clock = series["clock"]
+    _hop("simulator (command k -> clock k+1)", command, clock, tick_ns)
+    _hop("truth (clock -> truth of the tick)", clock, truth)
     _hop("driver (truth -> driver progress)", truth, driver)
     _hop("controller (driver progress -> controller progress)", driver, controller)
-    ready = {s: max(series["clock"].get(s + tick_ns, 0), controller[s]) for s in controller}
+    ready = {s: max(clock.get(s + tick_ns, 0), controller[s]) for s in controller}
     _hop("gait generator (clock and controller progress -> next command)", ready, command,
          tick_ns)
-    _hop("tick (truth k -> truth k+1)", truth, truth, tick_ns)
+    _hop("tick (clock k -> clock k+1)", clock, clock, tick_ns)
     return 0
 
 

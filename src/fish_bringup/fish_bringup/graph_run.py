@@ -21,6 +21,7 @@ import os
 import random
 import signal
 import subprocess
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -39,6 +40,7 @@ from fish_bringup.scenario import Scenario, ScenarioError
 from fish_bringup.scenario.model import COMPASS_NOISE
 from fish_bringup.trajectory import RunResult, Trajectory
 from fish_graph import topics
+from fish_graph.node_main import SUPERVISOR_ENV
 from fish_sim.core import load_vehicle
 
 # Topics the recorder must be subscribed to before the simulator is released (the graph's
@@ -52,6 +54,11 @@ CONTROLLER_TOPICS = {
     "heading_controller": (f"/{topics.HEADING_COMMAND}", f"/{topics.HEADING_STATE}"),
 }
 STARTUP_TIMEOUT = 60.0  # s of wall time for the whole graph to come up
+# Picking a domain: how long a probe listens for other participants, and how many tries.
+DOMAIN_PROBE_TIME = 1.0
+DOMAIN_ATTEMPTS = 10
+# s of wall time between two looks for a node outside the run.
+FOREIGN_CHECK_PERIOD = 0.5
 # s of wall time between seeing every endpoint of the loop and releasing the simulator.
 DISCOVERY_SETTLE = 1.0
 # s of wall time without any advance of simulated time before a run is declared stuck.
@@ -61,6 +68,50 @@ STOP_TIMEOUT = 5.0  # s a node gets for each of SIGINT and SIGTERM
 
 class GraphRunError(RuntimeError):
     """A node died or the graph did not come up; the message names the node."""
+
+
+class GraphInterrupted(Exception):
+    """``fish run`` was told to stop (SIGINT, SIGTERM, SIGHUP); the graph has been stopped.
+
+    Attributes
+    ----------
+    signum : int
+        The signal.
+    """
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(f"stopped by {signal.Signals(signum).name}")
+        self.signum = signum
+
+
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+
+
+class _StopOnSignal:
+    """While a run lasts, the first stop signal raises :class:`GraphInterrupted`.
+
+    The exception unwinds the run, whose ``finally`` stops every node and closes the
+    recording; further signals during that clean-up are only noted, so the clean-up ends.
+    """
+
+    def __enter__(self) -> "_StopOnSignal":
+        self.received: list[int] = []
+        self._previous = {}
+        if threading.current_thread() is threading.main_thread():  # only there, by Python
+            self._previous = {number: signal.signal(number, self._on_signal)
+                              for number in STOP_SIGNALS}
+        return self
+
+    def _on_signal(self, number: int, frame: Any) -> None:
+        self.received.append(number)
+        if len(self.received) == 1:
+            raise GraphInterrupted(number)
+
+    def __exit__(self, *exc: Any) -> None:
+        for number, handler in self._previous.items():
+            signal.signal(number, handler)
+
+
 
 
 @dataclass
@@ -288,6 +339,74 @@ class _Graph:
         return self.stop(list(self.processes))
 
 
+def _domain_is_empty(domain_id: int) -> bool:
+    """Whether no ROS participant is seen on ``domain_id`` within the discovery settle."""
+    import rclpy
+
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    try:
+        probe = rclpy.create_node("fish_domain_probe", context=context)
+        executor = rclpy.executors.SingleThreadedExecutor(context=context)
+        executor.add_node(probe)
+        deadline = time.monotonic() + DOMAIN_PROBE_TIME
+        while time.monotonic() < deadline:
+            others = [n for n, _ in probe.get_node_names_and_namespaces()
+                      if n != "fish_domain_probe"]
+            if others:
+                return False
+            executor.spin_once(timeout_sec=0.05)
+        executor.shutdown()
+        probe.destroy_node()
+        return True
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
+def choose_domain(requested: int | None, say: Callable[[str], None]) -> tuple[int, str]:
+    """Return the run's ``ROS_DOMAIN_ID`` and where it came from.
+
+    The one asked for (``--domain``) or the user's ``ROS_DOMAIN_ID`` as it is; otherwise a
+    random one in 1..100 on which no participant is seen (so the run does not share a
+    domain with another graph of this machine).
+    """
+    if requested is not None:
+        return int(requested), "--domain"
+    if os.environ.get("ROS_DOMAIN_ID", "").strip():
+        return int(os.environ["ROS_DOMAIN_ID"]), "ROS_DOMAIN_ID"
+    candidates = random.SystemRandom().sample(range(1, 101), 100)
+    for candidate in candidates[:DOMAIN_ATTEMPTS]:
+        if _domain_is_empty(candidate):
+            return candidate, "free"
+        say(f"ROS_DOMAIN_ID={candidate} is in use; trying another")
+    raise GraphRunError(f"no free ROS domain in {DOMAIN_ATTEMPTS} tries; give one with "
+                        "--domain or ROS_DOMAIN_ID")
+
+
+def _refuse_foreign_publishers(node: Any, params: dict[str, Any], domain_id: int,
+                               origin: str) -> None:
+    """Fail the run when a node outside it publishes on the run's domain.
+
+    The recorder records every topic, and the controllers would take the messages too: a
+    run that heard another graph is not this run's.
+    """
+    ours = set(params) | {node.get_name()}
+    for name, namespace in node.get_node_names_and_namespaces():
+        if name in ours or name == "fish_domain_probe":
+            continue
+        try:
+            published = {topic for topic, _ in
+                         node.get_publisher_names_and_types_by_node(name, namespace)}
+        except Exception:  # noqa: BLE001 (the node left between the two calls)
+            continue
+        published -= {"/rosout", "/parameter_events"}
+        if published:
+            raise GraphRunError(
+                f"node {namespace.rstrip('/')}/{name} is not part of this run but publishes "
+                f"on ROS_DOMAIN_ID={domain_id} (from {origin}): {', '.join(sorted(published))}"
+                "; run on a domain of its own (--domain)")
+
+
 class _LastTick:
     """Follows the loop's progress, so the run can wait for every node's last tick.
 
@@ -335,7 +454,8 @@ def run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
                       sim_time: bool = True,
                       bag: str | PathLike[str] | None = None,
                       lockstep: bool | None = None,
-                      extra_parameters: dict[str, dict[str, Any]] | None = None) -> GraphRun:
+                      extra_parameters: dict[str, dict[str, Any]] | None = None,
+                      overwrite: bool = False) -> GraphRun:
     """Run a scenario through the multi-process ROS graph.
 
     Parameters
@@ -363,6 +483,8 @@ def run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
         free-runs on its own clock and the summary counts the commands lost.
     extra_parameters : dict, optional
         ``{node: {parameter: value}}`` laid over the scenario's (e.g. a driver's ``delay``).
+    overwrite : bool
+        Replace an existing recording at ``bag``; by default it is refused.
 
     Returns
     -------
@@ -371,8 +493,27 @@ def run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
     Raises
     ------
     GraphRunError
-        A node died (its name and log tail in the message) or the graph did not come up.
+        A node died (its name and log tail in the message), the graph did not come up, or
+        a node outside the run published on its topics.
+    GraphInterrupted
+        SIGINT, SIGTERM or SIGHUP arrived; every node was stopped and the recording closed
+        first.
     """
+    with _StopOnSignal():
+        return _run_through_graph(
+            scenario, run_dir, real_time_factor, domain_id, progress, on_release, before_stop,
+            sim_time, bag, lockstep, extra_parameters, overwrite)
+
+
+def _run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
+                       real_time_factor: float | None, domain_id: int | None,
+                       progress: Callable[[str], None] | None,
+                       on_release: Callable[[dict[str, int]], None] | None,
+                       before_stop: Callable[[dict[str, int]], None] | None,
+                       sim_time: bool, bag: str | PathLike[str] | None,
+                       lockstep: bool | None,
+                       extra_parameters: dict[str, dict[str, Any]] | None,
+                       overwrite: bool) -> GraphRun:
     # rclpy and the messages only on this path (see the module docstring).
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -386,23 +527,30 @@ def run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
     run_dir = Path(run_dir).resolve()
     run_dir.mkdir(parents=True, exist_ok=True)
     bag = run_dir / "run.mcap" if bag is None else Path(bag).resolve()
+    if bag.exists() and not overwrite:
+        # Refused before any node starts: the recorder would refuse it too, too late.
+        raise FileExistsError(f"{bag} exists: not overwriting a recording (overwrite=True "
+                              "replaces it)")
     bag.parent.mkdir(parents=True, exist_ok=True)
-    if bag.exists():
-        bag.unlink()
     lockstep = bool(sim_time) if lockstep is None else bool(lockstep) and bool(sim_time)
     if not sim_time:
         real_time_factor = 1.0
     elif real_time_factor is None:
         real_time_factor = 0.0 if lockstep else 1.0
     params = node_parameters(scenario, bag, real_time_factor, sim_time, lockstep)
+    params["recorder"]["overwrite"] = bool(overwrite)
     for name, values in (extra_parameters or {}).items():
         params[name].update(values)
     parameter_file = run_dir / "parameters.yaml"
     write_parameter_file(params, parameter_file)
-    domain_id = random.SystemRandom().randint(1, 100) if domain_id is None else int(domain_id)
+    # This process's own DDS stays on this machine too, unless the user chose otherwise.
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    domain_id, domain_origin = choose_domain(domain_id, say)
     env = dict(os.environ)
     env.update(ROS_DOMAIN_ID=str(domain_id), ROS_HOME=str(run_dir / "ros_home"),
                PYTHONUNBUFFERED="1")
+    # Each node stops when this process dies, even by SIGKILL (fish_graph.node_main).
+    env[SUPERVISOR_ENV] = str(os.getpid())
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     (run_dir / "ros_home").mkdir(exist_ok=True)
 
@@ -447,6 +595,7 @@ def run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
         while True:
             graph.check_alive()
             nodes_seen = {n for n, _ in node.get_node_names_and_namespaces()}
+            _refuse_foreign_publishers(node, params, domain_id, domain_origin)
             missing = [n for n in params if n not in nodes_seen]
             unrecorded = [t for t in wanted_topics if not any(
                 i.node_name == "recorder" for i in node.get_subscriptions_info_by_topic(t))]
@@ -486,6 +635,7 @@ def run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
         pace = real_time_factor if real_time_factor > 0 else 1.0
         wall_limit = time.monotonic() + scenario.duration / pace * 3 + 30
         reported, advanced, last_t = 0.0, time.monotonic(), clock["t"]
+        next_foreign_check = 0.0
         while True:
             if not sim_time:
                 clock["t"] = time.monotonic() - released
@@ -493,6 +643,9 @@ def run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
                 break
             graph.check_alive()
             now = time.monotonic()
+            if now >= next_foreign_check:
+                _refuse_foreign_publishers(node, params, domain_id, domain_origin)
+                next_foreign_check = now + FOREIGN_CHECK_PERIOD
             if clock["t"] > last_t:
                 advanced, last_t = now, clock["t"]
             if lockstep and now - advanced > STALL_TIMEOUT:

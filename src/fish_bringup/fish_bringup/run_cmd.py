@@ -17,13 +17,16 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from fish_bringup.graph_run import GraphRunError, run_through_graph
+from fish_bringup.graph_run import GraphInterrupted, GraphRunError, run_through_graph
 from fish_bringup.metrics import format_summary, summarize
 from fish_bringup.plots import plot_trajectory
 from fish_bringup.runner import run_scenario
 from fish_bringup.scenario import Scenario, ScenarioError, load_scenario
 from fish_bringup.trajectory import Trajectory, write_csv
 from fish_sim.core.simulate import BACKENDS
+
+#: Largest ROS_DOMAIN_ID whose DDS ports fit (Linux, the default port mapping).
+MAX_DOMAIN_ID = 232
 
 
 def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -62,6 +65,9 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
                         help="with --ros: pace the run at X simulated seconds per wall "
                              "second (default: lockstep runs as fast as the graph can, a "
                              "--no-lockstep run at 1)")
+    parser.add_argument("--domain", type=int, default=None, metavar="ID",
+                        help="with --ros: the run's ROS_DOMAIN_ID (default: ROS_DOMAIN_ID if "
+                             "set, else a free one this command picks)")
     parser.add_argument("--no-lockstep", dest="lockstep", action="store_false",
                         help="with --ros: let the simulator free-run on its own clock "
                              "instead of waiting for every command (the summary then counts "
@@ -78,6 +84,9 @@ def run_command(args: argparse.Namespace) -> int:
     if args.csv_every < 1:
         raise ScenarioError([("--csv-every", f"must be >= 1, got {args.csv_every}")],
                             "fish run")
+    if args.domain is not None and not 0 <= args.domain <= MAX_DOMAIN_ID:
+        raise ScenarioError([("--domain", f"must be a ROS_DOMAIN_ID in [0, {MAX_DOMAIN_ID}], "
+                              f"got {args.domain}")], "fish run")
     scenario = load_scenario(args.scenario, overrides=overrides)
     if args.check:
         print(f"{scenario.source}: ok")
@@ -129,10 +138,14 @@ def _run_through_graph(scenario: Scenario, args: argparse.Namespace
 
     try:
         run = run_through_graph(scenario, run_dir, real_time_factor=args.rate, progress=say,
-                                bag=args.bag, lockstep=args.lockstep)
+                                bag=args.bag, lockstep=args.lockstep, domain_id=args.domain)
     except GraphRunError as error:
         print(f"fish run --ros: {error}", file=sys.stderr)
         return 1, None, None
+    except GraphInterrupted as stop:
+        print(f"fish run --ros: {stop}; every node was stopped and the recording closed "
+              f"(run folder {run_dir})", file=sys.stderr)
+        return 128 + stop.signum, None, None
     summary = run.summary
     pace = f"paced at {args.rate:g}x" if args.rate else "unpaced"
     say(f"{'lockstep, ' + pace if summary['lockstep'] else 'real time (no lockstep)'}: "

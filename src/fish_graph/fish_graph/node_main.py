@@ -20,6 +20,7 @@ a node that hangs in its teardown at once (status 1), so a stop can always be fo
 
 from __future__ import annotations
 
+import ctypes
 import os
 import signal
 import socket
@@ -33,6 +34,10 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+# Set by a supervisor (``fish run --ros``) to its process id: the node then stops when that
+# process dies, however it dies, so no node outlives it.
+SUPERVISOR_ENV = "FISH_SUPERVISOR_PID"
+PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
 # Signals after which a node that is still tearing down is ended without waiting.
 FORCED_STOP_AFTER = 3
 
@@ -93,6 +98,17 @@ class _StopSignals:
             rclpy.try_shutdown()
 
 
+def _stop_with_supervisor() -> None:
+    """Ask the kernel for SIGTERM when the supervisor named in the environment dies."""
+    supervisor = os.environ.get(SUPERVISOR_ENV)
+    if not supervisor or not sys.platform.startswith("linux"):
+        return
+    ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+    if os.getppid() != int(supervisor):
+        # The supervisor died before the request was made: stop as if signalled.
+        os.kill(os.getpid(), signal.SIGTERM)
+
+
 def run_node(node_factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
     """Initialise rclpy, spin the node built by ``node_factory`` and shut down cleanly.
 
@@ -115,6 +131,7 @@ def run_node(node_factory: Callable[[], Node], args: Sequence[str] | None = None
         failed while running.
     """
     stop = _StopSignals()
+    _stop_with_supervisor()
     rclpy.init(args=list(sys.argv if args is None else args),
                signal_handler_options=SignalHandlerOptions.NO)
     executor = SingleThreadedExecutor()

@@ -1,0 +1,152 @@
+"""``fish run --ros`` as a supervisor: its own domain, no orphan, no foreign message.
+
+Each test starts the real command on a domain of its own and reaps what it started: a node
+process is found by the run folder in its command line (its parameter file lives there).
+"""
+
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+from rosbags.highlevel import AnyReader
+
+from graph_helpers import WORKSPACE, executable, graph_probe
+
+pytestmark = pytest.mark.slow
+
+SCENARIO = WORKSPACE / "src/fish_bringup/scenarios/depth_hold.yaml"
+
+
+def _nodes_of(run_dir):
+    """Process ids whose command line names the run folder (the run's nodes)."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            cmdline = (entry / "cmdline").read_bytes().decode(errors="replace")
+        except OSError:
+            continue
+        if str(run_dir) in cmdline and "--params-file" in cmdline:
+            found.append(int(entry.name))
+    return found
+
+
+def _start(env, run_dir, duration=60, extra=()):
+    """Start ``fish run --ros`` in a session of its own; return the process."""
+    command = [str(executable("fish_bringup", "fish")), "run", str(SCENARIO), "--ros",
+               "--set", f"duration={duration}", "--run-dir", str(run_dir),
+               "--bag", str(run_dir / "mission.mcap"), "--domain", env["ROS_DOMAIN_ID"],
+               *extra]
+    return subprocess.Popen(command, env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+
+
+def _wait_for_release(process, deadline=90.0):
+    """Read stderr until the simulator is released; return the lines read."""
+    lines = []
+    end = time.monotonic() + deadline
+    for line in process.stderr:
+        lines.append(line)
+        if "releasing the simulator" in line or time.monotonic() > end:
+            break
+    return lines
+
+
+def _reap(process, run_dir):
+    if process.poll() is None:
+        os.killpg(process.pid, signal.SIGKILL)
+        process.wait()
+    for pid in _nodes_of(run_dir):
+        try:
+            os.kill(pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+
+
+def _gone(run_dir, timeout=30.0):
+    end = time.monotonic() + timeout
+    while _nodes_of(run_dir) and time.monotonic() < end:
+        time.sleep(0.2)
+    return not _nodes_of(run_dir)
+
+
+@pytest.mark.parametrize("stop", [signal.SIGTERM, signal.SIGHUP, signal.SIGINT])
+def test_a_stop_signal_stops_the_graph_and_closes_the_bag(ros, env, tmp_path, stop):
+    run_dir = tmp_path / "run"
+    process = _start(env, run_dir)
+    try:
+        lines = _wait_for_release(process)
+        assert any("releasing" in line for line in lines), "".join(lines)
+        time.sleep(2.0)
+        if stop == signal.SIGINT:
+            os.killpg(process.pid, stop)  # Ctrl-C in a terminal: the whole group
+        else:
+            process.send_signal(stop)
+        _, err = process.communicate(timeout=60)
+        assert process.returncode == 128 + stop, err
+        assert "Traceback" not in err
+        assert _gone(run_dir), f"nodes left running: {_nodes_of(run_dir)}"
+        # Closed and indexed: rosbags refuses a bag that was not finalised.
+        with AnyReader([run_dir / "mission.mcap"]) as reader:
+            assert any(c.topic == "/sim/odom" and c.msgcount > 0 for c in reader.connections)
+    finally:
+        _reap(process, run_dir)
+
+
+def test_nodes_stop_when_fish_run_is_killed(ros, env, tmp_path):
+    run_dir = tmp_path / "run"
+    process = _start(env, run_dir)
+    try:
+        _wait_for_release(process)
+        assert _nodes_of(run_dir), "no node of the run found"
+        process.kill()  # SIGKILL: no handler runs; the kernel tells the nodes
+        process.wait(timeout=10)
+        assert _gone(run_dir), f"orphans: {_nodes_of(run_dir)}"
+    finally:
+        _reap(process, run_dir)
+
+
+def test_a_foreign_publisher_fails_the_run_naming_it(ros, env, domain_id, tmp_path):
+    from fish_msgs.msg import Depth
+
+    run_dir = tmp_path / "run"
+    with graph_probe(domain_id, name="other_graph_depth") as probe:
+        publisher = probe.node.create_publisher(Depth, "depth", 10)
+        probe.spin_for(0.5)
+        process = _start(env, run_dir, duration=20)
+        try:
+            end = time.monotonic() + 120
+            while process.poll() is None and time.monotonic() < end:
+                publisher.publish(Depth())
+                probe.spin_for(0.1)
+            _, err = process.communicate(timeout=60)
+        finally:
+            _reap(process, run_dir)
+    assert process.returncode == 1, err
+    assert "other_graph_depth" in err and "/depth" in err
+    assert _gone(run_dir)
+
+
+def test_a_picked_domain_is_one_nobody_uses(ros, domain_id, monkeypatch):
+    from fish_bringup import graph_run
+
+    with graph_probe(domain_id, name="squatter"):
+        assert not graph_run._domain_is_empty(domain_id)
+    monkeypatch.delenv("ROS_DOMAIN_ID", raising=False)
+    tried = []
+    monkeypatch.setattr(graph_run, "_domain_is_empty",
+                        lambda d: tried.append(d) or len(tried) > 2)
+    chosen, origin = graph_run.choose_domain(None, lambda text: None)
+    assert origin == "free" and chosen == tried[-1] and len(tried) == 3
+
+
+def test_the_users_domain_is_honoured(monkeypatch):
+    from fish_bringup.graph_run import choose_domain
+
+    monkeypatch.setenv("ROS_DOMAIN_ID", "57")
+    assert choose_domain(None, lambda text: None) == (57, "ROS_DOMAIN_ID")
+    assert choose_domain(12, lambda text: None) == (12, "--domain")

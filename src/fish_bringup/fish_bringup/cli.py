@@ -3,10 +3,11 @@
 Usage::
 
     fish run SCENARIO.yaml [--json] [--csv FILE] [--duration S] [--set KEY=VALUE] [--check]
-             [--backend {numpy,jax}] [--ros [--run-dir DIR] [--bag FILE] [--rate X]]
-             [--plot FILE]
+             [--backend {numpy,jax}] [--ros [--run-dir DIR] [--bag FILE] [--overwrite]
+             [--rate X]] [--plot FILE]
     fish info BAG.mcap [--json]
     fish plot BAG.mcap [-o FILE.png]
+    fish bag repair IN.mcap OUT.mcap [--overwrite]
     fish sweep SWEEP.yaml [-o DIR] [--workers N] [--backend {numpy,jax}] [--check]
     fish brackets [BRACKET ...] [--json]
 
@@ -40,6 +41,7 @@ from fish_bringup.scenario import ScenarioError
 COMMAND_MODULES = (
     "fish_bringup.run_cmd",
     "fish_bringup.recording_cmds",
+    "fish_bringup.bag_cmd",
     "fish_bringup.sweep",
     "fish_bringup.brackets_cmd",
 )

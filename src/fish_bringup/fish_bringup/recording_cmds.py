@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
-from fish_bringup.bag import bag_info
+from fish_bringup.bag import NotMcapError, bag_info
 from fish_bringup.mission_bag import trajectory_from_bag
 from fish_bringup.plots import plot_trajectory
 
@@ -23,19 +24,35 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     plot.set_defaults(handler=plot_command)
 
 
+#: Exit status for a file that is not an MCAP recording (invalid input, as argparse's).
+EXIT_NOT_MCAP = 2
+
+
 def info_command(args: argparse.Namespace) -> int:
-    """Print the summary of a recording; exit 1 when it is missing or unreadable."""
+    """Print the summary of a recording; exit 1 when it is missing, 2 when it is not MCAP.
+
+    What could not be read (a damaged chunk skipped) is said on stderr; the summary covers
+    the rest.
+    """
     try:
         info = bag_info(args.bag)
     except (FileNotFoundError, IsADirectoryError) as error:
         print(f"fish info: {error}")
         return 1
+    except NotMcapError as error:
+        print(f"fish info: {error}", file=sys.stderr)
+        return EXIT_NOT_MCAP
+    if info.damage.damaged:
+        print(f"fish info: {args.bag}: {info.damage.describe()}", file=sys.stderr)
     if args.json:
         print(json.dumps({
             "files": info.files,
             "duration": info.duration,
             "messages": info.message_count,
             "truncated": info.truncated,
+            "skipped_chunks": info.damage.skipped_chunks,
+            "skipped_bytes": info.damage.skipped_bytes,
+            "dropped_messages": info.damage.orphan_messages,
             "topics": {
                 name: {"type": t.type_name, "count": t.count, "rate": t.rate}
                 for name, t in sorted(info.topics.items())
@@ -46,7 +63,10 @@ def info_command(args: argparse.Namespace) -> int:
     print(f"duration:  {info.duration:.3f} s")
     print(f"messages:  {info.message_count}")
     if info.truncated:
-        print("state:     cut short (not closed); read up to the last complete chunk")
+        print("state:     cut short (not closed); read up to the last complete chunk "
+              "(`fish bag repair` closes it for other readers)")
+    if info.damage.damaged:
+        print(f"damage:    {info.damage.describe()}")
     width = max([len(n) for n in info.topics] + [5])
     print(f"{'topic':<{width}}  {'type':<36} {'count':>7} {'rate Hz':>8}")
     for name, topic in sorted(info.topics.items()):
@@ -55,12 +75,24 @@ def info_command(args: argparse.Namespace) -> int:
 
 
 def plot_command(args: argparse.Namespace) -> int:
-    """Draw the mission figure of a recording; exit 1 when it has no ground truth."""
+    """Draw the mission figure of a recording; exit 1 when it has no ground truth.
+
+    Exit 2 when the file is not MCAP; a damaged chunk is skipped, and what was skipped said
+    on stderr.
+    """
     try:
+        # Read once more without decoding (a fraction of the plot's time) to say what the
+        # figure lacks: the library's own warning goes wherever logging is configured to.
+        damage = bag_info(args.bag).damage
         trajectory, _ = trajectory_from_bag(args.bag)
+    except NotMcapError as error:
+        print(f"fish plot: {error}", file=sys.stderr)
+        return EXIT_NOT_MCAP
     except (FileNotFoundError, ValueError) as error:
         print(f"fish plot: {error}")
         return 1
+    if damage.damaged:
+        print(f"fish plot: {args.bag}: {damage.describe()}", file=sys.stderr)
     output = Path(args.output) if args.output else Path(args.bag).with_suffix(".png")
     plot_trajectory(trajectory, output, title=Path(args.bag).name)
     print(f"wrote {output}")

@@ -5,15 +5,30 @@ and analysis code reads bags with :func:`read_messages` on any machine with the 
 packages and the message definitions installed.
 """
 
-from fish_bringup.bag.reader import BagInfo, bag_info, read_messages
+from fish_bringup.bag.reader import (
+    BagDamagedError,
+    BagInfo,
+    BagTruncatedError,
+    NotMcapError,
+    ReadDamage,
+    bag_info,
+    read_messages,
+)
+from fish_bringup.bag.repair import RepairReport, repair_bag
 from fish_bringup.bag.schema import message_definition
 from fish_bringup.bag.writer import BagWriter, qos_metadata
 
 __all__ = [
+    "BagDamagedError",
     "BagInfo",
+    "BagTruncatedError",
     "BagWriter",
+    "NotMcapError",
+    "ReadDamage",
+    "RepairReport",
     "bag_info",
     "message_definition",
     "qos_metadata",
     "read_messages",
+    "repair_bag",
 ]

@@ -1,4 +1,9 @@
-"""Read MCAP recordings, complete or cut short, without rclpy."""
+"""Read MCAP recordings, complete, cut short or with damaged chunks, without rclpy.
+
+A recording that was not closed (crash, kill, full disk) is read up to its last complete
+record. A chunk whose compressed data or CRC is corrupt is skipped and the reading goes on
+with the next record; what was skipped is counted in a :class:`ReadDamage`.
+"""
 
 from __future__ import annotations
 
@@ -8,18 +13,82 @@ from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from os import PathLike
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
+import zstandard
 from mcap.exceptions import McapError
-from mcap.records import Channel, McapRecord, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader
+from mcap.reader import SeekingReader
+from mcap.records import Channel, Chunk, McapRecord, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap_ros2.decoder import DecoderFactory
 
 _log = logging.getLogger(__name__)
 
+#: The eight bytes every MCAP file begins (and, once closed, ends) with.
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+
+# What the mcap reader raises on a record cut short or with an impossible length.
+_CUT_SHORT_ERRORS = (McapError, EOFError, struct.error, ValueError)
+# What decompressing and parsing a corrupt chunk raises: zstd, lz4 (RuntimeError), a CRC
+# mismatch (McapError), or records cut short inside the chunk.
+_DAMAGED_CHUNK_ERRORS = (zstandard.ZstdError, RuntimeError, *_CUT_SHORT_ERRORS)
+
 
 class BagTruncatedError(RuntimeError):
     """The recording ends inside a record: it was not closed (crash, kill, full disk)."""
+
+
+class BagDamagedError(RuntimeError):
+    """A chunk of the recording could not be decompressed or failed its CRC."""
+
+
+class NotMcapError(ValueError):
+    """The file does not begin with the MCAP magic bytes: it is not an MCAP recording."""
+
+
+@dataclass
+class ReadDamage:
+    """What could not be read from the files of a recording.
+
+    Attributes
+    ----------
+    truncated : list of str
+        One reason per file that ends inside a record (it was not closed).
+    skipped_chunks : int
+        Chunks skipped because they could not be decompressed or failed their CRC.
+    skipped_bytes : int
+        Compressed size of the skipped chunks, bytes.
+    skipped_log_ns : int
+        Log time spanned by the skipped chunks, ns (from their chunk headers).
+    orphan_messages : int
+        Messages dropped because their channel or schema was defined in a skipped chunk.
+    errors : list of str
+        One line per skipped chunk: file, byte offset and the decoder's error.
+    """
+
+    truncated: list[str] = field(default_factory=list)
+    skipped_chunks: int = 0
+    skipped_bytes: int = 0
+    skipped_log_ns: int = 0
+    orphan_messages: int = 0
+    errors: list[str] = field(default_factory=list)
+
+    @property
+    def damaged(self) -> bool:
+        """Whether any chunk or message was skipped (a cut-short end is not counted)."""
+        return bool(self.skipped_chunks or self.orphan_messages)
+
+    def describe(self) -> str:
+        """Return one line saying what was skipped, or an empty string when nothing was."""
+        parts = []
+        if self.skipped_chunks:
+            parts.append(f"skipped {self.skipped_chunks} damaged chunk(s), "
+                         f"{self.skipped_bytes} bytes, "
+                         f"{self.skipped_log_ns * 1e-9:.3f} s of log time")
+        if self.orphan_messages:
+            parts.append(f"dropped {self.orphan_messages} message(s) whose channel was "
+                         "defined in a damaged chunk")
+        return "; ".join(parts)
 
 
 @dataclass(frozen=True)
@@ -49,14 +118,88 @@ class BagMessage:
     publish_time_ns: int
 
 
-def _records(path: Path, state: dict[str, str | None]) -> Iterator[McapRecord]:
-    """Yield the records of one file in order, stopping cleanly where it was cut short."""
+def read_records(path: str | PathLike[str], damage: ReadDamage) -> Iterator[McapRecord]:
+    """Yield the records of one MCAP file in order, chunks broken up into their records.
+
+    Stops cleanly where the file was cut short and skips chunks that cannot be read, noting
+    both in ``damage``.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        One ``.mcap`` file.
+    damage : ReadDamage
+        Updated with what could not be read.
+
+    Raises
+    ------
+    NotMcapError
+        When the file does not begin with the MCAP magic bytes.
+    """
+    path = Path(path)
     with open(path, "rb") as stream:
-        try:
-            yield from StreamReader(stream, record_size_limit=1 << 30).records
-        except (McapError, EOFError, struct.error, ValueError) as error:
-            # Everything before the incomplete record has been yielded.
-            state["truncated"] = f"{path}: {type(error).__name__}: {error}"
+        head = stream.read(len(MCAP_MAGIC))
+        if head != MCAP_MAGIC:
+            if MCAP_MAGIC.startswith(head):
+                # Empty or cut inside the magic: a recording killed before its first flush.
+                damage.truncated.append(f"{path}: ends after {len(head)} bytes")
+                return
+            raise NotMcapError(f"{path}: not an MCAP file (it does not begin with the "
+                               "MCAP magic bytes)")
+        # A closed file's summary repeats every schema and channel: with them first, the
+        # messages of a channel defined in a damaged chunk are still readable.
+        yield from _summary_definitions(stream)
+        stream.seek(0)
+        records = StreamReader(stream, emit_chunks=True, record_size_limit=1 << 30).records
+        while True:
+            position = stream.tell()
+            try:
+                record = next(records)
+            except StopIteration:
+                return
+            except _CUT_SHORT_ERRORS as error:
+                # Everything before the incomplete record has been yielded.
+                damage.truncated.append(f"{path}: {type(error).__name__}: {error}")
+                return
+            if not isinstance(record, Chunk):
+                yield record
+                continue
+            try:
+                inner = breakup_chunk(record, validate_crc=True)
+            except _DAMAGED_CHUNK_ERRORS as error:
+                damage.skipped_chunks += 1
+                damage.skipped_bytes += len(record.data)
+                damage.skipped_log_ns += max(
+                    0, record.message_end_time - record.message_start_time)
+                damage.errors.append(f"{path}: chunk near byte {position}: "
+                                     f"{type(error).__name__}: {error}")
+                continue
+            yield from inner
+
+
+def _summary_definitions(stream: BinaryIO) -> list[Schema | Channel]:
+    """Return the schemas and channels of a closed file's summary; none if it has none."""
+    stream.seek(0)
+    try:
+        summary = SeekingReader(stream).get_summary()
+    except _CUT_SHORT_ERRORS:
+        return []  # not closed, or its summary is damaged: the data section defines them
+    if summary is None:
+        return []
+    return [*summary.schemas.values(), *summary.channels.values()]
+
+
+def _report(damage: ReadDamage, strict: bool) -> None:
+    """Raise (``strict``) or log a warning for what could not be read."""
+    if strict and damage.truncated:
+        raise BagTruncatedError("; ".join(damage.truncated))
+    if strict and damage.damaged:
+        raise BagDamagedError(f"{damage.describe()}: {'; '.join(damage.errors)}")
+    if damage.damaged:
+        _log.warning("recording damaged, read the rest: %s", damage.describe())
+    if damage.truncated:
+        _log.warning("recording cut short, read up to the last complete chunk: %s",
+                     "; ".join(damage.truncated))
 
 
 def _paths(path: str | PathLike[str]) -> list[Path]:
@@ -85,48 +228,71 @@ def read_messages(path: str | PathLike[str], topics: Iterable[str] | None = None
     decode : bool
         Decode CDR into message objects (``mcap_ros2``) using the schemas in the file.
     strict : bool
-        Raise :class:`BagTruncatedError` at the end of a file that was not closed; otherwise
-        log a warning and keep what was readable.
+        Raise :class:`BagTruncatedError` at the end of a file that was not closed and
+        :class:`BagDamagedError` at the end of one with a damaged chunk; otherwise log a
+        warning saying what was skipped and keep what was readable.
 
     Yields
     ------
     BagMessage
+
+    Raises
+    ------
+    NotMcapError
+        When a file is not an MCAP file.
     """
     wanted = None if topics is None else set(topics)
     factory = DecoderFactory()
     for file in _paths(path):
-        state = {"truncated": None}
-        schemas, channels, decoders = {}, {}, {}
-        for record in _records(file, state):
-            if isinstance(record, Schema):
-                schemas[record.id] = record
-            elif isinstance(record, Channel):
-                channels[record.id] = record
-            elif isinstance(record, Message):
-                channel = channels[record.channel_id]
-                if wanted is not None and channel.topic not in wanted:
-                    continue
-                schema = schemas[channel.schema_id]
-                message = None
-                if decode:
-                    decoder = decoders.get(channel.id)
-                    if decoder is None:
-                        decoder = factory.decoder_for(channel.message_encoding, schema)
-                        decoders[channel.id] = decoder
-                    message = decoder(record.data)
-                yield BagMessage(
-                    channel.topic,
-                    schema.name,
-                    message,
-                    record.data,
-                    record.log_time,
-                    record.publish_time,
-                )
-        if state["truncated"]:
-            if strict:
-                raise BagTruncatedError(state["truncated"])
-            _log.warning("recording cut short, read up to the last complete chunk: %s",
-                         state["truncated"])
+        damage = ReadDamage()
+        decoders = {}
+        records = read_records(file, damage)
+        for record, channel, schema in messages_with_channels(records, damage):
+            if wanted is not None and channel.topic not in wanted:
+                continue
+            message = None
+            if decode:
+                decoder = decoders.get(channel.id)
+                if decoder is None:
+                    decoder = factory.decoder_for(channel.message_encoding, schema)
+                    decoders[channel.id] = decoder
+                message = decoder(record.data)
+            yield BagMessage(
+                channel.topic,
+                schema.name,
+                message,
+                record.data,
+                record.log_time,
+                record.publish_time,
+            )
+        _report(damage, strict)
+
+
+def messages_with_channels(records: Iterable[McapRecord], damage: ReadDamage,
+                           others: list[McapRecord] | None = None
+                           ) -> Iterator[tuple[Message, Channel, Schema]]:
+    """Yield each message of one file's records with its channel and schema.
+
+    Messages whose channel or schema is unknown (defined in a skipped chunk) are counted in
+    ``damage`` and dropped; every record that is not a message is appended to ``others``
+    when given.
+    """
+    schemas, channels = {}, {}
+    for record in records:
+        if isinstance(record, Message):
+            channel = channels.get(record.channel_id)
+            schema = None if channel is None else schemas.get(channel.schema_id)
+            if schema is None:
+                damage.orphan_messages += 1
+            else:
+                yield record, channel, schema
+            continue
+        if isinstance(record, Schema):
+            schemas[record.id] = record
+        elif isinstance(record, Channel):
+            channels[record.id] = record
+        if others is not None:
+            others.append(record)
 
 
 @dataclass
@@ -155,6 +321,7 @@ class BagInfo:
     end_ns: int = 0
     truncated: bool = False
     metadata: dict[str, dict[str, str]] = field(default_factory=dict)
+    damage: ReadDamage = field(default_factory=ReadDamage)
 
     @property
     def duration(self) -> float:
@@ -178,29 +345,33 @@ def bag_info(path: str | PathLike[str]) -> BagInfo:
     Returns
     -------
     BagInfo
+
+    Raises
+    ------
+    NotMcapError
+        When a file is not an MCAP file.
     """
     files = _paths(path)
     info = BagInfo(files=[str(f) for f in files])
     start, end = None, None
     for file in files:
-        state = {"truncated": None}
-        schemas, channels = {}, {}
-        for record in _records(file, state):
-            if isinstance(record, Schema):
-                schemas[record.id] = record.name
-            elif isinstance(record, Channel):
-                channels[record.id] = record
-                info.topics.setdefault(record.topic, TopicInfo(schemas[record.schema_id]))
-            elif isinstance(record, Message):
-                topic = info.topics[channels[record.channel_id].topic]
-                if topic.count == 0:
-                    topic.first_ns = record.log_time
-                topic.count += 1
-                topic.last_ns = max(topic.last_ns, record.log_time)
-                start = record.log_time if start is None else min(start, record.log_time)
-                end = record.log_time if end is None else max(end, record.log_time)
+        others = []
+        records = read_records(file, info.damage)
+        for record, channel, schema in messages_with_channels(records, info.damage, others):
+            topic = info.topics.setdefault(channel.topic, TopicInfo(schema.name))
+            if topic.count == 0:
+                topic.first_ns = record.log_time
+            topic.count += 1
+            topic.last_ns = max(topic.last_ns, record.log_time)
+            start = record.log_time if start is None else min(start, record.log_time)
+            end = record.log_time if end is None else max(end, record.log_time)
+        schema_names = {r.id: r.name for r in others if isinstance(r, Schema)}
+        for record in others:
+            if isinstance(record, Channel) and record.schema_id in schema_names:
+                # A topic whose channel was declared but that has no message yet.
+                info.topics.setdefault(record.topic, TopicInfo(schema_names[record.schema_id]))
             elif isinstance(record, Metadata):
                 info.metadata[record.name] = dict(record.metadata)
-        info.truncated = info.truncated or bool(state["truncated"])
+    info.truncated = bool(info.damage.truncated)
     info.start_ns, info.end_ns = start or 0, end or 0
     return info

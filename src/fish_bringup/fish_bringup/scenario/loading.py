@@ -70,13 +70,21 @@ def read_yaml_file(path: str | os.PathLike[str], what: str = "scenario") -> Any:
     Raises
     ------
     ScenarioError
-        If the file cannot be read, or on a syntax error or duplicate key.
+        If the file cannot be read or is not UTF-8 text, or on a syntax error or duplicate
+        key.
     """
     source = str(path)
     try:
-        text = Path(path).read_text(encoding="utf-8")
+        data = Path(path).read_bytes()
     except OSError as error:
         raise ScenarioError([("", f"cannot read {what}: {error.strerror}")], source) from None
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as error:
+        line = data.count(b"\n", 0, error.start) + 1
+        raise ScenarioError([("", f"the {what} is not UTF-8 text: byte "
+                                  f"0x{data[error.start]:02x} at offset {error.start} "
+                                  f"(line {line}) {error.reason}")], source) from None
     return read_yaml(text, source)
 
 

@@ -1,0 +1,182 @@
+"""Rewrite a cut-short or chunk-damaged MCAP recording into a closed, indexed one.
+
+A recording that was not closed (the recorder killed, the disk full) has no summary, no
+indexes and no closing magic: :func:`fish_bringup.bag.read_messages` reads it up to its last
+complete chunk, but indexed readers (``rosbags``, ``mcap``'s seeking reader) refuse it.
+:func:`repair_bag` copies everything readable, as it is, into a new file written by the
+``mcap`` writer: the same profile, schemas, channels with their metadata, messages with
+their log and publish times, sequence numbers and raw bytes, metadata and attachments; zstd
+chunks, then the summary and indexes.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from os import PathLike
+from pathlib import Path
+from typing import BinaryIO
+
+from mcap.records import Attachment, Channel, Header, McapRecord, Metadata, Schema
+from mcap.writer import CompressionType, Writer
+
+from fish_bringup.bag.reader import (
+    BagTruncatedError,
+    ReadDamage,
+    messages_with_channels,
+    read_records,
+)
+
+#: Name of the metadata record a repaired file gets, saying where it came from.
+REPAIR_METADATA = "fish_bag_repair"
+# As the recorder writes them (fish_bringup.bag.writer.BagWriter's default).
+_CHUNK_SIZE = 256 * 1024
+
+
+@dataclass
+class RepairReport:
+    """What :func:`repair_bag` kept and what it could not.
+
+    Attributes
+    ----------
+    source, destination : str
+        The files read and written.
+    kept : int
+        Messages written.
+    topics : dict of str to int
+        Messages written per topic.
+    damage : ReadDamage
+        What could not be read from the source (its cut-short end, skipped chunks,
+        messages whose channel was lost with a skipped chunk).
+    """
+
+    source: str
+    destination: str
+    kept: int = 0
+    topics: dict[str, int] = field(default_factory=dict)
+    damage: ReadDamage = field(default_factory=ReadDamage)
+
+    def describe(self) -> str:
+        """Return one line: what was kept, and what was dropped or why nothing was."""
+        lines = [f"kept {self.kept} messages on {len(self.topics)} topics"]
+        if self.damage.truncated:
+            lines.append("the source was cut short (everything up to its last complete "
+                         "record was kept)")
+        if self.damage.damaged:
+            lines.append(self.damage.describe())
+        if not self.damage.truncated and not self.damage.damaged:
+            lines.append("the source was complete, nothing dropped")
+        return "; ".join(lines)
+
+
+def repair_bag(source: str | PathLike[str], destination: str | PathLike[str],
+               overwrite: bool = False) -> RepairReport:
+    """Copy every readable record of ``source`` into a closed, indexed MCAP file.
+
+    Parameters
+    ----------
+    source : str or pathlib.Path
+        One ``.mcap`` file, closed or not.
+    destination : str or pathlib.Path
+        The file to write; written under a temporary name beside it, then renamed, so a
+        failure leaves no half-written file.
+    overwrite : bool
+        Replace an existing ``destination``.
+
+    Returns
+    -------
+    RepairReport
+
+    Raises
+    ------
+    FileNotFoundError
+        When ``source`` is not a file.
+    FileExistsError
+        When ``destination`` exists and ``overwrite`` is false.
+    ValueError
+        When ``destination`` is ``source``.
+    NotMcapError
+        When ``source`` is not an MCAP file.
+    BagTruncatedError
+        When ``source`` is cut short before its header: there is nothing to keep.
+    """
+    source, destination = Path(source), Path(destination)
+    if not source.is_file():
+        raise FileNotFoundError(f"no recording file at {source}")
+    if destination.exists() and destination.resolve() == source.resolve():
+        raise ValueError(f"{destination} is the file being repaired; write another one")
+    if destination.is_dir():
+        raise IsADirectoryError(f"{destination} is a directory, not a recording file")
+    if destination.exists() and not overwrite:
+        raise FileExistsError(f"{destination} exists; pass --overwrite to replace it")
+    report = RepairReport(str(source), str(destination))
+    temporary = destination.with_name(f".{destination.name}.repairing")
+    try:
+        with open(temporary, "wb") as stream:
+            _copy(source, stream, report)
+        os.replace(temporary, destination)
+    finally:
+        temporary.unlink(missing_ok=True)
+    return report
+
+
+def _copy(source: Path, stream: BinaryIO, report: RepairReport) -> None:
+    """Write the readable records of ``source`` to ``stream``, counting into ``report``."""
+    others: list[McapRecord] = []
+    writer = None
+    schema_ids, channel_ids = {}, {}  # the source's ids -> the new file's
+
+    def start() -> Writer:
+        header = next((r for r in others if isinstance(r, Header)), None)
+        if header is None:
+            raise BagTruncatedError(f"{source}: cut short before its MCAP header; nothing "
+                                    "to repair")
+        new = Writer(stream, chunk_size=_CHUNK_SIZE, compression=CompressionType.ZSTD)
+        new.start(profile=header.profile,
+                  library=f"{header.library} (closed by fish bag repair)".strip())
+        return new
+
+    def channel_id(channel: Channel, schema: Schema) -> int:
+        if channel.id not in channel_ids:
+            if schema.id not in schema_ids:
+                schema_ids[schema.id] = writer.register_schema(
+                    name=schema.name, encoding=schema.encoding, data=schema.data)
+            channel_ids[channel.id] = writer.register_channel(
+                topic=channel.topic, message_encoding=channel.message_encoding,
+                schema_id=schema_ids[schema.id], metadata=dict(channel.metadata))
+        return channel_ids[channel.id]
+
+    for message, channel, schema in messages_with_channels(
+            read_records(source, report.damage), report.damage, others):
+        if writer is None:
+            writer = start()
+        writer.add_message(channel_id=channel_id(channel, schema), log_time=message.log_time,
+                           data=message.data, publish_time=message.publish_time,
+                           sequence=message.sequence)
+        report.kept += 1
+        report.topics[channel.topic] = report.topics.get(channel.topic, 0) + 1
+    if writer is None:
+        writer = start()
+    # Channels declared but without messages, then what is not a message, as it was.
+    schemas = {r.id: r for r in others if isinstance(r, Schema)}
+    for record in others:
+        if isinstance(record, Channel) and record.schema_id in schemas:
+            channel_id(record, schemas[record.schema_id])
+    for record in others:
+        # A closed source's summary indexes these; the records themselves appear once.
+        if isinstance(record, Metadata):
+            writer.add_metadata(record.name, dict(record.metadata))
+        elif isinstance(record, Attachment):
+            writer.add_attachment(log_time=record.log_time, create_time=record.create_time,
+                                  name=record.name, media_type=record.media_type,
+                                  data=record.data)
+    damage = report.damage
+    writer.add_metadata(REPAIR_METADATA, {
+        "source": str(source),
+        "kept": str(report.kept),
+        "cut_short": str(bool(damage.truncated)).lower(),
+        "skipped_chunks": str(damage.skipped_chunks),
+        "skipped_bytes": str(damage.skipped_bytes),
+        "dropped_messages": str(damage.orphan_messages),
+    })
+    writer.finish()

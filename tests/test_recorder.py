@@ -160,3 +160,31 @@ def test_writer_rejects_bad_options(tmp_path):
 def test_missing_recording_is_a_clear_error(tmp_path):
     with pytest.raises(FileNotFoundError, match="no recording"):
         bag_info(tmp_path / "absent.mcap")
+
+
+def test_writer_refuses_an_existing_file_unless_told_to_overwrite(ros, tmp_path):
+    precious = tmp_path / "precious.mcap"
+    precious.write_bytes(b"precious recording")
+    with pytest.raises(FileExistsError, match="not overwriting"):
+        BagWriter(precious)
+    assert precious.read_bytes() == b"precious recording"
+    (tmp_path / "split_3.mcap").write_bytes(b"old part")
+    with pytest.raises(FileExistsError, match="split_3.mcap"):
+        BagWriter(tmp_path / "split.mcap", split_size=1000)
+    BagWriter(precious, overwrite=True).close()
+    assert bag_info(precious).message_count == 0 and not bag_info(precious).truncated
+
+
+@pytest.mark.slow
+def test_recorder_refuses_an_existing_output_with_a_clear_reason(ros, env, tmp_path):
+    bag = tmp_path / "precious.mcap"
+    bag.write_bytes(b"x" * 1100)
+    with process_group(env, tmp_path / "logs") as group:
+        recorder = group.start(
+            "recorder", [executable("fish_bringup", "recorder"), "--ros-args", "-p",
+                         f"output:={bag}"])
+        status = recorder.wait(timeout=20.0)
+        log = group.log_tail("recorder")
+    assert status == 1, log
+    assert "exists: not overwriting" in log and "Traceback" not in log
+    assert bag.read_bytes() == b"x" * 1100

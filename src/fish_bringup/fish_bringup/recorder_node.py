@@ -44,6 +44,9 @@ class Recorder(Node):
     def __init__(self) -> None:
         super().__init__("recorder")
         self._output = declare(self, "output", "run.mcap", "MCAP file to write", read_only=True)
+        overwrite = declare(self, "overwrite", False,
+                            "Replace an existing output; otherwise refuse to start",
+                            read_only=True)
         topics = declare(self, "topics", [""], "Topics to record; empty for all", read_only=True)
         self._wanted = {t for t in topics if t}
         self._excluded = set(declare(self, "exclude", [""], "Topics never recorded",
@@ -70,6 +73,7 @@ class Recorder(Node):
             compression=compression,
             split_size=int(split_mib * 1024 * 1024) or None,
             split_duration=split_s or None,
+            overwrite=overwrite,
         )
         self._recorded = {}
         self.received = 0

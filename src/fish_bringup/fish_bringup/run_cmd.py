@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 import tempfile
 from pathlib import Path
@@ -56,6 +57,9 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
                         help="with --ros: folder for the recording, node logs and ROS_HOME "
                              "(default: a new temporary folder)")
     parser.add_argument("--bag", metavar="FILE", help="with --ros: keep the MCAP recording")
+    parser.add_argument("--overwrite", action="store_true",
+                        help="with --ros: replace an existing recording (--bag FILE, or "
+                             "run.mcap in --run-dir); without it the run refuses to start")
     parser.add_argument("--plot", metavar="FILE",
                         help="write the mission figure (depth, heading, joints) as PNG")
     parser.add_argument("--backend", choices=BACKENDS, default="numpy",
@@ -88,17 +92,21 @@ def run_command(args: argparse.Namespace) -> int:
         raise ScenarioError([("--domain", f"must be a ROS_DOMAIN_ID in [0, {MAX_DOMAIN_ID}], "
                               f"got {args.domain}")], "fish run")
     scenario = load_scenario(args.scenario, overrides=overrides)
+    if args.bag and not args.ros:
+        raise ScenarioError([("--bag", "only a run with --ros is recorded")], "fish run")
+    if args.rate is not None and not (math.isfinite(args.rate) and 0.0 < args.rate <= 100.0):
+        raise ScenarioError([("--rate", f"must be in (0, 100] simulated s per wall s, got "
+                              f"{args.rate}")], "fish run")
+    if args.ros:
+        problems = recording_problems(args.bag, args.run_dir, args.overwrite)
+        if problems:
+            raise ScenarioError(problems, "fish run")
     if args.check:
         print(f"{scenario.source}: ok")
         return 0
     if args.backend != "numpy" and (args.ros or scenario.closed_loop):
         raise ScenarioError([("--backend", "the compiled backend runs open-loop scenarios "
                               "in-process only")], "fish run")
-    if args.bag and not args.ros:
-        raise ScenarioError([("--bag", "only a run with --ros is recorded")], "fish run")
-    if args.rate is not None and not (math.isfinite(args.rate) and 0.0 < args.rate <= 100.0):
-        raise ScenarioError([("--rate", f"must be in (0, 100] simulated s per wall s, got "
-                              f"{args.rate}")], "fish run")
     if args.ros:
         status, summary, trajectory = _run_through_graph(scenario, args)
         if status:
@@ -123,6 +131,48 @@ def run_command(args: argparse.Namespace) -> int:
     return 0
 
 
+def recording_problems(bag: str | None, run_dir: str | None, overwrite: bool
+                       ) -> list[tuple[str, str]]:
+    """Return what is wrong with where ``fish run --ros`` would write its recording.
+
+    Checked before the scenario runs, so that no node starts and no existing file is
+    touched when the recording cannot be written.
+
+    Parameters
+    ----------
+    bag : str or None
+        ``--bag``: the recording to write.
+    run_dir : str or None
+        ``--run-dir``: the recording is its ``run.mcap`` when there is no ``--bag``.
+    overwrite : bool
+        ``--overwrite``: an existing recording may be replaced.
+
+    Returns
+    -------
+    list of tuple of (str, str)
+        ``(option, problem)`` pairs; empty when the recording can be written.
+    """
+    if bag:
+        option, path = "--bag", Path(bag)
+    elif run_dir:
+        option, path = "--run-dir", Path(run_dir) / "run.mcap"
+    else:
+        return []  # a new temporary folder
+    if path.is_dir():
+        return [(option, f"{path} is a directory, not a recording file")]
+    if path.exists() and not overwrite:
+        return [(option, f"{path} exists ({path.stat().st_size} bytes); pass --overwrite "
+                         "to replace it")]
+    folder = path.absolute().parent
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent  # the folders that do not exist yet are created
+    if not folder.is_dir():
+        return [(option, f"cannot create {path}: {folder} is not a folder")]
+    if not os.access(folder, os.W_OK | os.X_OK):
+        return [(option, f"cannot create {path}: {folder} is not writable")]
+    return []
+
+
 def _run_through_graph(scenario: Scenario, args: argparse.Namespace
                        ) -> tuple[int, dict[str, Any] | None, Trajectory | None]:
     """Handle ``fish run --ros``; return ``(status, summary, trajectory)``.
@@ -138,10 +188,14 @@ def _run_through_graph(scenario: Scenario, args: argparse.Namespace
 
     try:
         run = run_through_graph(scenario, run_dir, real_time_factor=args.rate, progress=say,
-                                bag=args.bag, lockstep=args.lockstep, domain_id=args.domain)
+                                bag=args.bag, lockstep=args.lockstep, domain_id=args.domain,
+                                overwrite=args.overwrite)
     except GraphRunError as error:
         print(f"fish run --ros: {error}", file=sys.stderr)
         return 1, None, None
+    except FileExistsError as error:  # the recording appeared after the check
+        print(f"fish run --ros: {error}", file=sys.stderr)
+        return 2, None, None
     except GraphInterrupted as stop:
         print(f"fish run --ros: {stop}; every node was stopped and the recording closed "
               f"(run folder {run_dir})", file=sys.stderr)

@@ -62,11 +62,14 @@ class BagWriter:
         Start a new file when the current one exceeds this many bytes.
     split_duration : float, optional
         Start a new file when the current one spans more than this many seconds of log time.
+    overwrite : bool
+        Replace existing files; by default an existing output (or, with splitting, any
+        existing ``<stem>_<n>.mcap``) raises ``FileExistsError`` before anything is written.
     """
 
     def __init__(self, path: str | PathLike[str], chunk_size: int = 256 * 1024,
                  compression: str = "zstd", split_size: int | None = None,
-                 split_duration: float | None = None) -> None:
+                 split_duration: float | None = None, overwrite: bool = False) -> None:
         if compression not in ("zstd", "lz4", "none"):
             raise ValueError(f"compression must be zstd, lz4 or none, not {compression!r}")
         if split_size is not None and split_size <= 0:
@@ -75,6 +78,11 @@ class BagWriter:
             raise ValueError("split_duration must be positive")
         self._base = Path(path)
         self._split = split_size is not None or split_duration is not None
+        self._overwrite = bool(overwrite)
+        existing = [] if self._overwrite else self._existing_outputs()
+        if existing:
+            raise FileExistsError(f"{existing[0]} exists: not overwriting a recording (set "
+                                  "overwrite to replace it)")
         self._split_size = split_size
         self._split_duration_ns = None if split_duration is None else int(split_duration * 1e9)
         self._chunk_size = chunk_size
@@ -88,6 +96,14 @@ class BagWriter:
         self.paths = []
         self._open()
 
+    def _existing_outputs(self) -> list[Path]:
+        """Return the files this writer would write that exist already."""
+        if not self._split:
+            return [self._base] if self._base.exists() else []
+        stem, suffix = self._base.stem, self._base.suffix
+        return sorted(p for p in self._base.parent.glob(f"{stem}_*{suffix}")
+                      if p.name[len(stem) + 1:len(p.name) - len(suffix)].isdigit())
+
     def _open(self) -> None:
         path = (
             self._base.with_name(f"{self._base.stem}_{len(self.paths)}{self._base.suffix}")
@@ -95,7 +111,8 @@ class BagWriter:
             else self._base
         )
         path.parent.mkdir(parents=True, exist_ok=True)
-        self._file = open(path, "wb")
+        # "xb" fails rather than truncate a file that appeared since the check above.
+        self._file = open(path, "wb" if self._overwrite else "xb")
         self._writer = Writer(
             self._file, chunk_size=self._chunk_size, compression=self._compression
         )

@@ -15,7 +15,6 @@ from os import PathLike
 from pathlib import Path
 from typing import Any, BinaryIO
 
-import zstandard
 from mcap.exceptions import McapError
 from mcap.reader import SeekingReader
 from mcap.records import Channel, Chunk, McapRecord, Message, Metadata, Schema
@@ -29,9 +28,6 @@ MCAP_MAGIC = b"\x89MCAP0\r\n"
 
 # What the mcap reader raises on a record cut short or with an impossible length.
 _CUT_SHORT_ERRORS = (McapError, EOFError, struct.error, ValueError)
-# What decompressing and parsing a corrupt chunk raises: zstd, lz4 (RuntimeError), a CRC
-# mismatch (McapError), or records cut short inside the chunk.
-_DAMAGED_CHUNK_ERRORS = (zstandard.ZstdError, RuntimeError, *_CUT_SHORT_ERRORS)
 
 
 class BagTruncatedError(RuntimeError):
@@ -166,7 +162,10 @@ def read_records(path: str | PathLike[str], damage: ReadDamage) -> Iterator[Mcap
                 continue
             try:
                 inner = breakup_chunk(record, validate_crc=True)
-            except _DAMAGED_CHUNK_ERRORS as error:
+            except Exception as error:  # noqa: BLE001
+                # A corrupt chunk raises whatever its decompressor raises (zstandard's
+                # ZstdError, lz4's RuntimeError), a CRC mismatch (McapError) or a record
+                # cut short inside it; the mcap package wraps none of them.
                 damage.skipped_chunks += 1
                 damage.skipped_bytes += len(record.data)
                 damage.skipped_log_ns += max(

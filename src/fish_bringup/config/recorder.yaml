@@ -2,4 +2,5 @@
 recorder:
   ros__parameters:
     output: run.mcap
+    overwrite: false   # an existing output file is refused unless true
     topics: [""]

@@ -88,10 +88,12 @@ STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 
 class _StopOnSignal:
-    """While a run lasts, the first stop signal raises :class:`GraphInterrupted`.
+    """While a run lasts, a stop signal makes the run's next check raise GraphInterrupted.
 
-    The exception unwinds the run, whose ``finally`` stops every node and closes the
-    recording; further signals during that clean-up are only noted, so the clean-up ends.
+    The handler only notes the signal: raising from it could land inside rclpy (a task
+    half made, whose finaliser then prints a traceback). The run's loops check several
+    times a second (:meth:`check`, through ``_Graph.check_alive``); the exception unwinds
+    the run, whose ``finally`` stops every node and closes the recording.
     """
 
     def __enter__(self) -> "_StopOnSignal":
@@ -104,14 +106,15 @@ class _StopOnSignal:
 
     def _on_signal(self, number: int, frame: Any) -> None:
         self.received.append(number)
-        if len(self.received) == 1:
-            raise GraphInterrupted(number)
+
+    def check(self) -> None:
+        """Raise :class:`GraphInterrupted` if a stop signal has arrived."""
+        if self.received:
+            raise GraphInterrupted(self.received[0])
 
     def __exit__(self, *exc: Any) -> None:
         for number, handler in self._previous.items():
             signal.signal(number, handler)
-
-
 
 
 @dataclass
@@ -282,9 +285,10 @@ def _executable(package: str, name: str) -> Path:
 class _Graph:
     """The node processes of one run, with their logs."""
 
-    def __init__(self, run_dir: Path, env: dict[str, str]) -> None:
+    def __init__(self, run_dir: Path, env: dict[str, str], stop: _StopOnSignal) -> None:
         self.run_dir = run_dir
         self.env = env
+        self.stop_signals = stop
         self.processes = {}
         self.logs = {}
 
@@ -304,6 +308,8 @@ class _Graph:
         return "\n".join(text[-lines:])
 
     def check_alive(self) -> None:
+        """Raise if a stop signal came (GraphInterrupted) or a node died (GraphRunError)."""
+        self.stop_signals.check()
         for name, process in self.processes.items():
             if process.poll() is not None:
                 raise GraphRunError(
@@ -499,10 +505,12 @@ def run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
         SIGINT, SIGTERM or SIGHUP arrived; every node was stopped and the recording closed
         first.
     """
-    with _StopOnSignal():
-        return _run_through_graph(
+    with _StopOnSignal() as stop:
+        run = _run_through_graph(
             scenario, run_dir, real_time_factor, domain_id, progress, on_release, before_stop,
-            sim_time, bag, lockstep, extra_parameters, overwrite)
+            sim_time, bag, lockstep, extra_parameters, overwrite, stop)
+        stop.check()  # a signal during the clean-up: the run is complete, but say so
+        return run
 
 
 def _run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
@@ -513,7 +521,7 @@ def _run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
                        sim_time: bool, bag: str | PathLike[str] | None,
                        lockstep: bool | None,
                        extra_parameters: dict[str, dict[str, Any]] | None,
-                       overwrite: bool) -> GraphRun:
+                       overwrite: bool, stop: _StopOnSignal) -> GraphRun:
     # rclpy and the messages only on this path (see the module docstring).
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -554,7 +562,7 @@ def _run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     (run_dir / "ros_home").mkdir(exist_ok=True)
 
-    graph = _Graph(run_dir, env)
+    graph = _Graph(run_dir, env, stop)
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=domain_id)
     node = rclpy.create_node("mission_runner", context=context)
@@ -615,6 +623,7 @@ def _run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
             # other (the same announcements, another pair of participants) time to match.
             settle = time.monotonic() + DISCOVERY_SETTLE
             while time.monotonic() < settle:
+                graph.check_alive()
                 executor.spin_once(timeout_sec=0.05)
         say("graph is up; releasing the simulator")
         pause = node.create_client(SetBool, "/simulator/pause")

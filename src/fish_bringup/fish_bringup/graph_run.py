@@ -33,7 +33,13 @@ from typing import Any
 import yaml
 
 from fish_bringup.closed_loop import initial_command
-from fish_bringup.graph_description import LOOP_INPUTS, NODES, sim_time_parameters
+from fish_bringup.graph_description import (
+    DRIVERS,
+    LOCKSTEP_SOURCES,
+    LOOP_INPUTS,
+    NODES,
+    sim_time_parameters,
+)
 from fish_bringup.metrics import summarize
 from fish_bringup.mission_bag import command_delivery, trajectory_from_bag
 from fish_bringup.scenario import Scenario, ScenarioError
@@ -426,8 +432,9 @@ class _LastTick:
         from fish_graph.qos import COMMAND_QOS, PROGRESS_QOS
         from fish_msgs.msg import LockstepProgress, ServoCommand
 
-        self.waiting = [n for n in ("hmr3300_driver", "pdcr4010_driver", "depth_controller",
-                                    "heading_controller", "gait_generator") if n in params]
+        # Whoever reports progress in the loop (graph_description), and the gait generator.
+        reporters = (*DRIVERS, *LOCKSTEP_SOURCES, "gait_generator")
+        self.waiting = [n for n in reporters if n in params]
         self.done: dict[str, int] = {}
         node.create_subscription(LockstepProgress, f"/{topics.LOCKSTEP_PROGRESS}",
                                  lambda m: self._report(m.node, m), PROGRESS_QOS)

@@ -5,9 +5,11 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 
+from fish_graph import stop_signals
 from graph_helpers import WORKSPACE, executable, graph_probe, process_group
 
 # Packages with nodes, configuration and launch files; fish_graph is a library of them all.
@@ -165,3 +167,43 @@ def test_node_stops_on_sigterm(ros, env, domain_id, tmp_path):
         process.send_signal(signal.SIGTERM)
         assert process.wait(timeout=5.0) == 0, group.log_tail(script)
         assert "Traceback" not in group.log(script), group.log_tail(script)
+
+
+def _catches_sigterm(pid):
+    """Whether the process has a SIGTERM handler (``SigCgt`` in /proc).
+
+    Python installs none of its own, so this is the node's entry point having caught the
+    stop signals.
+    """
+    status = Path(f"/proc/{pid}/status").read_text()
+    caught = int(next(line.split()[1] for line in status.splitlines()
+                      if line.startswith("SigCgt:")), 16)
+    return bool(caught & (1 << (signal.SIGTERM - 1)))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("package,script", sorted(NODES))
+def test_a_stop_signal_during_start_up_is_a_clean_stop(ros, env, domain_id, tmp_path, package,
+                                                       script):
+    """A stop signal while a node starts is a clean stop, before its imports and during them.
+
+    Started as ``fish run --ros`` starts its nodes (stop signals blocked until the entry
+    point catches them), a SIGINT before the interpreter has even started; started as ``ros2
+    launch`` does, two SIGINTs as soon as the entry point has caught the signals, while the
+    node module is still importing.
+    """
+    with process_group(env, tmp_path) as group:
+        with stop_signals.blocked_in_children():
+            early = group.start("early", [executable(package, script)])
+        early.send_signal(signal.SIGINT)
+        assert early.wait(timeout=60.0) == 0, group.log_tail("early")
+
+        importing = group.start("importing", [executable(package, script)])
+        deadline = time.monotonic() + 60.0
+        while not _catches_sigterm(importing.pid) and time.monotonic() < deadline:
+            time.sleep(0.002)
+        importing.send_signal(signal.SIGINT)
+        importing.send_signal(signal.SIGINT)
+        assert importing.wait(timeout=60.0) == 0, group.log_tail("importing")
+        for label in ("early", "importing"):
+            assert "Traceback" not in group.log(label), group.log_tail(label)

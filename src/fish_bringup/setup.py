@@ -28,7 +28,7 @@ setup(
     tests_require=["pytest"],
     entry_points={
         "console_scripts": [
-            "recorder = fish_bringup.recorder_node:main",
+            "recorder = fish_bringup.entry_points:recorder",
             "fish = fish_bringup.cli:main",
         ],
     },

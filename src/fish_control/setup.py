@@ -26,9 +26,9 @@ setup(
     tests_require=["pytest"],
     entry_points={
         "console_scripts": [
-            "gait_generator = fish_control.gait_generator_node:main",
-            "heading_controller = fish_control.heading_controller_node:main",
-            "depth_controller = fish_control.depth_controller_node:main",
+            "gait_generator = fish_control.entry_points:gait_generator",
+            "heading_controller = fish_control.entry_points:heading_controller",
+            "depth_controller = fish_control.entry_points:depth_controller",
         ],
     },
 )

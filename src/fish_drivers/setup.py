@@ -25,8 +25,8 @@ setup(
     tests_require=["pytest"],
     entry_points={
         "console_scripts": [
-            "hmr3300_driver = fish_drivers.hmr3300_node:main",
-            "pdcr4010_driver = fish_drivers.pdcr4010_node:main",
+            "hmr3300_driver = fish_drivers.entry_points:hmr3300_driver",
+            "pdcr4010_driver = fish_drivers.entry_points:pdcr4010_driver",
         ],
     },
 )

@@ -23,7 +23,7 @@ setup(
     tests_require=["pytest"],
     entry_points={
         "console_scripts": [
-            "simulator = fish_sim.simulator_node:main",
+            "simulator = fish_sim.entry_points:simulator",
         ],
     },
 )

@@ -45,7 +45,7 @@ from fish_bringup.mission_bag import command_delivery, trajectory_from_bag
 from fish_bringup.scenario import Scenario, ScenarioError
 from fish_bringup.scenario.model import COMPASS_NOISE
 from fish_bringup.trajectory import RunResult, Trajectory
-from fish_graph import topics
+from fish_graph import stop_signals, topics
 from fish_graph.node_main import SUPERVISOR_ENV
 from fish_sim.core import load_vehicle
 
@@ -302,7 +302,9 @@ class _Graph:
         package, executable = NODES[name]
         log_path = self.run_dir / "logs" / f"{name}.log"
         log_path.parent.mkdir(parents=True, exist_ok=True)
-        with open(log_path, "wb") as log:
+        # Blocked until the node's entry point catches them: a stop signal at any moment of
+        # its start-up is then a clean stop (see fish_graph.stop_signals).
+        with open(log_path, "wb") as log, stop_signals.blocked_in_children():
             self.processes[name] = subprocess.Popen(
                 [str(_executable(package, executable)), "--ros-args", "--params-file",
                  str(parameter_file)],

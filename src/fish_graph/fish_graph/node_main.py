@@ -9,13 +9,13 @@ process group, then launch's own), and a supervisor may follow with SIGTERM.
 rclpy's own handlers cannot promise that: they chain to Python's, which raises
 ``KeyboardInterrupt`` wherever the main thread happens to be (inside ``destroy_node``, say),
 and a signal that lands after rclpy has uninstalled its handler at shutdown kills the
-process (exit status -2). So :func:`run_node` installs no rclpy handler and replaces
-Python's with one that does nothing; the C-level part of Python's handling still writes
-the signal's number to a wake-up pipe (``signal.set_wakeup_fd``) from whichever thread the
-kernel chose, and a thread of ours reads it: the first signal shuts the ROS context down,
-which wakes the executor and ends the spin; a signal during construction makes the next
-rclpy call fail on the invalid context, which is then a clean stop too. A third signal ends
-a node that hangs in its teardown at once (status 1), so a stop can always be forced.
+process (exit status -2). So :func:`run_node` installs no rclpy handler; the signals are
+caught by :mod:`fish_graph.stop_signals` (installed by the console entry point before the
+heavy imports, or here at the latest). A signal before the node is built means it is never
+built; the first signal after that shuts the ROS context down, which wakes the executor
+and ends the spin; a signal during construction makes the next rclpy call fail on the
+invalid context, which is then a clean stop too. A third signal ends a node that hangs in
+its teardown at once (status 1), so a stop can always be forced.
 """
 
 from __future__ import annotations
@@ -23,9 +23,7 @@ from __future__ import annotations
 import ctypes
 import os
 import signal
-import socket
 import sys
-import threading
 from typing import Callable, Sequence
 
 import rclpy
@@ -33,69 +31,12 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
-STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+from fish_graph import stop_signals
+
 # Set by a supervisor (``fish run --ros``) to its process id: the node then stops when that
 # process dies, however it dies, so no node outlives it.
 SUPERVISOR_ENV = "FISH_SUPERVISOR_PID"
 PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
-# Signals after which a node that is still tearing down is ended without waiting.
-FORCED_STOP_AFTER = 3
-
-
-class _StopSignals:
-    """Take the stop signals off Python's wake-up pipe in a thread and shut the context down.
-
-    Until :meth:`arm` is called (once the executor exists) a signal is only recorded:
-    shutting a context down while rclpy builds an executor on it leaves a half-built
-    executor whose finaliser prints a traceback.
-    """
-
-    def __init__(self):
-        self.received: list[int] = []
-        self._armed = False
-        self._lock = threading.Lock()
-        reader, writer = socket.socketpair()
-        writer.setblocking(False)
-        self._pipe = (reader, writer)  # kept open for the life of the process
-        signal.set_wakeup_fd(writer.fileno(), warn_on_full_buffer=False)
-        for number in STOP_SIGNALS:
-            # Python runs this later in the main thread; the pipe has already told us.
-            signal.signal(number, lambda number, frame: None)
-        threading.Thread(target=self._read, args=(reader,), name="stop-signals",
-                         daemon=True).start()
-
-    @property
-    def stopping(self) -> bool:
-        """Whether a stop signal has arrived."""
-        with self._lock:
-            return bool(self.received)
-
-    def arm(self) -> None:
-        """Shut the context down on the next signal, or now if one has arrived."""
-        with self._lock:
-            self._armed = True
-            pending = bool(self.received)
-        if pending:
-            rclpy.try_shutdown()
-
-    def _read(self, reader: socket.socket) -> None:
-        while data := reader.recv(64):
-            for number in data:
-                if number in STOP_SIGNALS:
-                    self._on_signal(number)
-
-    def _on_signal(self, number: int) -> None:
-        with self._lock:
-            self.received.append(number)
-            count = len(self.received)
-            armed = self._armed
-        if count >= FORCED_STOP_AFTER:
-            print(f"[shutdown] {count} stop signals: ending now", file=sys.stderr, flush=True)
-            os._exit(1)
-        if armed:
-            # Shutting the context down triggers the executor's guard condition, so a
-            # blocked spin wakes; a second call is a no-op.
-            rclpy.try_shutdown()
 
 
 def _stop_with_supervisor() -> None:
@@ -130,12 +71,12 @@ def run_node(node_factory: Callable[[], Node], args: Sequence[str] | None = None
         Process exit status: 0 on a clean stop, 1 when the node could not be built or
         failed while running.
     """
-    stop = _StopSignals()
+    stop = stop_signals.install()
     _stop_with_supervisor()
     rclpy.init(args=list(sys.argv if args is None else args),
                signal_handler_options=SignalHandlerOptions.NO)
     executor = SingleThreadedExecutor()
-    stop.arm()
+    stop.arm(rclpy.try_shutdown)
     node = None
     status = 0
     try:

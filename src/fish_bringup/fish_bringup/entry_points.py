@@ -1,0 +1,15 @@
+"""Console entry points of the fish_bringup nodes (see :mod:`fish_graph.stop_signals`).
+
+The stop signals are caught before a node module's heavy imports.
+"""
+
+from fish_graph import stop_signals
+
+stop_signals.install()
+
+
+def recorder() -> int:
+    """``ros2 run fish_bringup recorder``."""
+    from fish_bringup.recorder_node import main
+
+    return main()

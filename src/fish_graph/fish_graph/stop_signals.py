@@ -1,0 +1,119 @@
+"""Stop signals, caught from the first line of a node's process: standard library only.
+
+A node must stop with status 0 and no traceback on one or two stop signals at any moment
+of its life, the half second of imports (rclpy, numpy, the models) included. Python's own
+SIGINT handler raises ``KeyboardInterrupt`` wherever the main thread happens to be, so the
+nodes' console entry points (the ``entry_points`` module of each package) call
+:func:`install` before importing anything heavy. From then on Python's handlers do nothing;
+the C-level part of Python's handling still writes the signal's number to a wake-up pipe
+(``signal.set_wakeup_fd``) from whichever thread the kernel chose, and a thread of ours reads
+it and records the stop. :func:`fish_graph.node_main.run_node` acts on it: a node not yet
+built is never built, a running one is stopped through its ROS context.
+
+Before :func:`install` runs (the interpreter's start and the console script's own imports,
+tens of milliseconds) a signal would still meet Python's default handling. A supervisor
+closes that window by starting its nodes with the stop signals blocked
+(:func:`blocked_in_children`): blocked signals stay pending across ``exec`` and reach the
+handler when :func:`install` unblocks them.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import socket
+import sys
+import threading
+from typing import Callable, Iterator
+
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+# Signals after which a node that is still tearing down is ended without waiting.
+FORCED_STOP_AFTER = 3
+
+
+class StopSignals:
+    """The stop signals of this process, read off Python's wake-up pipe in a thread.
+
+    Until :meth:`arm` is called a signal is only recorded: the process acts on it when it
+    looks (:attr:`stopping`). Once armed, a signal calls the stop action at once.
+    """
+
+    def __init__(self) -> None:
+        self.received: list[int] = []
+        self._on_stop: Callable[[], None] | None = None
+        self._lock = threading.Lock()
+        reader, writer = socket.socketpair()
+        writer.setblocking(False)
+        self._pipe = (reader, writer)  # kept open for the life of the process
+        signal.set_wakeup_fd(writer.fileno(), warn_on_full_buffer=False)
+        for number in STOP_SIGNALS:
+            # Python runs this later in the main thread; the pipe has already told us.
+            signal.signal(number, lambda number, frame: None)
+        threading.Thread(target=self._read, args=(reader,), name="stop-signals",
+                         daemon=True).start()
+
+    @property
+    def stopping(self) -> bool:
+        """Whether a stop signal has arrived."""
+        with self._lock:
+            return bool(self.received)
+
+    def arm(self, on_stop: Callable[[], None]) -> None:
+        """Call ``on_stop`` on the next signal, or now if one has arrived.
+
+        ``on_stop`` runs in the reader thread and may be called more than once.
+        """
+        with self._lock:
+            self._on_stop = on_stop
+            pending = bool(self.received)
+        if pending:
+            on_stop()
+
+    def _read(self, reader: socket.socket) -> None:
+        while data := reader.recv(64):
+            for number in data:
+                if number in STOP_SIGNALS:
+                    self._on_signal(number)
+
+    def _on_signal(self, number: int) -> None:
+        with self._lock:
+            self.received.append(number)
+            count = len(self.received)
+            on_stop = self._on_stop
+        if count >= FORCED_STOP_AFTER:
+            print(f"[shutdown] {count} stop signals: ending now", file=sys.stderr, flush=True)
+            os._exit(1)
+        if on_stop is not None:
+            on_stop()
+
+
+_installed: StopSignals | None = None
+
+
+def install() -> StopSignals:
+    """Catch the stop signals in this process (once; later calls return the same object).
+
+    Call it from the main thread. Signals blocked by a supervisor are unblocked afterwards,
+    so one that arrived while the process was starting is handled now.
+    """
+    global _installed
+    if _installed is None:
+        _installed = StopSignals()
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
+    return _installed
+
+
+@contextlib.contextmanager
+def blocked_in_children() -> Iterator[None]:
+    """Block the stop signals in the calling thread for the block.
+
+    Processes started in the block inherit the mask, so a signal to them waits until their
+    :func:`install`. Signals sent to the calling process meanwhile stay pending and arrive
+    at the end.
+    """
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)

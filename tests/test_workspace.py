@@ -30,14 +30,15 @@ LIFECYCLE = {("fish_drivers", "hmr3300_driver"), ("fish_drivers", "pdcr4010_driv
 
 
 def console_scripts(package):
-    """Return the console script names declared in a package's setup.py."""
+    """Return ``{script name: "module:function"}`` as declared in a package's setup.py."""
     tree = ast.parse((WORKSPACE / "src" / package / "setup.py").read_text())
     for call in ast.walk(tree):
         if isinstance(call, ast.Call) and getattr(call.func, "id", "") == "setup":
             for keyword in call.keywords:
                 if keyword.arg == "entry_points":
                     entry_points = ast.literal_eval(keyword.value)
-                    return [s.split("=")[0].strip() for s in entry_points["console_scripts"]]
+                    pairs = (s.split("=") for s in entry_points["console_scripts"])
+                    return {name.strip(): target.strip() for name, target in pairs}
     raise AssertionError(f"{package}/setup.py declares no console_scripts")
 
 
@@ -63,6 +64,12 @@ def test_every_node_executable_is_declared_and_installed(ros):
     assert set(NODES) <= declared
     for package, script in declared:
         assert executable(package, script).is_file(), f"{package}/{script} not installed"
+
+
+@pytest.mark.parametrize("package,script", sorted(NODES))
+def test_node_entry_points_catch_stop_signals_before_importing_the_node(package, script):
+    # fish_graph.stop_signals is installed at the top of each package's entry_points module.
+    assert console_scripts(package)[script] == f"{package}.entry_points:{script}"
 
 
 @pytest.mark.slow

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from fish_bringup.bag import BagTruncatedError, repair_bag
+from fish_bringup.bag import BagTruncatedError, repair_recording
 
 #: Exit status for invalid input (argparse's own usage-error status).
 EXIT_BAD_INPUT = 2
@@ -20,8 +20,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Copy every readable record of IN (a recording that was not closed, or "
                     "with damaged chunks) into OUT, closed and indexed, so that rosbags and "
                     "other indexed readers read it. Exit status 2 on bad input.")
-    repair.add_argument("input", metavar="IN", help="the MCAP file to repair")
-    repair.add_argument("output", metavar="OUT", help="the MCAP file to write")
+    repair.add_argument("input", metavar="IN",
+                        help="the MCAP file to repair, or a folder of split files")
+    repair.add_argument("output", metavar="OUT",
+                        help="the MCAP file to write (a folder for a folder of split files)")
     repair.add_argument("--overwrite", action="store_true", help="replace an existing OUT")
     repair.set_defaults(handler=repair_command)
 
@@ -29,10 +31,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def repair_command(args: argparse.Namespace) -> int:
     """Handle ``fish bag repair``; return the exit status (2 on bad input)."""
     try:
-        report = repair_bag(args.input, args.output, overwrite=args.overwrite)
+        reports = repair_recording(args.input, args.output, overwrite=args.overwrite)
     except (OSError, ValueError, BagTruncatedError) as error:
         # NotMcapError is a ValueError; OSError covers a missing IN and an existing OUT.
         print(f"fish bag repair: {error}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    print(f"fish bag repair: wrote {report.destination}: {report.describe()}")
+    for report in reports:
+        print(f"fish bag repair: wrote {report.destination}: {report.describe()}")
     return 0

@@ -165,6 +165,29 @@ def test_repair_closes_a_cut_short_bag_for_rosbags_and_indexed_readers(tmp_path,
     assert info.metadata["fish_bag_repair"]["kept"] == str(len(expected))
 
 
+def test_repair_of_a_split_recording_writes_a_folder_every_reader_takes(tmp_path, capsys):
+    # A split recording whose last file was cut short, as after a SIGKILL.
+    split = tmp_path / "split"
+    split.mkdir()
+    data = BAG.read_bytes()
+    (split / "run_0.mcap").write_bytes(data)
+    (split / "run_1.mcap").write_bytes(data[:len(data) // 2])
+    expected = [_key(m) for m in read_messages(split, decode=False)]
+    repaired = tmp_path / "repaired"
+    assert cli.main(["bag", "repair", str(split), str(repaired)]) == 0
+    out = capsys.readouterr().out
+    assert out.count("fish bag repair: wrote") == 2 and "cut short" in out
+    assert sorted(p.name for p in repaired.iterdir()) == ["run_0.mcap", "run_1.mcap"]
+    assert [_key(m) for m in read_messages(repaired, decode=False, strict=True)] == expected
+    assert (_rosbags_messages(repaired / "run_0.mcap") + _rosbags_messages(repaired / "run_1.mcap")
+            == [(t, log, raw) for t, log, _, raw in expected])
+    # A second repair into the same folder is refused, and a file is no folder.
+    assert cli.main(["bag", "repair", str(split), str(repaired)]) == 2
+    assert "--overwrite" in capsys.readouterr().err
+    assert cli.main(["bag", "repair", str(split), str(BAG)]) == 2
+    assert "folder" in capsys.readouterr().err
+
+
 def test_repair_keeps_profile_schemas_channel_metadata_and_recorder_metadata(tmp_path):
     from mcap.reader import make_reader
 

@@ -14,7 +14,7 @@ from fish_bringup.bag.reader import (
     bag_info,
     read_messages,
 )
-from fish_bringup.bag.repair import RepairReport, repair_bag
+from fish_bringup.bag.repair import RepairReport, repair_bag, repair_recording
 from fish_bringup.bag.schema import message_definition
 from fish_bringup.bag.writer import BagWriter, qos_metadata
 
@@ -31,4 +31,5 @@ __all__ = [
     "qos_metadata",
     "read_messages",
     "repair_bag",
+    "repair_recording",
 ]

@@ -201,7 +201,7 @@ def _report(damage: ReadDamage, strict: bool) -> None:
                      "; ".join(damage.truncated))
 
 
-def _paths(path: str | PathLike[str]) -> list[Path]:
+def recording_files(path: str | PathLike[str]) -> list[Path]:
     """Return the files of a recording: one file, or the split files of a folder."""
     path = Path(path)
     if path.is_dir():
@@ -242,7 +242,7 @@ def read_messages(path: str | PathLike[str], topics: Iterable[str] | None = None
     """
     wanted = None if topics is None else set(topics)
     factory = DecoderFactory()
-    for file in _paths(path):
+    for file in recording_files(path):
         damage = ReadDamage()
         decoders = {}
         records = read_records(file, damage)
@@ -350,7 +350,7 @@ def bag_info(path: str | PathLike[str]) -> BagInfo:
     NotMcapError
         When a file is not an MCAP file.
     """
-    files = _paths(path)
+    files = recording_files(path)
     info = BagInfo(files=[str(f) for f in files])
     start, end = None, None
     for file in files:

@@ -25,6 +25,7 @@ from fish_bringup.bag.reader import (
     ReadDamage,
     messages_with_channels,
     read_records,
+    recording_files,
 )
 
 #: Name of the metadata record a repaired file gets, saying where it came from.
@@ -118,6 +119,52 @@ def repair_bag(source: str | PathLike[str], destination: str | PathLike[str],
     finally:
         temporary.unlink(missing_ok=True)
     return report
+
+
+def repair_recording(source: str | PathLike[str], destination: str | PathLike[str],
+                     overwrite: bool = False) -> list[RepairReport]:
+    """Repair a recording: one file, or a folder of split files into a folder of the same.
+
+    A split recording (the recorder's ``split_size`` or ``split_duration``) is a folder of
+    ``<stem>_<n>.mcap`` files; usually only the last was cut short, but every file is
+    rewritten, each with :func:`repair_bag`, under its own name in ``destination``.
+
+    Parameters
+    ----------
+    source : str or pathlib.Path
+        An ``.mcap`` file, or a folder of split files.
+    destination : str or pathlib.Path
+        The file to write for a file; for a folder, the folder to write (created; an
+        existing one must hold none of the files' names, unless ``overwrite``).
+    overwrite : bool
+        Replace existing files.
+
+    Returns
+    -------
+    list of RepairReport
+        One per file, in recording order.
+
+    Raises
+    ------
+    As :func:`repair_bag`; also NotADirectoryError when ``source`` is a folder and
+    ``destination`` an existing file, ValueError when they are the same folder.
+    """
+    source, destination = Path(source), Path(destination)
+    if not source.is_dir():
+        return [repair_bag(source, destination, overwrite=overwrite)]
+    files = recording_files(source)
+    if destination.exists() and not destination.is_dir():
+        raise NotADirectoryError(f"{destination} is a file; a split recording is repaired "
+                                 "into a folder")
+    if destination.exists() and destination.resolve() == source.resolve():
+        raise ValueError(f"{destination} is the recording being repaired; write another one")
+    if not overwrite:
+        existing = [f.name for f in files if (destination / f.name).exists()]
+        if existing:
+            raise FileExistsError(f"{destination} already holds {', '.join(existing)}; pass "
+                                  "--overwrite to replace them")
+    destination.mkdir(parents=True, exist_ok=True)
+    return [repair_bag(f, destination / f.name, overwrite=overwrite) for f in files]
 
 
 def _copy(source: Path, stream: BinaryIO, report: RepairReport) -> None:

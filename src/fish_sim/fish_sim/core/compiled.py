@@ -8,8 +8,10 @@ trajectories agree to rounding (about 1e-15 relative; the tests hold them to 1e-
 
 Inputs are sampled before the compiled loop: open-loop runs (``simulate``,
 ``simulate_batch``) know their command as a function of time, so its values at every stage
-time of a chunk are evaluated in numpy and passed in. Closed loops, whose command depends on
-the state, step with :meth:`step` instead.
+time of a chunk are evaluated in numpy and passed in. Closed loops hold the servo command from
+one control tick to the next and change it only when a cycle-averaged controller updates,
+once per gait cycle, so they run a whole cycle per call with :func:`compiled_held_steps`
+(the orchestration is ``fish_bringup.closed_loop_batch``).
 
 Compiling takes two to five seconds per (model, step, batch size, chunk length), cached in
 the process; it pays off for runs of more than a few thousand steps. Importing this module
@@ -69,7 +71,7 @@ def _start_xla_on_one_cpu():
 
 _XLA_CPU = _start_xla_on_one_cpu()
 
-__all__ = ["CHUNK_STEPS", "MAX_BATCH", "STEP_XP", "compiled_trajectory"]
+__all__ = ["CHUNK_STEPS", "MAX_BATCH", "STEP_XP", "compiled_held_steps", "compiled_trajectory"]
 
 
 class _UnrolledJaxNumpy:
@@ -183,3 +185,48 @@ def compiled_trajectory(model, state0, times, dt: float, command_fn: Callable[[f
         states = parts[0] if len(parts) == 1 else np.concatenate(parts, axis=1)
         state = states[-1]
         yield states
+
+
+def compiled_held_steps(model, state0, commands, dt: float, length: int | None = None
+                        ) -> np.ndarray:
+    """Integrate steps whose servo command is held over each step, with the compiled step.
+
+    What a closed loop runs between two controller updates: its commands are known for the
+    whole stretch (the gait and the held controller outputs), so the stretch is one call.
+
+    Parameters
+    ----------
+    model : FullModel or SimplifiedModel
+    state0 : numpy.ndarray, shape (B, 21)
+        States at the start of the first step.
+    commands : numpy.ndarray, shape (S, B, 4)
+        Servo targets of each step, rad, held over the step (zero-order hold, as
+        ``model.step`` holds an array command).
+    dt : float
+        Step, s.
+    length : int, optional
+        Steps per compiled call, >= S: stretches of different lengths padded to one length
+        share one compilation (the padding steps are computed and dropped). Default S.
+
+    Returns
+    -------
+    numpy.ndarray, shape (S, B, 21)
+        States at the ends of the S steps.
+    """
+    state = np.asarray(state0, dtype=float)
+    commands = np.asarray(commands, dtype=float)
+    count = commands.shape[0]
+    length = count if length is None else int(length)
+    if length < count:
+        raise ValueError(f"length {length} is shorter than the {count} steps")
+    if length > count:
+        commands = np.concatenate([commands, np.repeat(commands[-1:], length - count, axis=0)])
+    stages = 2 * model.servo_substeps(dt) + 1
+    held = np.broadcast_to(commands[:, None], (length, stages) + commands.shape[1:])
+    function = _compiled_chunk(model, float(dt))
+    parts = []
+    with _on_cpu(_XLA_CPU):
+        for low in range(0, state.shape[0], MAX_BATCH):
+            rows = slice(low, low + MAX_BATCH)
+            parts.append(np.asarray(function(state[rows], held[:, :, rows], None))[:count])
+    return parts[0] if len(parts) == 1 else np.concatenate(parts, axis=1)

@@ -1,0 +1,560 @@
+"""Closed loops in batch and compiled: the lockstep graph's loop for N vehicles at once.
+
+:class:`fish_bringup.closed_loop.ClosedLoop` runs one vehicle's loop with the nodes' own
+objects, one integration step at a time. Here the same loop runs for N vehicles that share
+the model, the step, the gait and the sensors (a closed-loop sweep: each vehicle with its
+own gains, setpoints and initial state), a whole gait cycle at a time:
+
+* The cycle-averaged controllers act only at the first tick of a gait cycle (the cycle
+  update), and between two updates every servo command is a known function of time: the
+  gait plus the controllers' held outputs, ramped in by the gait generator's rule
+  (:class:`fish_control.core.gaits.GaitScheduler`: a cosine ramp of a quarter period from
+  the value at the update tick). So the commands of a whole cycle are computed first and
+  the dynamics integrate the cycle in one go: with numpy one ``model.step`` per step for the
+  whole batch, with JAX one compiled call
+  (:func:`fish_sim.core.compiled.compiled_held_steps`).
+* The sensors are then sampled from the integrated states at their ticks, as the graph
+  renders them (integer-ns stamps, device schedules from t = 0, a sample due at ``s`` taken
+  at the first tick at or after ``s``): the HMR3300 through each vehicle's own
+  :class:`~fish_bringup.closed_loop.CompassInTheLoop` (the emulator's bytes and the driver's
+  parser); the PDCR4010 bridge vectorised over the batch with the drivers' calibration
+  (:class:`fish_drivers.core.pdcr4010.PDCRCalibration`) and its noise stream (the
+  emulator's generator, seeded ``seed + 1``, one normal draw per sample): the bridge's line
+  carries the integer counts, so its bytes and their parsing change nothing.
+* The controllers of all vehicles step together (:class:`fish_control.core.controllers.
+  ControllerBank`): gains and states are arrays.
+
+Each vehicle's trajectory equals its own :class:`~fish_bringup.closed_loop.ClosedLoop` run
+(``fish run`` with numpy) to rounding: the tests hold the two to 1e-9 m and rad on the
+shipped scenarios. What the batch does not model is what the lockstep graph rules out: a
+sample lost or late. A vehicle whose state or sample stops being finite or whose pressure
+leaves the bridge's range is dropped (``finite`` False); sensor periods longer than the
+controllers' stale timeout are refused.
+"""
+
+from __future__ import annotations
+
+import inspect
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from fish_bringup.closed_loop import (
+    SIM_ATMOSPHERIC_PRESSURE,
+    CompassInTheLoop,
+    build_gait,
+    initial_command,
+    tick_period_ns,
+)
+from fish_bringup.scenario import Scenario
+from fish_bringup.trajectory import RunResult, Trajectory
+from fish_control.core.controllers import ControllerBank, DepthController, HeadingController
+from fish_control.core.gaits import TWO_PI, GaitScheduler, cosine_ramp
+from fish_control.core.replay import NS_PER_S
+from fish_drivers.core.pdcr4010 import PDCR4010Framer, PDCRCalibration
+from fish_drivers.core.timing import SampleClock
+from fish_graph.joints import JOINT_NAMES, NUM_JOINTS
+from fish_sim.core.batch import GaitBatch, initial_states, step_count
+from fish_sim.core.simulate import check_backend
+
+__all__ = ["ClosedLoopBatchResult", "DepthSensorBank", "check_batch", "gait_phases",
+           "run_closed_loop", "simulate_closed_loop_batch", "tick_rows"]
+
+#: The gait generator's ramp of a contribution change, as a fraction of the cycle period.
+OFFSET_RAMP_FRACTION = float(
+    inspect.signature(GaitScheduler).parameters["offset_ramp_fraction"].default)
+
+#: Sections every vehicle of a closed-loop batch shares (one step, gait and sensor schedule).
+SHARED_SECTIONS = ("model", "duration", "dt", "vehicle", "forces", "gait", "sensors")
+
+
+def tick_rows(steps: int, dt: float, tick_ns: int) -> np.ndarray:
+    """Return the rows (integration steps 0..steps) at which the loop ticks.
+
+    The rule of :meth:`fish_bringup.closed_loop.ClosedLoop.command`: a tick at the first
+    step whose time, as an integer-ns stamp, is at or after the next multiple of the tick
+    period.
+
+    Parameters
+    ----------
+    steps : int
+        Integration steps of the run (rows 0..steps).
+    dt : float
+        Step, s.
+    tick_ns : int
+        Tick period, ns.
+    """
+    rows, next_ns = [], 0
+    for k in range(steps + 1):
+        stamp = round(k * dt * NS_PER_S)
+        if stamp >= next_ns:
+            rows.append(k)
+            next_ns = (stamp // tick_ns + 1) * tick_ns
+    return np.array(rows, dtype=int)
+
+
+def gait_phases(times: np.ndarray, period: float) -> tuple[np.ndarray, np.ndarray]:
+    """Cycle index and cycle phase of a gait scheduler stepped at ``times`` (no switches).
+
+    The rule of :meth:`fish_control.core.gaits.GaitScheduler.step` started at t = 0: cycles
+    of ``period`` s whose starts are summed boundary after boundary, phase
+    ``2 pi (t - start) / period`` clipped below 2 pi.
+
+    Parameters
+    ----------
+    times : numpy.ndarray, shape (K,)
+        Non-decreasing times, s.
+    period : float
+        Cycle period, s.
+
+    Returns
+    -------
+    cycle_index : numpy.ndarray of int, shape (K,)
+    phase : numpy.ndarray, shape (K,)
+        rad in [0, 2 pi).
+    """
+    index, start = 0, 0.0
+    cycles = np.empty(len(times), dtype=int)
+    starts = np.empty(len(times))
+    for k, t in enumerate(times):
+        while t >= start + period:
+            index += 1
+            start = start + period
+        cycles[k], starts[k] = index, start
+    phase = np.clip(TWO_PI * (np.asarray(times) - starts) / period, 0.0,
+                    math.nextafter(TWO_PI, 0.0))
+    return cycles, phase
+
+
+class DepthSensorBank:
+    """The PDCR4010 bridge of every vehicle of a batch, in the loop, vectorised.
+
+    What :class:`fish_bringup.closed_loop.DepthSensorInTheLoop` renders per vehicle: ideal,
+    the true depth; emulated, the simulator's absolute pressure (:func:`~fish_bringup.
+    closed_loop.sim_pressure`) as ADC counts of the drivers' default calibration, plus the
+    emulator's seeded noise, rounded and held within the rails, read back by the driver's
+    rule (counts -> absolute pressure -> depth). Every vehicle runs its own emulator with the
+    same seed, so one draw serves them all.
+
+    Parameters
+    ----------
+    sensors : fish_bringup.scenario.Sensors
+        The shared sensor section.
+    water_density, gravity : float
+        The vehicle's, kg/m^3 and m/s^2 (the simulator's pressure truth).
+    """
+
+    def __init__(self, sensors: Any, water_density: float, gravity: float) -> None:
+        self.ideal = sensors.model == "ideal"
+        self.calibration = PDCRCalibration()
+        self.noise = float(sensors.pressure_noise)
+        self._rng = np.random.default_rng(sensors.seed + 1)
+        self._rho_g = water_density * gravity
+        full_scale = self.calibration.full_scale_pa
+        over = PDCR4010Framer().over_range_fraction
+        self._accepted_range = (-over * full_scale, (1.0 + over) * full_scale)
+
+    def sample(self, depth: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Return one reading per vehicle, m positive down, and whether the driver took it.
+
+        Parameters
+        ----------
+        depth : numpy.ndarray, shape (N,)
+            True depth of each vehicle, m positive down.
+
+        Returns
+        -------
+        depth : numpy.ndarray, shape (N,)
+            Measured depth, m.
+        accepted : numpy.ndarray of bool, shape (N,)
+            False where the driver would have rejected the line (saturated or out of
+            range) or there is no line (non-finite truth): no sample in the graph.
+        """
+        depth = np.asarray(depth, dtype=float)
+        if self.ideal:
+            return depth.copy(), np.isfinite(depth)
+        cal = self.calibration
+        pressure = SIM_ATMOSPHERIC_PRESSURE + self._rho_g * np.maximum(0.0, depth)
+        counts = cal.counts_from_absolute(pressure)
+        if self.noise > 0.0:
+            counts = counts + self.noise * float(self._rng.standard_normal())
+        counts = np.clip(np.rint(counts), cal.adc_min, cal.adc_max)
+        sensor_pressure = cal.sensor_pressure_from_counts(counts)
+        low, high = self._accepted_range
+        with np.errstate(invalid="ignore"):
+            accepted = ((counts > cal.adc_min) & (counts < cal.adc_max)
+                        & (low <= sensor_pressure) & (sensor_pressure <= high))
+        return cal.depth_from_absolute(cal.absolute_from_counts(counts)), accepted
+
+
+@dataclass(frozen=True)
+class ClosedLoopBatchResult:
+    """Trajectories of a closed-loop batch, one row per integration step (and the start).
+
+    Attributes
+    ----------
+    t : numpy.ndarray, shape (M,)
+        s.
+    depth : numpy.ndarray, shape (M, N)
+        True depth of each vehicle, m positive down.
+    yaw : numpy.ndarray, shape (M, N)
+        True ENU yaw, rad, unwrapped along time.
+    final : numpy.ndarray, shape (N, 21)
+        States at the end.
+    path_length : numpy.ndarray, shape (N,)
+        Length of the body-centre path, m, summed over every step.
+    yaw_change : numpy.ndarray, shape (N,)
+        Net yaw change, rad, unwrapped at every step.
+    finite : numpy.ndarray of bool, shape (N,)
+        False for a dropped vehicle (its state or a sample stopped being finite, or its
+        pressure left the bridge's range).
+    dt : float
+        Step, s.
+    steps : int
+    period : float
+        Gait cycle period, s.
+    updates : dict of str to int
+        Cycle updates of each loop (every vehicle has the same number).
+    states : numpy.ndarray, shape (M, N, 21), or None
+        Every state, when recorded.
+    commands : numpy.ndarray, shape (M, N, 4), or None
+        Servo command held at each row, rad, when recorded.
+    columns : dict of str to numpy.ndarray, shape (M, N)
+        When recorded: the closed-loop CSV columns of
+        :meth:`fish_bringup.closed_loop.ClosedLoop.columns`.
+    """
+
+    t: np.ndarray
+    depth: np.ndarray
+    yaw: np.ndarray
+    final: np.ndarray
+    path_length: np.ndarray
+    yaw_change: np.ndarray
+    finite: np.ndarray
+    dt: float
+    steps: int
+    period: float
+    updates: dict[str, int]
+    states: np.ndarray | None = None
+    commands: np.ndarray | None = None
+    columns: dict[str, np.ndarray] | None = None
+
+    @property
+    def duration(self) -> float:
+        """Simulated time, s."""
+        return self.steps * self.dt
+
+
+def check_batch(scenarios: Sequence[Scenario]) -> None:
+    """Raise ValueError unless the scenarios can run as one closed-loop batch.
+
+    They must be closed loop with the same loops, and share :data:`SHARED_SECTIONS`.
+    """
+    if not scenarios:
+        raise ValueError("a closed-loop batch needs at least one scenario")
+    first = scenarios[0]
+    for index, scenario in enumerate(scenarios):
+        if not scenario.closed_loop:
+            raise ValueError(f"scenario {index} is open loop (no controllers)")
+        if (scenario.depth is None) != (first.depth is None) or \
+                (scenario.heading is None) != (first.heading is None):
+            raise ValueError(f"scenario {index} has other loops than scenario 0")
+        for name in SHARED_SECTIONS:
+            if getattr(scenario, name) != getattr(first, name):
+                raise ValueError(f"scenario {index} differs from scenario 0 in {name!r}: a "
+                                 "batch shares the model, step, gait and sensors")
+
+
+def _sample_counts(rate: float, times: np.ndarray) -> np.ndarray:
+    """Return how many samples of a device schedule (rate Hz from t = 0) fall due per tick."""
+    clock = SampleClock(rate, start_time=0.0)
+    return np.array([len(clock.due(t)) for t in times], dtype=int)
+
+
+def _check_timeouts(name: str, counts: np.ndarray, times: np.ndarray, timeout: float) -> None:
+    """Refuse a sensor schedule under which a loop would go stale (not modelled here)."""
+    sampled = times[counts > 0]
+    if not len(sampled) or sampled[0] > timeout:
+        raise ValueError(f"the {name} loop gets its first sample after its {timeout:g} s "
+                         "timeout; run it with the numpy closed loop")
+    last = sampled[np.searchsorted(sampled, times, side="right") - 1]
+    if np.any(times - last > timeout):
+        raise ValueError(f"the {name} sensor's period exceeds the loop's {timeout:g} s "
+                         "timeout; run it with the numpy closed loop")
+
+
+def _open_loop_inputs(scenarios: Sequence[Scenario]) -> GaitBatch | None:
+    """Return the scenarios' own joint inputs (undriven joints), None if all are zero."""
+    if not any(s.joints[n].peak > 0.0 for s in scenarios for n in JOINT_NAMES):
+        return None
+    return GaitBatch.from_terms([[s.joints[n].bias for n in JOINT_NAMES] for s in scenarios],
+                                [[list(s.joints[n].terms) for n in JOINT_NAMES]
+                                 for s in scenarios])
+
+
+def _heading_targets(scenarios: Sequence[Scenario], times: np.ndarray) -> np.ndarray:
+    """Heading targets, rad, at the ticks, shape (K, N); one evaluation per distinct schedule."""
+    keys = [(s.heading.setpoint, s.heading.interpolation) for s in scenarios]
+    distinct = {key: i for i, key in enumerate(dict.fromkeys(keys))}
+    table = np.empty((len(times), len(distinct)))
+    for key, column in distinct.items():
+        table[:, column] = scenarios[keys.index(key)].heading.target(times)
+    return table[:, [distinct[key] for key in keys]]
+
+
+def _integrate(model, state, commands, dt, row0, backend, length):
+    """States after each of the held-command steps from row ``row0``: (S, N, 21)."""
+    if backend == "jax":
+        from fish_sim.core.compiled import compiled_held_steps
+
+        return compiled_held_steps(model, state, commands, dt, length)
+    out = np.empty((len(commands),) + state.shape)
+    for i, command in enumerate(commands):
+        state = model.step(state, (row0 + i) * dt, dt, command)
+        out[i] = state
+    return out
+
+
+def simulate_closed_loop_batch(model, scenarios: Sequence[Scenario], backend: str = "numpy",
+                               record: bool = False,
+                               progress: Callable[[int, int], None] | None = None
+                               ) -> ClosedLoopBatchResult:
+    """Run N closed-loop scenarios together, a gait cycle at a time.
+
+    Parameters
+    ----------
+    model : FullModel or SimplifiedModel
+        The fish_sim model of the scenarios (``fish_bringup.runner.default_model_factory``).
+    scenarios : sequence of fish_bringup.scenario.Scenario
+        Closed-loop scenarios that may run together (:func:`check_batch`): each vehicle's
+        gains, setpoints, open-loop inputs of undriven joints and initial state are its own.
+    backend : {"numpy", "jax"}
+        Integrator: numpy's ``model.step`` per step for the batch, or the compiled step a
+        cycle per call (compiles once per batch size, seconds; the persistent cache keeps it
+        across runs).
+    record : bool
+        Keep every state, the commands and the closed-loop columns (one vehicle's
+        ``fish run``); otherwise only depth and yaw per row (what the metrics need).
+    progress : callable, optional
+        ``progress(steps_done, steps_total)`` after every cycle.
+
+    Returns
+    -------
+    ClosedLoopBatchResult
+
+    Raises
+    ------
+    ValueError
+        If the scenarios cannot run together, or a sensor schedule would let a loop go
+        stale.
+    """
+    check_backend(backend)
+    check_batch(scenarios)
+    first = scenarios[0]
+    count = len(scenarios)
+    steps, dt = step_count(first.duration,
+                           first.dt if first.dt is not None else float(model.default_dt))
+    ticks = tick_rows(steps, dt, tick_period_ns(first.sensors))
+    stamps = [round(int(k) * dt * NS_PER_S) for k in ticks]
+    times = np.array([s / NS_PER_S for s in stamps])
+    gait = build_gait(first.gait)
+    period = gait.period
+    cycles, phase = gait_phases(times, period)
+    gait_angles = gait.angles_at_phase(phase)
+    open_loop = _open_loop_inputs(scenarios)
+
+    banks: dict[str, ControllerBank] = {}
+    due: dict[str, np.ndarray] = {}
+    if first.depth is not None:
+        banks["depth"] = ControllerBank(
+            [DepthController(**s.depth.controller_parameters()) for s in scenarios])
+        due["depth"] = _sample_counts(first.sensors.pressure_rate, times)
+        depth_sensor = DepthSensorBank(first.sensors, model.vehicle.water_density,
+                                       model.vehicle.gravity)
+    if first.heading is not None:
+        banks["heading"] = ControllerBank(
+            [HeadingController(**s.heading.controller_parameters()) for s in scenarios])
+        due["heading"] = _sample_counts(first.sensors.compass_rate, times)
+        compasses = [CompassInTheLoop(s.sensors) for s in scenarios]
+        targets = _heading_targets(scenarios, times)
+    for name, bank in banks.items():
+        _check_timeouts(name, due[name], times, bank.timeout)
+
+    joints0 = np.array([s.initial.joints if s.initial.joints is not None
+                        else initial_command(s) for s in scenarios], dtype=float)
+    state = initial_states(
+        model, positions=np.array([s.initial.position for s in scenarios], dtype=float),
+        rpy=np.array([s.initial.rpy for s in scenarios], dtype=float),
+        velocity=np.array([s.initial.velocity for s in scenarios], dtype=float),
+        angular_velocity=np.array([s.initial.angular_velocity for s in scenarios],
+                                  dtype=float), joints=joints0)
+
+    rows = steps + 1
+    depth_rows = np.empty((rows, count))
+    yaw_rows = np.empty((rows, count))
+    depth_rows[0] = -model.position(state)[:, 2]
+    yaw_rows[0] = model.rpy(state)[:, 2]
+    path = np.zeros(count)
+    finite = np.all(np.isfinite(state), axis=1)
+    states_rows = np.empty((rows, count, state.shape[1])) if record else None
+    if record:
+        states_rows[0] = state
+    tick_commands = np.empty((len(ticks), count, NUM_JOINTS)) if record else None
+    logs = {}
+    if record:
+        for name in banks:
+            logs[name] = {key: np.empty((len(ticks), count))
+                          for key in ("measured", "setpoint", "output")}
+    measured = {name: np.full(count, np.nan) for name in banks}
+
+    ramp = {"t0": 0.0, "duration": 0.0, "start": np.zeros((count, NUM_JOINTS)),
+            "target": np.zeros((count, NUM_JOINTS))}
+
+    def offsets_at(t: np.ndarray) -> np.ndarray:
+        # GaitScheduler's ramp: start + cosine_ramp((t - t0) / duration) (target - start).
+        if ramp["duration"] <= 0.0:
+            return np.broadcast_to(ramp["target"], (len(t), count, NUM_JOINTS))
+        s = cosine_ramp((t - ramp["t0"]) / ramp["duration"])
+        s = np.reshape(s, (-1, 1, 1))
+        return ramp["start"] + s * (ramp["target"] - ramp["start"])
+
+    def commands_at(indices: np.ndarray) -> np.ndarray:
+        command = gait_angles[indices][:, None, :] + offsets_at(times[indices])
+        if open_loop is not None:
+            command = command + np.stack([open_loop(times[k]) for k in indices])
+        return command
+
+    def sense(k: int, tick_state: np.ndarray) -> None:
+        """Give the loops the tick's setpoints and samples (after its gait state)."""
+        if "depth" in banks and due["depth"][k]:
+            for _ in range(due["depth"][k]):
+                values, accepted = depth_sensor.sample(-model.position(tick_state)[:, 2])
+                finite[~accepted] = False
+                banks["depth"].on_measurement(values)
+                measured["depth"] = values
+        if "heading" in banks:
+            banks["heading"].set_setpoint(targets[k])
+            if due["heading"][k]:
+                quaternions = model.quaternion(tick_state)
+                readings = [compass.samples(stamps[k], q)
+                            for compass, q in zip(compasses, quaternions, strict=True)]
+                for i in range(due["heading"][k]):
+                    values = np.array([r[i][1] if len(r) > i else np.nan for r in readings])
+                    finite[~np.isfinite(values)] = False
+                    banks["heading"].on_measurement(values)
+                    measured["heading"] = values
+        if record:
+            for name, bank in banks.items():
+                logs[name]["measured"][k] = measured[name]
+                logs[name]["setpoint"][k] = bank.setpoint
+                logs[name]["output"][k] = bank.output
+
+    starts = np.flatnonzero(np.diff(cycles, prepend=-1))
+    ends = np.append(starts[1:], len(ticks))
+    row_ends = np.append(ticks[starts[1:]], steps)
+    longest = int(np.max(row_ends - ticks[starts]))
+    for k0, k1, row1 in zip(starts, ends, row_ends, strict=True):
+        row0 = int(ticks[k0])
+        # Tick k0: its command (the ramp in force), then the cycle update on its gait state.
+        first_command = commands_at(np.array([k0]))
+        if "heading" in banks:
+            banks["heading"].set_setpoint(targets[k0])  # applied before the gait state
+        updated = [bank.on_gait(int(cycles[k0]), period) for bank in banks.values()]
+        if any(updated):
+            ramp["start"] = offsets_at(times[k0:k0 + 1])[0].copy()
+            ramp["target"] = sum(bank.offsets() for bank in banks.values())
+            ramp["t0"], ramp["duration"] = times[k0], OFFSET_RAMP_FRACTION * period
+        sense(k0, state)
+        inner = np.arange(k0 + 1, k1)
+        tick_command = np.concatenate([first_command, commands_at(inner)])
+        if record:
+            tick_commands[k0:k1] = tick_command
+        if row1 == row0:
+            continue
+        tick_row = ticks[k0:k1]
+        per_step = np.repeat(tick_command, np.diff(np.append(tick_row, row1)), axis=0)
+        segment = _integrate(model, state, per_step, dt, row0, backend, longest)
+        position = model.position(segment)
+        previous = np.concatenate([model.position(state)[None], position[:-1]])
+        step_vector = position - previous
+        path += np.sqrt((step_vector * step_vector).sum(axis=2)).sum(axis=0)
+        depth_rows[row0 + 1:row1 + 1] = -position[:, :, 2]
+        yaw_rows[row0 + 1:row1 + 1] = model.rpy(segment)[:, :, 2]
+        if record:
+            states_rows[row0 + 1:row1 + 1] = segment
+        finite &= np.all(np.isfinite(segment[-1]), axis=1)
+        for k in inner:
+            sense(int(k), segment[int(ticks[k]) - row0 - 1])
+        state = segment[-1]
+        if progress is not None:
+            progress(int(row1), steps)
+
+    yaw_rows = np.unwrap(yaw_rows, axis=0)
+    result = {"states": states_rows}
+    if record:
+        latest = np.searchsorted(ticks, np.arange(rows), side="right") - 1
+        result["commands"] = tick_commands[latest]
+        columns = {"cycle_index": np.repeat(cycles[latest][:, None].astype(float), count, 1)}
+        names = {"depth": ("depth_measured", "depth_setpoint", "fin_angle"),
+                 "heading": ("yaw_measured", "heading_setpoint", "tail_bias")}
+        for name in banks:
+            for key, column in zip(("measured", "setpoint", "output"), names[name],
+                                   strict=True):
+                columns[column] = logs[name][key][latest]
+        result["columns"] = columns
+    return ClosedLoopBatchResult(
+        t=np.arange(rows) * dt, depth=depth_rows, yaw=yaw_rows, final=state,
+        path_length=path, yaw_change=yaw_rows[-1] - yaw_rows[0], finite=finite, dt=dt,
+        steps=steps, period=period, updates={name: b.updates for name, b in banks.items()},
+        **result)
+
+
+def run_closed_loop(scenario: Scenario, model, backend: str = "jax") -> RunResult:
+    """Run one closed-loop scenario a gait cycle at a time: ``fish run`` of a closed loop.
+
+    The same run as :func:`fish_bringup.runner.run_scenario` with numpy (to rounding), from
+    :func:`simulate_closed_loop_batch` with one vehicle; with ``backend="jax"`` each cycle is
+    one compiled call.
+
+    Parameters
+    ----------
+    scenario : fish_bringup.scenario.Scenario
+        A closed-loop scenario, its duration already final (``with_duration``).
+    model : object
+        Its fish_sim model (``fish_bringup.runner.default_model_factory(scenario)``).
+    backend : {"numpy", "jax"}
+        Integrator.
+
+    Returns
+    -------
+    fish_bringup.trajectory.RunResult
+        ``loop`` is the :class:`ClosedLoopBatchResult` (its ``period`` and ``updates``).
+
+    Raises
+    ------
+    FloatingPointError
+        If the run diverged (non-finite state), as the numpy runner.
+    ValueError
+        If the sensor schedule would let a loop go stale (see :func:`check_batch`).
+    """
+    start = time.perf_counter()
+    result = simulate_closed_loop_batch(model, [scenario], backend=backend, record=True)
+    states = result.states[:, 0]
+    if not result.finite[0]:
+        bad = np.flatnonzero(~np.all(np.isfinite(states), axis=1))
+        when = result.t[bad[0]] if len(bad) else result.t[-1]
+        raise FloatingPointError(f"the simulation diverged at t = {when:.6g} s (non-finite "
+                                 "position); try a smaller dt")
+    rpy = np.array(model.rpy(states))
+    rpy[:, 2] = np.unwrap(rpy[:, 2])
+    velocity, angular_velocity = model.body_velocity(states)
+    extra = {name: column[:, 0] for name, column in result.columns.items()}
+    trajectory = Trajectory(result.t, model.position(states), rpy, velocity,
+                            angular_velocity, result.commands[:, 0],
+                            model.joint_angles(states), extra)
+    return RunResult(scenario, trajectory, result.dt, result.steps,
+                     time.perf_counter() - start, result)

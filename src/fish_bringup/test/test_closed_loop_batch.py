@@ -1,0 +1,67 @@
+"""Closed loops a gait cycle at a time (compiled, and in batch) against the numpy loop."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fish_bringup.closed_loop_batch import run_closed_loop, simulate_closed_loop_batch
+from fish_bringup.runner import default_model_factory, run_scenario
+from fish_bringup.scenario import load_scenario
+
+SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
+
+
+def assert_same_run(reference, result, atol):
+    a, b = reference.trajectory, result.trajectory
+    np.testing.assert_allclose(b.position, a.position, rtol=0, atol=atol)
+    np.testing.assert_allclose(b.rpy, a.rpy, rtol=0, atol=atol)
+    np.testing.assert_allclose(b.velocity, a.velocity, rtol=0, atol=1e3 * atol)
+    np.testing.assert_allclose(b.command, a.command, rtol=0, atol=atol)
+    assert list(b.extra) == list(a.extra)
+    for name in a.extra:
+        np.testing.assert_allclose(b.extra[name], a.extra[name], rtol=0, atol=atol,
+                                   equal_nan=True, err_msg=name)
+    assert result.loop.updates == reference.loop.updates
+
+
+@pytest.mark.slow  # imports JAX; 40 s and 100 s of closed loop with numpy as the reference
+@pytest.mark.parametrize("name", ["depth_hold.yaml", "heading_track.yaml"])
+def test_compiled_closed_loop_equals_numpy_loop(name):
+    scenario = load_scenario(SCENARIOS / name)
+    reference = run_scenario(scenario)
+    result = run_closed_loop(scenario, default_model_factory(scenario), backend="jax")
+    assert_same_run(reference, result, atol=1e-9)
+    # the loop did its job: it is no test of equal standstills
+    assert max(reference.loop.updates.values()) > 80
+
+
+@pytest.mark.slow  # several numpy closed loops
+@pytest.mark.parametrize("name,key,values", [
+    ("depth_hold.yaml", "kp", [40.0, 78.7, 150.0]),
+    ("heading_track.yaml", "kd", [0.0, 0.08, 0.3]),
+])
+def test_vehicle_in_a_batch_equals_the_vehicle_alone(name, key, values):
+    base = load_scenario(SCENARIOS / name).with_duration(3.0)
+    loop = "depth" if base.depth is not None else "heading"
+    scenarios = []
+    for value in values:
+        data = base.to_dict()
+        data["controllers"][loop][key] = value
+        if loop == "heading":  # a target change inside the short run
+            data["controllers"][loop]["setpoint"] = [[0.0, 0.0], [1.5, 0.4 + value]]
+        scenarios.append(type(base).model_validate(data))
+    model = default_model_factory(base)
+    batch = simulate_closed_loop_batch(model, scenarios, backend="numpy", record=True)
+    assert batch.finite.all()
+    for i, scenario in enumerate(scenarios):
+        alone = run_scenario(scenario)
+        # numpy both ways: the same arithmetic whatever the batch around the vehicle
+        np.testing.assert_allclose(batch.depth[:, i], alone.trajectory.depth, rtol=0,
+                                   atol=1e-12)
+        np.testing.assert_allclose(batch.yaw[:, i], alone.trajectory.rpy[:, 2], rtol=0,
+                                   atol=1e-12)
+        np.testing.assert_allclose(batch.commands[:, i], alone.trajectory.command, rtol=0,
+                                   atol=1e-12)
+    outputs = batch.columns["fin_angle" if loop == "depth" else "tail_bias"]
+    assert np.ptp(outputs[-1]) > 1e-3  # the gains made a difference

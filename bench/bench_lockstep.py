@@ -13,14 +13,19 @@ lockstep, unpaced, as ``fish run --ros`` does, and prints
   ``driver`` (truth of tick k -> the pressure driver's progress for it), ``controller``
   (driver progress -> the depth controller's progress for the tick), ``gait generator``
   (the later of /clock and the controller's progress -> the next servo command) and
-  ``tick`` (/clock of tick k -> /clock of tick k+1).
+  ``tick`` (/clock of tick k -> /clock of tick k+1);
+- ``cpu``: CPU time of each node process during the mission (from ``/proc``, sampled every
+  0.2 s), per tick: on 2 cores the graph cannot tick faster than half their sum.
 
 Usage: ``python bench/bench_lockstep.py [--duration S]``.
 """
 
 import argparse
+import os
 import sys
 import tempfile
+import threading
+import time
 from collections import defaultdict
 from pathlib import Path
 
@@ -63,6 +68,51 @@ def _hop(name, start, end, offset_ns=0):
           f"p99 {np.percentile(values, 99):.2f} ms (n={len(values)})")
 
 
+class _CpuSampler(threading.Thread):
+    """Sample the CPU time (user + system) of the processes started for a run folder."""
+
+    def __init__(self, run_dir, period=0.2):
+        super().__init__(daemon=True)
+        self.run_dir, self.period = str(run_dir), period
+        self.samples = []  # (monotonic s, {executable: cpu s})
+        self.done = threading.Event()
+
+    def _cpu(self):
+        tick = os.sysconf("SC_CLK_TCK")
+        found = {}
+        for entry in os.listdir("/proc"):
+            if not entry.isdigit():
+                continue
+            try:
+                with open(f"/proc/{entry}/cmdline", "rb") as f:
+                    argv = f.read().decode(errors="replace").split("\0")
+                with open(f"/proc/{entry}/stat") as f:
+                    fields = f.read().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if any(self.run_dir in a for a in argv) and "--params-file" in argv:
+                name = Path(next(a for a in argv if "/lib/fish_" in a)).name
+                found[name] = (int(fields[11]) + int(fields[12])) / tick
+        return found
+
+    def run(self):
+        while not self.done.wait(self.period):
+            cpu = self._cpu()
+            if cpu:
+                self.samples.append((time.monotonic(), cpu))
+
+    def mission_cpu(self, startup_time):
+        """CPU s per node from the sample nearest the release to its last sample."""
+        if not self.samples:
+            return {}
+        release = self.samples[0][0] + startup_time
+        first = min(self.samples, key=lambda s: abs(s[0] - release))[1]
+        last = {}
+        for _, cpu in self.samples:  # nodes stop one by one: each one's last sample
+            last.update(cpu)
+        return {name: last[name] - first.get(name, 0.0) for name in last}
+
+
 def main(argv=None):
     """Run the mission and print its figures, one per line."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -74,7 +124,13 @@ def main(argv=None):
 
     scenario = load_scenario(SCENARIO, overrides=[f"duration={args.duration}"])
     with tempfile.TemporaryDirectory(prefix="bench_lockstep_") as run_dir:
-        run = run_through_graph(scenario, run_dir)
+        sampler = _CpuSampler(run_dir)
+        sampler.start()
+        try:
+            run = run_through_graph(scenario, run_dir)
+        finally:
+            sampler.done.set()
+            sampler.join()
         summary = run.summary
         print(f"start-up: {summary['startup_time']:.2f} s (processes started -> simulator "
               f"released)")
@@ -94,6 +150,12 @@ def main(argv=None):
     _hop("gait generator (clock and controller progress -> next command)", ready, command,
          tick_ns)
     _hop("tick (clock k -> clock k+1)", clock, clock, tick_ns)
+    ticks = len(clock)
+    cpu = sampler.mission_cpu(summary["startup_time"])
+    for name, seconds in sorted(cpu.items(), key=lambda item: -item[1]):
+        print(f"cpu {name}: {seconds * 1e3 / ticks:.2f} ms per tick")
+    print(f"cpu all nodes: {sum(cpu.values()) * 1e3 / ticks:.2f} ms per tick (2 cores: the "
+          f"graph ticks at most every {sum(cpu.values()) * 1e3 / ticks / 2:.2f} ms)")
     return 0
 
 

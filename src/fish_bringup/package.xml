@@ -39,6 +39,11 @@
   <!-- PyPI only (no rosdep key): mcap-ros2-support -->
   <!-- The tests read the recordings a second, independent way. -->
   <!-- PyPI only (no rosdep key): rosbags -->
+  <!-- The live view (live_view_node): Foxglove's scene schemas and WebSocket protocol; the
+       tests decode the scene with protobuf. -->
+  <!-- PyPI only (no rosdep key): foxglove-sdk -->
+  <!-- PyPI only (no rosdep key): websockets -->
+  <!-- PyPI only (no rosdep key): protobuf -->
   <!-- The compiled backend of fish run and fish sweep, and fish brackets (through fish_sim). -->
   <!-- PyPI only (no rosdep key): jax -->
 

@@ -15,6 +15,7 @@ setup(
         ("share/" + package_name + "/launch", glob("launch/*.launch.py")),
         ("share/" + package_name + "/scenarios", glob("scenarios/*.yaml")),
         ("share/" + package_name + "/sweeps", glob("sweeps/*.yaml")),
+        ("share/" + package_name + "/foxglove", glob("foxglove/*.json")),
     ],
     install_requires=["setuptools"],
     zip_safe=True,
@@ -29,6 +30,7 @@ setup(
     entry_points={
         "console_scripts": [
             "recorder = fish_bringup.entry_points:recorder",
+            "live_view = fish_bringup.entry_points:live_view",
             "fish = fish_bringup.cli:main",
         ],
     },

@@ -13,3 +13,10 @@ def recorder() -> int:
     from fish_bringup.recorder_node import main
 
     return main()
+
+
+def live_view() -> int:
+    """``ros2 run fish_bringup live_view``."""
+    from fish_bringup.live_view_node import main
+
+    return main()

@@ -21,6 +21,11 @@ NODES = {
     "heading_controller": ("fish_control", "heading_controller"),
     "depth_controller": ("fish_control", "depth_controller"),
 }
+# Nodes started on request only (``fish run --ros --live``, ``live:=true``): not in the loop,
+# no parameter file of their own (their defaults, and the run's overrides).
+OPTIONAL_NODES = {
+    "live_view": ("fish_bringup", "live_view"),
+}
 DRIVERS = ("hmr3300_driver", "pdcr4010_driver")
 # In lockstep each controller waits for the progress of the driver that measures for it.
 LOCKSTEP_SOURCES = {"depth_controller": "pdcr4010_driver",
@@ -55,7 +60,7 @@ def sim_time_parameters(nodes: list[str], command_rate: float, lockstep: bool = 
     Parameters
     ----------
     nodes : list of str
-        Names (keys of :data:`NODES`) of the nodes that run.
+        Names (keys of :data:`NODES` or :data:`OPTIONAL_NODES`) of the nodes that run.
     command_rate : float
         The gait generator's servo command rate, Hz: in lockstep the simulator's tick.
     lockstep : bool

@@ -38,6 +38,7 @@ from fish_bringup.graph_description import (
     LOCKSTEP_SOURCES,
     LOOP_INPUTS,
     NODES,
+    OPTIONAL_NODES,
     sim_time_parameters,
 )
 from fish_bringup.metrics import summarize
@@ -45,7 +46,10 @@ from fish_bringup.mission_bag import command_delivery, trajectory_from_bag
 from fish_bringup.scenario import Scenario, ScenarioError
 from fish_bringup.scenario.model import COMPASS_NOISE
 from fish_bringup.trajectory import RunResult, Trajectory
+from fish_control.core.gaits import DEFAULT_CYCLE_FREQUENCY
+from fish_control.core.joint_program import JointProgram
 from fish_graph import stop_signals, topics
+from fish_graph.joints import JOINT_NAMES
 from fish_graph.node_main import SUPERVISOR_ENV
 from fish_sim.core import load_vehicle
 
@@ -69,6 +73,8 @@ FOREIGN_CHECK_PERIOD = 0.5
 DISCOVERY_SETTLE = 1.0
 # s of wall time without any advance of simulated time before a run is declared stuck.
 STALL_TIMEOUT = 30.0
+# Wall time between two looks of the run's loop at the clock and the loop's progress, s.
+POLL_PERIOD = 0.05
 STOP_TIMEOUT = 5.0  # s a node gets for each of SIGINT and SIGTERM
 
 
@@ -158,7 +164,9 @@ def node_parameters(scenario: Scenario, bag: Path, real_time_factor: float,
     Parameters
     ----------
     scenario : fish_bringup.scenario.Scenario
-        A validated scenario with a ``gait``.
+        A validated scenario: a ``gait`` and its controllers, a ``joints:`` program, or
+        both (see :func:`gait_parameters`); on the simplified model the simulator applies
+        its ``thrust``.
     bag : pathlib.Path
         Recording to write.
     real_time_factor : float
@@ -176,12 +184,6 @@ def node_parameters(scenario: Scenario, bag: Path, real_time_factor: float,
     dict
         ``{node_name: {parameter: value}}`` for the nodes that run.
     """
-    if scenario.gait is None:
-        raise ScenarioError([("gait", "a run through the ROS graph needs a `gait`: the gait "
-                              "generator node drives the servos")])
-    if scenario.model == "simplified":
-        raise ScenarioError([("model", "the ROS graph runs the full or planar model (the "
-                              "simplified model has no tail for the gait generator)")])
     lockstep = bool(sim_time) if lockstep is None else bool(lockstep) and bool(sim_time)
     sensors = scenario.sensors
     # The drivers emulate the devices themselves; what they cannot be told, the graph refuses.
@@ -204,9 +206,11 @@ def node_parameters(scenario: Scenario, bag: Path, real_time_factor: float,
         "initial_rpy": [float(v) for v in initial.rpy],
         "initial_velocity": [float(v) for v in initial.velocity],
         "initial_angular_velocity": [float(v) for v in initial.angular_velocity],
-        # The servos start where the headless run starts them: the gait's first command.
+        # The servos start where the headless run starts them: the first command.
         "initial_joints": [float(v) for v in (
-            initial.joints if initial.joints is not None else initial_command(scenario))],
+            initial.joints if initial.joints is not None
+            else initial_command(scenario) if scenario.gait is not None
+            else scenario.joint_command(0.0))],
         "lift": scenario.forces.lift,
         "drag": scenario.forces.drag,
         "buoyancy": scenario.forces.buoyancy,
@@ -215,6 +219,9 @@ def node_parameters(scenario: Scenario, bag: Path, real_time_factor: float,
         "publish_clock": False,
         "lockstep": False,
     }
+    if scenario.thrust is not None:
+        simulator["thrust"] = [float(scenario.thrust.magnitude),
+                               *(float(v) for v in scenario.thrust.direction)]
     if lockstep:
         simulator["end_time"] = float(scenario.duration)
     if scenario.dt is not None:
@@ -227,7 +234,7 @@ def node_parameters(scenario: Scenario, bag: Path, real_time_factor: float,
         "pdcr4010_driver": {"transport": "sim", "rate": float(sensors.pressure_rate),
                             "seed": int(sensors.seed) + 1,
                             "noise_std": float(sensors.pressure_noise)},
-        "gait_generator": gait_parameters(scenario.gait, sensors.command_rate),
+        "gait_generator": gait_parameters(scenario),
     }
     if scenario.depth is not None:
         d = scenario.depth
@@ -253,21 +260,36 @@ def node_parameters(scenario: Scenario, bag: Path, real_time_factor: float,
     return params
 
 
-def gait_parameters(gait: Any, command_rate: float) -> dict[str, Any]:
-    """Return the gait generator's parameters for a scenario's ``gait`` section.
+def gait_parameters(scenario: Scenario) -> dict[str, Any]:
+    """Return the gait generator's parameters that play a scenario's servo command.
+
+    The scenario's ``gait`` (name, ``amplitudes`` rad, ``frequency`` rad/s; None keeps the
+    node's default), or without one the ``neutral`` gait on a 1 s cycle; the scenario's
+    ``joints:`` inputs, if any, as the node's joint program (``joint_bias``,
+    ``joint_terms_<joint>``), added to the gait's command as the headless closed loop adds
+    them (validation leaves inputs only on joints no gait or controller drives); the
+    servo command rate ``sensors.command_rate``, Hz.
 
     Parameters
     ----------
-    gait : fish_bringup.scenario.Gait
-        Gait name, ``amplitudes`` rad and ``frequency`` rad/s (None: the node's default).
-    command_rate : float
-        Servo command rate, Hz.
+    scenario : fish_bringup.scenario.Scenario
+        A validated scenario.
     """
-    values = {"gait": gait.name, "rate": float(command_rate)}
-    if gait.amplitudes is not None:
-        values["amplitudes"] = [float(a) for a in gait.amplitudes]
-    if gait.frequency is not None:
-        values["frequency"] = float(gait.frequency)
+    gait = scenario.gait
+    values = {"gait": gait.name if gait is not None else "neutral",
+              "rate": float(scenario.sensors.command_rate)}
+    if gait is None:
+        values["frequency"] = DEFAULT_CYCLE_FREQUENCY
+    else:
+        if gait.amplitudes is not None:
+            values["amplitudes"] = [float(a) for a in gait.amplitudes]
+        if gait.frequency is not None:
+            values["frequency"] = float(gait.frequency)
+    inputs = [scenario.joints[name] for name in JOINT_NAMES]
+    program = JointProgram(tuple(joint.bias for joint in inputs),
+                           tuple(joint.terms for joint in inputs))
+    if not program.is_zero:
+        values.update(program.parameters())
     return values
 
 
@@ -299,7 +321,7 @@ class _Graph:
         self.logs = {}
 
     def start(self, name: str, parameter_file: Path) -> None:
-        package, executable = NODES[name]
+        package, executable = NODES[name] if name in NODES else OPTIONAL_NODES[name]
         log_path = self.run_dir / "logs" / f"{name}.log"
         log_path.parent.mkdir(parents=True, exist_ok=True)
         # Blocked until the node's entry point catches them: a stop signal at any moment of
@@ -427,10 +449,14 @@ class _LastTick:
     The simulator stops at the mission's end; the drivers and controllers then still report
     their progress for that tick, and the gait generator sends its command. Stopping the
     nodes before that would cut the recording at a point that depends on the machine. The
-    subscriptions exist from the start: a report sent before one is matched is lost to it.
+    subscriptions exist from the start (a report sent before one is matched is lost to it),
+    but the executor never wakes for them: on 2 cores this process would otherwise spend
+    as much CPU per tick as a node of the loop. :meth:`take` empties their queues, whose
+    depth keeps the latest reports of every reporter.
     """
 
     def __init__(self, node: Any, params: dict[str, Any]) -> None:
+        from fish_graph.events import create_taken_subscription
         from fish_graph.qos import COMMAND_QOS, PROGRESS_QOS
         from fish_msgs.msg import LockstepProgress, ServoCommand
 
@@ -438,10 +464,19 @@ class _LastTick:
         reporters = (*DRIVERS, *LOCKSTEP_SOURCES, "gait_generator")
         self.waiting = [n for n in reporters if n in params]
         self.done: dict[str, int] = {}
-        node.create_subscription(LockstepProgress, f"/{topics.LOCKSTEP_PROGRESS}",
-                                 lambda m: self._report(m.node, m), PROGRESS_QOS)
-        node.create_subscription(ServoCommand, f"/{topics.SERVO_COMMAND}",
-                                 lambda m: self._report("gait_generator", m), COMMAND_QOS)
+        self._progress = create_taken_subscription(
+            node, LockstepProgress, f"/{topics.LOCKSTEP_PROGRESS}", PROGRESS_QOS)
+        self._commands = create_taken_subscription(
+            node, ServoCommand, f"/{topics.SERVO_COMMAND}", COMMAND_QOS)
+
+    def take(self) -> None:
+        """Take the reports queued since the last call."""
+        from fish_graph.events import take_queued
+
+        for message, _ in take_queued(self._progress):
+            self._report(message.node, message)
+        for message, _ in take_queued(self._commands):
+            self._report("gait_generator", message)
 
     def _report(self, name: str, message: Any) -> None:
         stamp = message.header.stamp.sec * 1_000_000_000 + message.header.stamp.nanosec
@@ -449,13 +484,14 @@ class _LastTick:
 
     def wait(self, executor: Any, graph: _Graph, end_time: float,
              say: Callable[[str], None]) -> None:
-        """Spin until every node has reported the tick at ``end_time`` (or a stall)."""
+        """Poll until every node has reported the tick at ``end_time`` (or a stall)."""
         end_ns = int(round(end_time * 1e9))
         deadline = time.monotonic() + STALL_TIMEOUT
         waiting = self.waiting
         while waiting and time.monotonic() < deadline:
             graph.check_alive()
-            executor.spin_once(timeout_sec=0.05)
+            executor.spin_once(timeout_sec=POLL_PERIOD)
+            self.take()
             waiting = [n for n in waiting if self.done.get(n, -1) < end_ns]
         if waiting:
             say(f"the last tick was not finished by {waiting} within {STALL_TIMEOUT:.0f} s")
@@ -470,7 +506,7 @@ def run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
                       bag: str | PathLike[str] | None = None,
                       lockstep: bool | None = None,
                       extra_parameters: dict[str, dict[str, Any]] | None = None,
-                      overwrite: bool = False) -> GraphRun:
+                      overwrite: bool = False, live_port: int | None = None) -> GraphRun:
     """Run a scenario through the multi-process ROS graph.
 
     Parameters
@@ -500,6 +536,8 @@ def run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
         ``{node: {parameter: value}}`` laid over the scenario's (e.g. a driver's ``delay``).
     overwrite : bool
         Replace an existing recording at ``bag``; by default it is refused.
+    live_port : int, optional
+        Also run the live view node, serving Foxglove's WebSocket protocol on this port.
 
     Returns
     -------
@@ -517,7 +555,7 @@ def run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
     with _StopOnSignal() as stop:
         run = _run_through_graph(
             scenario, run_dir, real_time_factor, domain_id, progress, on_release, before_stop,
-            sim_time, bag, lockstep, extra_parameters, overwrite, stop)
+            sim_time, bag, lockstep, extra_parameters, overwrite, stop, live_port)
         stop.check()  # a signal during the clean-up: the run is complete, but say so
         return run
 
@@ -530,7 +568,8 @@ def _run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
                        sim_time: bool, bag: str | PathLike[str] | None,
                        lockstep: bool | None,
                        extra_parameters: dict[str, dict[str, Any]] | None,
-                       overwrite: bool, stop: _StopOnSignal) -> GraphRun:
+                       overwrite: bool, stop: _StopOnSignal,
+                       live_port: int | None = None) -> GraphRun:
     # rclpy and the messages only on this path (see the module docstring).
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -538,7 +577,8 @@ def _run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
     from std_msgs.msg import Float64
     from std_srvs.srv import SetBool
 
-    from fish_graph.qos import COMMAND_QOS
+    from fish_graph.events import create_taken_subscription, take_queued
+    from fish_graph.qos import CLOCK_QOS, COMMAND_QOS
 
     say = progress or (lambda text: None)
     run_dir = Path(run_dir).resolve()
@@ -556,6 +596,11 @@ def _run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
         real_time_factor = 0.0 if lockstep else 1.0
     params = node_parameters(scenario, bag, real_time_factor, sim_time, lockstep)
     params["recorder"]["overwrite"] = bool(overwrite)
+    if live_port is not None:
+        params["live_view"] = {"port": int(live_port), "vehicle": str(scenario.vehicle)}
+        if sim_time:
+            params["live_view"].update(sim_time_parameters(
+                ["live_view"], scenario.sensors.command_rate, lockstep)["live_view"])
     for name, values in (extra_parameters or {}).items():
         params[name].update(values)
     parameter_file = run_dir / "parameters.yaml"
@@ -578,8 +623,12 @@ def _run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
     executor = rclpy.executors.SingleThreadedExecutor(context=context)
     executor.add_node(node)
     clock = {"t": 0.0}
-    node.create_subscription(
-        Clock, "/clock", lambda m: clock.update(t=m.clock.sec + 1e-9 * m.clock.nanosec), 10)
+    # Taken by the run's own loop: the executor would wake for every tick otherwise.
+    clock_subscription = create_taken_subscription(node, Clock, "/clock", CLOCK_QOS)
+
+    def take_clock() -> None:
+        for message, _ in take_queued(clock_subscription):
+            clock["t"] = max(clock["t"], message.clock.sec + 1e-9 * message.clock.nanosec)
     heading_pub = node.create_publisher(Float64, topics.HEADING_SETPOINT, COMMAND_QOS)
     # The simulator's own account of its lockstep waits, for the summary and for a stall.
     simulator_status = {"message": "", "stalls": 0, "longest_wait": 0.0}
@@ -655,7 +704,9 @@ def _run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
         reported, advanced, last_t = 0.0, time.monotonic(), clock["t"]
         next_foreign_check = 0.0
         while True:
-            if not sim_time:
+            if sim_time:
+                take_clock()
+            else:
                 clock["t"] = time.monotonic() - released
             if clock["t"] >= scenario.duration:
                 break
@@ -680,7 +731,7 @@ def _run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
             if clock["t"] - reported >= 5.0:
                 reported = clock["t"]
                 say(f"t = {clock['t']:.0f} s of {scenario.duration:.0f} s")
-            executor.spin_once(timeout_sec=0.05)
+            executor.spin_once(timeout_sec=POLL_PERIOD)
         if last_tick is not None:
             last_tick.wait(executor, graph, scenario.duration, say)
         mission_wall = time.monotonic() - released

@@ -2,29 +2,17 @@
 
 from __future__ import annotations
 
-import importlib
 import sys
 from collections.abc import Sequence
 from typing import Any
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from fish_bringup.bag import BagWriter
-from fish_graph.events import create_taken_subscription, take_queued
+from fish_bringup.topic_taps import TopicTaps
 from fish_graph.node_main import run_node
 from fish_graph.params import declare
-
-
-def message_class(type_name: str) -> type:
-    """Import the Python class of a ``pkg/msg/Type`` message type."""
-    package, kind, name = type_name.split("/")
-    return getattr(importlib.import_module(f"{package}.{kind}"), name)
-
-
-def _policy_name(policy: Any) -> str:
-    return policy.name.lower()
 
 
 class Recorder(Node):
@@ -32,7 +20,8 @@ class Recorder(Node):
 
     The subscription of each topic takes the publishers' offered QoS into account (best
     effort if any publisher is best effort, transient local only if all are), so that every
-    publisher matches. Messages are taken as serialized bytes and written unchanged.
+    publisher matches (:class:`fish_bringup.topic_taps.TopicTaps`). Messages are taken as
+    serialized bytes and written unchanged.
 
     The executor never wakes for a recorded message: every ``take_period`` a timer takes all
     that are queued (1,000 per topic). rclpy costs about 1 ms of CPU per executor wake
@@ -75,14 +64,14 @@ class Recorder(Node):
             split_duration=split_s or None,
             overwrite=overwrite,
         )
-        self._recorded = {}
         self.received = 0
-        self._discover()
+        self._taps = TopicTaps(self, self._records, self._add_topic, self._write)
+        self._taps.discover()
         # Housekeeping runs on the steady clock: with use_sim_time a paused /clock must not
         # stop discovery or flushing. Message log times still come from the node clock.
         steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(discovery_period, self._discover, clock=steady)
-        self.create_timer(take_period, self._take_queued, clock=steady)
+        self.create_timer(discovery_period, self._taps.discover, clock=steady)
+        self.create_timer(take_period, self._taps.take, clock=steady)
         self.create_timer(flush_period, self._bag.flush, clock=steady)
         self.get_logger().info(f"recording to {self._output}")
 
@@ -91,56 +80,9 @@ class Recorder(Node):
             return False
         return not self._wanted or topic in self._wanted
 
-    def _offered_qos(self, topic: str) -> list[dict[str, str | int]]:
-        profiles = []
-        for info in self.get_publishers_info_by_topic(topic):
-            qos = info.qos_profile
-            profiles.append(
-                {
-                    "history": _policy_name(qos.history),
-                    "depth": qos.depth,
-                    "reliability": _policy_name(qos.reliability),
-                    "durability": _policy_name(qos.durability),
-                    "liveliness": _policy_name(qos.liveliness),
-                }
-            )
-        return profiles
-
-    def _discover(self) -> None:
-        for topic, types in self.get_topic_names_and_types():
-            if topic in self._recorded or not self._records(topic):
-                continue
-            offered = self._offered_qos(topic)
-            if not offered:
-                continue  # no publisher yet: its QoS decides ours
-            type_name = types[0]
-            try:
-                msg_type = message_class(type_name)
-            except (ImportError, AttributeError, ValueError) as error:
-                self.get_logger().warning(f"not recording {topic}: {type_name}: {error}")
-                self._recorded[topic] = None
-                continue
-            best_effort = any(p["reliability"] == "best_effort" for p in offered)
-            latched = all(p["durability"] == "transient_local" for p in offered)
-            qos = QoSProfile(
-                history=HistoryPolicy.KEEP_LAST,
-                depth=1000,
-                reliability=(ReliabilityPolicy.BEST_EFFORT if best_effort
-                             else ReliabilityPolicy.RELIABLE),
-                durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched
-                            else DurabilityPolicy.VOLATILE),
-            )
-            self._bag.add_topic(topic, type_name, offered)
-            self._recorded[topic] = create_taken_subscription(self, msg_type, topic, qos,
-                                                              raw=True)
-            self.get_logger().info(f"recording {topic} [{type_name}]")
-
-    def _take_queued(self) -> None:
-        for topic, subscription in self._recorded.items():
-            if subscription is None:
-                continue
-            for data, info in take_queued(subscription, raw=True):
-                self._write(topic, data, info)
+    def _add_topic(self, topic: str, type_name: str, offered: list) -> None:
+        self._bag.add_topic(topic, type_name, offered)
+        self.get_logger().info(f"recording {topic} [{type_name}]")
 
     def _write(self, topic: str, data: bytes, info: Any) -> None:
         self.received += 1
@@ -153,7 +95,7 @@ class Recorder(Node):
 
     def destroy_node(self) -> None:
         """Take what is still queued, finalise the recording, then destroy the node."""
-        self._take_queued()
+        self._taps.take()
         counts = dict(self._bag.counts)
         self._bag.close({"received": self.received, "written": sum(counts.values())})
         # The context is usually shut down by now (SIGINT), so rosout is gone: print.

@@ -5,7 +5,8 @@ controllers and the MCAP recorder, each its own process, parameters from the pac
 ``config/*.yaml``; which nodes and the sim-time rule come from
 :mod:`fish_bringup.graph_description`, as for ``fish run --ros``. ``use_sim_time:=true``
 runs the graph in lockstep on the simulator's ``/clock``, unpaced unless
-``real_time_factor`` is given.
+``real_time_factor`` is given. ``live:=true`` also starts the live view (Foxglove's
+WebSocket protocol on ``live_port``, 8765 by default).
 """
 
 import os
@@ -18,7 +19,12 @@ from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
-from fish_bringup.graph_description import CONFIG_FILES, NODES, sim_time_parameters
+from fish_bringup.graph_description import (
+    CONFIG_FILES,
+    NODES,
+    OPTIONAL_NODES,
+    sim_time_parameters,
+)
 
 
 def _config(name: str) -> str:
@@ -37,17 +43,21 @@ def _nodes(context: LaunchContext) -> list[Node]:
     lockstep = LaunchConfiguration("lockstep").perform(context).lower() == "true"
     bag = LaunchConfiguration("bag").perform(context) or os.path.join(
         "runs", time.strftime("%Y%m%dT%H%M%SZ", time.gmtime()), "run.mcap")
-    overrides = {name: {} for name in NODES}
+    live = LaunchConfiguration("live").perform(context).lower() == "true"
+    names = list(NODES) + (["live_view"] if live else [])
+    overrides = {name: {} for name in names}
+    if live:
+        overrides["live_view"]["port"] = int(LaunchConfiguration("live_port").perform(context))
     overrides["recorder"]["output"] = bag
     for name in ("hmr3300_driver", "pdcr4010_driver"):
         overrides[name]["transport"] = "sim"
     if sim_time:
-        clocked = sim_time_parameters(list(NODES), _command_rate(), lockstep)
+        clocked = sim_time_parameters(names, _command_rate(), lockstep)
         for name, values in clocked.items():
             overrides[name].update(values)
         rate = LaunchConfiguration("real_time_factor").perform(context)
         overrides["simulator"]["real_time_factor"] = float(rate or (0.0 if lockstep else 1.0))
-    return [
+    nodes = [
         Node(
             package=package,
             executable=executable,
@@ -56,6 +66,11 @@ def _nodes(context: LaunchContext) -> list[Node]:
         )
         for name, (package, executable) in NODES.items()
     ]
+    if live:
+        package, executable = OPTIONAL_NODES["live_view"]
+        nodes.append(Node(package=package, executable=executable,
+                          parameters=[overrides["live_view"]], output="screen"))
+    return nodes
 
 
 def generate_launch_description() -> LaunchDescription:
@@ -76,5 +91,12 @@ def generate_launch_description() -> LaunchDescription:
         DeclareLaunchArgument(
             "bag", default_value="",
             description="MCAP recording to write (default: runs/<UTC time>/run.mcap)"),
+        DeclareLaunchArgument(
+            "live", default_value="false",
+            description="true: also start the live view, the graph and the robot's 3-D "
+                        "scene served to Foxglove over WebSocket"),
+        DeclareLaunchArgument(
+            "live_port", default_value="8765",
+            description="with live: the live view's WebSocket port"),
         OpaqueFunction(function=_nodes),
     ])

@@ -1,0 +1,254 @@
+"""The live view node as a Foxglove client sees it, over a real WebSocket connection.
+
+A simulator and the live view run as processes on the test's own domain; the test moves the
+pectoral fins with servo commands and connects with the ``websockets`` client: the channels
+are advertised with their schemas, a subscribed ``sensor_msgs/msg/Imu`` decodes with the
+advertised ``ros2msg`` text, and the scene's left-fin frame turns by the angle the simulator's
+joint state gives at the same stamp. Clients come and go; one that stops reading loses
+messages (counted) while another keeps receiving.
+"""
+
+import asyncio
+import json
+import math
+import re
+import socket
+import struct
+import threading
+import time
+
+import pytest
+import websockets
+from foxglove_decoding import protobuf_class
+from mcap.records import Schema
+from mcap_ros2.decoder import DecoderFactory
+from scipy.spatial.transform import Rotation
+
+from graph_helpers import executable, graph_probe, process_group
+
+pytestmark = pytest.mark.slow
+
+SUBPROTOCOL = "foxglove.websocket.v1"
+FIN_AMPLITUDE = 0.4  # rad, left fin; the right fin the opposite
+FIN_FREQUENCY = 1.0  # Hz
+
+
+def _fin_command(t):
+    from fish_msgs.msg import ServoCommand
+
+    angle = FIN_AMPLITUDE * math.sin(2 * math.pi * FIN_FREQUENCY * t)
+    return ServoCommand(angle=[0.0, 0.0, -angle, angle], mask=[False, False, True, True])
+
+
+@pytest.fixture(scope="module")
+def live_graph(ros, tmp_path_factory):
+    """Yield ``(port, processes)`` of a simulator and a live view driven by fin commands."""
+    from fish_graph.qos import COMMAND_QOS
+    from fish_msgs.msg import ServoCommand
+    from graph_helpers import graph_env, next_domain_id
+
+    domain_id = next_domain_id()
+    folder = tmp_path_factory.mktemp("live_view")
+    env = graph_env(domain_id, folder / "ros_home")
+    stop = threading.Event()
+    with process_group(env, folder) as group, graph_probe(domain_id) as probe:
+        group.start("simulator", [executable("fish_sim", "simulator")])
+        # Port 0: the node takes a free port and logs it.
+        group.start("live_view", [executable("fish_bringup", "live_view"), "--ros-args",
+                                  "-p", "port:=0", "-p", "client_queue:=50",
+                                  "-p", "send_buffer:=16"])
+        publisher = probe.node.create_publisher(ServoCommand, "/servo_command", COMMAND_QOS)
+
+        def command():
+            start = time.monotonic()
+            while not stop.wait(0.02):
+                publisher.publish(_fin_command(time.monotonic() - start))
+
+        commander = threading.Thread(target=command, daemon=True)
+        commander.start()
+        port = None
+        deadline = time.monotonic() + 60
+        while port is None and time.monotonic() < deadline:
+            found = re.search(r"ws://127\.0\.0\.1:(\d+)", group.log("live_view"))
+            port = int(found.group(1)) if found else None
+            assert group.processes["live_view"].poll() is None, group.log_tail("live_view")
+            time.sleep(0.1)
+        assert port, group.log_tail("live_view")
+        try:
+            yield port, group
+        finally:
+            stop.set()
+            commander.join()
+
+
+async def _connect(port, **kwargs):
+    return await websockets.connect(f"ws://127.0.0.1:{port}", subprotocols=[SUBPROTOCOL],
+                                    max_size=None, **kwargs)
+
+
+async def _channels(connection, wanted, timeout=30.0):
+    """Read serverInfo and advertisements until every wanted topic is advertised."""
+    info = json.loads(await asyncio.wait_for(connection.recv(), timeout))
+    assert info["op"] == "serverInfo"
+    channels = {}
+    deadline = time.monotonic() + timeout
+    while not set(wanted) <= set(channels):
+        message = await asyncio.wait_for(connection.recv(), max(0.1, deadline - time.monotonic()))
+        advert = json.loads(message)
+        if advert["op"] == "advertise":
+            channels.update({c["topic"]: c for c in advert["channels"]})
+    return channels
+
+
+async def _subscribe(connection, channels, topics):
+    subscriptions = {100 + i: channels[t] for i, t in enumerate(topics)}
+    await connection.send(json.dumps({"op": "subscribe", "subscriptions": [
+        {"id": sid, "channelId": c["id"]} for sid, c in subscriptions.items()]}))
+    return subscriptions
+
+
+async def _collect(connection, subscriptions, seconds):
+    """Return ``[(topic, log time, payload)]`` of the data received for ``seconds``."""
+    received = []
+    deadline = time.monotonic() + seconds
+    while (left := deadline - time.monotonic()) > 0:
+        try:
+            message = await asyncio.wait_for(connection.recv(), left)
+        except TimeoutError:
+            break
+        if isinstance(message, bytes):
+            opcode, subscription, log_time = struct.unpack_from("<BIQ", message)
+            assert opcode == 1
+            received.append((subscriptions[subscription]["topic"], log_time, message[13:]))
+    return received
+
+
+def _ros_decoder(channel):
+    schema = Schema(id=1, name=channel["schemaName"], encoding=channel["schemaEncoding"],
+                    data=channel["schema"].encode())
+    return DecoderFactory().decoder_for(channel["encoding"], schema)
+
+
+def _stamp(header):
+    return header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
+
+
+def test_channels_carry_their_schemas_and_the_scene_follows_the_joint_states(live_graph):
+    from fish_bringup.bag import message_definition
+
+    port, _ = live_graph
+    topics = ["/sim/imu", "/joint_states", "/scene/frames", "/scene/robot"]
+
+    async def session():
+        async with await _connect(port) as connection:
+            channels = await _channels(connection, topics)
+            subscriptions = await _subscribe(connection, channels, topics)
+            return channels, await _collect(connection, subscriptions, 3.0)
+
+    channels, received = asyncio.run(session())
+    imu = channels["/sim/imu"]
+    assert (imu["encoding"], imu["schemaName"], imu["schemaEncoding"]) == (
+        "cdr", "sensor_msgs/msg/Imu", "ros2msg")
+    assert imu["schema"] == message_definition("sensor_msgs/msg/Imu")
+    assert (channels["/scene/frames"]["schemaName"], channels["/scene/robot"]["schemaName"]) \
+        == ("foxglove.FrameTransforms", "foxglove.SceneUpdate")
+
+    by_topic = {}
+    for topic, log_time, payload in received:
+        by_topic.setdefault(topic, []).append((log_time, payload))
+    assert set(by_topic) == set(topics)
+    decode_imu = _ros_decoder(imu)
+    for _, payload in by_topic["/sim/imu"][:5]:
+        message = decode_imu(payload)
+        assert message.header.frame_id == "base_link"
+        q = message.orientation
+        assert math.hypot(q.x, q.y, q.z, q.w) == pytest.approx(1.0)
+        assert message.linear_acceleration.z == pytest.approx(9.81, abs=2.0)  # +g up, at rest
+
+    decode_joints = _ros_decoder(channels["/joint_states"])
+    left_fin = {}
+    for _, payload in by_topic["/joint_states"]:
+        message = decode_joints(payload)
+        left_fin[_stamp(message.header)] = message.position[message.name.index("pectoral_left")]
+    frames = channels["/scene/frames"]
+    frames_class = protobuf_class(frames["schemaName"], base64_schema(frames))
+    matched = []
+    for log_time, payload in by_topic["/scene/frames"]:
+        transforms = {t.child_frame_id: t for t in frames_class.FromString(payload).transforms}
+        fin = transforms["pectoral_left_link"]
+        stamp = fin.timestamp.seconds * 1_000_000_000 + fin.timestamp.nanos
+        assert stamp == log_time
+        if stamp in left_fin:
+            q = fin.rotation
+            matched.append((Rotation.from_quat([q.x, q.y, q.z, q.w]).as_rotvec()[1],
+                            left_fin[stamp]))
+    assert len(matched) >= 20
+    scene_angles, joint_angles = zip(*matched, strict=True)
+    assert scene_angles == pytest.approx(joint_angles, abs=1e-9)
+    # The fin moved while watched: the match is between changing angles.
+    assert max(joint_angles) - min(joint_angles) > 0.1
+
+
+def base64_schema(channel):
+    import base64
+
+    return base64.b64decode(channel["schema"])
+
+
+def test_clients_come_and_go_and_a_slow_one_loses_messages(live_graph):
+    port, group = live_graph
+    topics = ["/sim/imu", "/joint_states", "/sim/odom", "/scene/frames", "/scene/robot"]
+
+    async def come_and_go():
+        for _ in range(3):
+            async with await _connect(port) as connection:
+                channels = await _channels(connection, topics)
+                subscriptions = await _subscribe(connection, channels, topics)
+                assert await _collect(connection, subscriptions, 0.5)
+
+    async def slow_and_fast():
+        # The slow client reads nothing: a tiny receive buffer and a one-frame queue make
+        # the server's sends to it wait at once.
+        sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+        sock.connect(("127.0.0.1", port))
+        slow = await _connect(port, sock=sock, max_queue=1)
+        fast = await _connect(port)
+        channels = await _channels(slow, topics)
+        await _channels(fast, topics)
+        await _subscribe(slow, channels, topics)
+        subscriptions = await _subscribe(fast, channels, topics)
+        received = []
+        deadline = time.monotonic() + 60
+        while "is not keeping up" not in group.log("live_view"):
+            assert time.monotonic() < deadline, group.log_tail("live_view")
+            received += await _collect(fast, subscriptions, 1.0)
+        received += await _collect(fast, subscriptions, 2.0)
+        addresses = {"slow": "%s:%d" % slow.local_address[:2],
+                     "fast": "%s:%d" % fast.local_address[:2]}
+        await fast.close()
+        slow.transport.abort()
+        return received, addresses
+
+    asyncio.run(come_and_go())
+    received, addresses = asyncio.run(slow_and_fast())
+    stamps = [log_time for topic, log_time, _ in received if topic == "/scene/frames"]
+    # The fast client heard the fish all along, at the simulator's pace.
+    assert len(stamps) > 50 and stamps == sorted(stamps)
+    assert stamps[-1] - stamps[0] > 2e9  # at least the 2 s after the slow one lost messages
+    pattern = re.compile(r"client (\S+) left: (\d+) messages sent, (\d+) dropped")
+
+    def left_counts():
+        return {address: (int(s), int(d))
+                for address, s, d in pattern.findall(group.log("live_view"))}
+
+    deadline = time.monotonic() + 10
+    while not set(addresses.values()) <= set(left_counts()) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    counts = left_counts()
+    assert len(counts) >= 5  # the three that came and went, the slow and the fast one
+    assert set(addresses.values()) <= set(counts), group.log_tail("live_view")
+    assert counts[addresses["slow"]][1] > 0
+    assert counts[addresses["fast"]][1] == 0
+    assert counts[addresses["fast"]][0] >= len(received)
+    assert group.processes["live_view"].poll() is None

@@ -3,13 +3,14 @@
 Usage::
 
     fish run SCENARIO.yaml [--json] [--csv FILE] [--duration S] [--set KEY=VALUE] [--check]
-             [--backend {numpy,jax}] [--ros [--run-dir DIR] [--bag FILE] [--overwrite]
+             [--backend {auto,numpy,jax}] [--ros [--run-dir DIR] [--bag FILE] [--overwrite]
              [--rate X]] [--plot FILE]
     fish info BAG.mcap [--json]
     fish plot BAG.mcap [-o FILE.png]
     fish bag repair IN.mcap OUT.mcap [--overwrite]
     fish sweep SWEEP.yaml [-o DIR] [--workers N] [--backend {numpy,jax}] [--check]
     fish brackets [BRACKET ...] [--json]
+    fish cache {info,clear}
 
 Adding a subcommand
 -------------------
@@ -44,6 +45,7 @@ COMMAND_MODULES = (
     "fish_bringup.bag_cmd",
     "fish_bringup.sweep",
     "fish_bringup.brackets_cmd",
+    "fish_bringup.cache_cmd",
 )
 
 #: Exit status for invalid input (argparse's own usage-error status).

@@ -18,13 +18,13 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from fish_bringup.graph_run import GraphInterrupted, GraphRunError, run_through_graph
 from fish_bringup.metrics import format_summary, summarize
-from fish_bringup.plots import plot_trajectory
-from fish_bringup.runner import run_scenario
+from fish_bringup.runner import BACKEND_CHOICES, run_scenario
 from fish_bringup.scenario import Scenario, ScenarioError, load_scenario
 from fish_bringup.trajectory import Trajectory, write_csv
-from fish_sim.core.simulate import BACKENDS
+
+# Not imported here, so that a headless run does not pay for them: fish_bringup.graph_run
+# (rclpy, only --ros) and fish_bringup.plots (matplotlib, only --plot).
 
 #: Largest ROS_DOMAIN_ID whose DDS ports fit (Linux, the default port mapping).
 MAX_DOMAIN_ID = 232
@@ -62,9 +62,11 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
                              "run.mcap in --run-dir); without it the run refuses to start")
     parser.add_argument("--plot", metavar="FILE",
                         help="write the mission figure (depth, heading, joints) as PNG")
-    parser.add_argument("--backend", choices=BACKENDS, default="numpy",
-                        help="integrator of an open-loop run: numpy (default) or jax "
-                             "(compiled: seconds to compile, then several times faster)")
+    parser.add_argument("--backend", choices=BACKEND_CHOICES, default="auto",
+                        help="integrator of a headless run: auto (default: the faster one "
+                             "for this run, said in the summary), numpy, or jax (compiled, "
+                             "open loop only: seconds to compile once per machine, kept in "
+                             "the cache of 'fish cache', then several times faster)")
     parser.add_argument("--rate", type=float, default=None, metavar="X",
                         help="with --ros: pace the run at X simulated seconds per wall "
                              "second (default: lockstep runs as fast as the graph can, a "
@@ -104,7 +106,7 @@ def run_command(args: argparse.Namespace) -> int:
     if args.check:
         print(f"{scenario.source}: ok")
         return 0
-    if args.backend != "numpy" and (args.ros or scenario.closed_loop):
+    if args.backend == "jax" and (args.ros or scenario.closed_loop):
         raise ScenarioError([("--backend", "the compiled backend runs open-loop scenarios "
                               "in-process only")], "fish run")
     if args.ros:
@@ -118,8 +120,12 @@ def run_command(args: argparse.Namespace) -> int:
             print(f"fish run: {scenario.source}: {error}", file=sys.stderr)
             return 1
         summary = summarize(result)
+        summary["backend"] = result.backend
+        summary["backend_reason"] = result.backend_reason
         trajectory = result.trajectory
     if args.plot:
+        from fish_bringup.plots import plot_trajectory
+
         plot_trajectory(trajectory, args.plot, title=Path(scenario.source).name)
     if args.csv:
         write_csv(trajectory, args.csv, every=args.csv_every)
@@ -127,6 +133,8 @@ def run_command(args: argparse.Namespace) -> int:
         print(json.dumps(summary, allow_nan=False))
     else:
         print(format_summary(summary))
+        if summary.get("backend"):
+            print(f"backend: {summary['backend']} ({summary['backend_reason']})")
     sys.stdout.flush()
     return 0
 
@@ -185,6 +193,8 @@ def _run_through_graph(scenario: Scenario, args: argparse.Namespace
 
     def say(text: str) -> None:
         print(f"[fish run --ros] {text}", file=sys.stderr, flush=True)
+
+    from fish_bringup.graph_run import GraphInterrupted, GraphRunError, run_through_graph
 
     try:
         run = run_through_graph(scenario, run_dir, real_time_factor=args.rate, progress=say,

@@ -1,7 +1,8 @@
 """Headless scenario runs: a scenario integrated in-process with the fish_sim core, no ROS.
 
 Open loop, the joint command is the scenario's ``bias + sum a sin(w t + phi)`` as a function
-of time (evaluated by the integrator at its stage times). Closed loop (``gait`` +
+of time (evaluated by the integrator at its stage times, for the whole run as arrays:
+:func:`open_loop_input`), on the backend :func:`choose_backend` picks. Closed loop (``gait`` +
 ``controllers``) the servo command comes from :class:`fish_bringup.closed_loop.ClosedLoop`,
 as the ROS graph would produce it. The result is a :class:`fish_bringup.trajectory.RunResult`
 (frames and units in :mod:`fish_bringup.trajectory`), summarised by
@@ -11,7 +12,8 @@ as the ROS graph would produce it. The result is a :class:`fish_bringup.trajecto
 from __future__ import annotations
 
 import dataclasses
-import itertools
+import importlib.metadata
+import importlib.util
 import math
 import time
 from collections.abc import Callable
@@ -19,13 +21,12 @@ from typing import Any
 
 import numpy as np
 
-from fish_bringup.closed_loop import ClosedLoop
 from fish_bringup.scenario import Scenario, ScenarioError
 from fish_bringup.trajectory import RunResult, Trajectory
 from fish_graph.joints import JOINT_NAMES
-from fish_sim.core import ForceSwitches, Vehicle, load_vehicle, make_model
+from fish_sim.core import ForceSwitches, Vehicle, load_vehicle, make_model, xla_cache
 from fish_sim.core.batch import step_count
-from fish_sim.core.simulate import trajectory_chunks
+from fish_sim.core.simulate import VectorisedInput, trajectory_chunks
 
 
 def default_model_factory(scenario: Scenario) -> Any:
@@ -102,13 +103,151 @@ def _thrust_argument(scenario: Scenario) -> tuple[float, np.ndarray] | None:
     return (scenario.thrust.magnitude, np.asarray(scenario.thrust.direction, dtype=float))
 
 
+def open_loop_input(scenario: Scenario) -> VectorisedInput:
+    """Return the scenario's open-loop joint command as a function of arrays of times.
+
+    ``input(times)`` is ``bias + sum_k a_k sin(w_k t + phi_k)`` per joint, rad, shape
+    ``times.shape + (4,)`` (paper joint order), with the same arithmetic in the same order as
+    :meth:`fish_bringup.scenario.Scenario.joint_command` at each time, so the values are
+    the same numbers (a joint with fewer terms adds exact zeros).
+    """
+    joints = [scenario.joints[name] for name in JOINT_NAMES]
+    count = max((len(joint.terms) for joint in joints), default=0)
+    bias = np.array([joint.bias for joint in joints], dtype=float)
+    # terms[k, :, j]: (amplitude rad, frequency rad/s, phase rad) of term k of joint j.
+    terms = np.zeros((count, 3, len(joints)))
+    for j, joint in enumerate(joints):
+        for k, term in enumerate(joint.terms):
+            terms[k, :, j] = term
+
+    def commands(times: np.ndarray) -> np.ndarray:
+        t = times[..., None]
+        out = np.broadcast_to(bias, t.shape[:-1] + bias.shape)
+        for amplitude, frequency, phase in terms:
+            out = out + amplitude * np.sin(frequency * t + phase)
+        return np.array(out, dtype=float)
+
+    return VectorisedInput(commands)
+
+
+#: Backends ``fish run --backend`` accepts: ``auto`` lets :func:`choose_backend` pick.
+BACKEND_CHOICES = ("auto", "numpy", "jax")
+
+
+@dataclasses.dataclass(frozen=True)
+class BackendFacts:
+    """What the backend choice of a headless run depends on (see :func:`choose_backend`).
+
+    Attributes
+    ----------
+    steps : int
+        Integration steps of the run.
+    closed_loop : bool
+        The scenario has controllers.
+    jax_available : bool
+        JAX is installed.
+    jax_warm : bool
+        A run of this compiled configuration has finished with the current persistent
+        compilation cache (:func:`fish_sim.core.xla_cache.is_warm`); False when the cache
+        is disabled.
+    """
+
+    steps: int
+    closed_loop: bool
+    jax_available: bool
+    jax_warm: bool
+
+
+@dataclasses.dataclass(frozen=True)
+class BackendCosts:
+    """Wall-time model of a run, s, measured on a 2-core machine (full model, dt 10 ms).
+
+    Attributes
+    ----------
+    numpy_step : float
+        One numpy step.
+    jax_start : float
+        Importing JAX and tracing the step, paid by every compiled run.
+    jax_compile : float
+        XLA's compile of the step when it is not in the persistent cache.
+    jax_step : float
+        One compiled step (with the per-step input sampling and the copy out).
+    """
+
+    numpy_step: float = 0.8e-3
+    jax_start: float = 2.5
+    jax_compile: float = 5.0
+    jax_step: float = 0.08e-3
+
+
+def choose_backend(facts: BackendFacts, costs: BackendCosts = BackendCosts()
+                   ) -> tuple[str, str]:
+    """Pick the faster backend of a headless run; the one place ``--backend auto`` decides.
+
+    Closed loops step with numpy (their command depends on the state at every step). Open
+    loop, the estimated wall times ``steps * numpy_step`` and ``jax_start (+ jax_compile
+    when the compile is not cached) + steps * jax_step`` are compared.
+
+    Parameters
+    ----------
+    facts : BackendFacts
+    costs : BackendCosts
+
+    Returns
+    -------
+    tuple of (str, str)
+        ``(backend, reason)``: "numpy" or "jax", and a short sentence saying why.
+    """
+    if facts.closed_loop:
+        return "numpy", "closed loop: steps with numpy"
+    if not facts.jax_available:
+        return "numpy", "JAX is not installed"
+    numpy_time = facts.steps * costs.numpy_step
+    overhead = costs.jax_start + (0.0 if facts.jax_warm else costs.jax_compile)
+    jax_time = overhead + facts.steps * costs.jax_step
+    cache = "compile cached" if facts.jax_warm else "compile not cached"
+    estimate = (f"{facts.steps} steps: about {numpy_time:.1f} s with numpy, "
+                f"{jax_time:.1f} s with jax ({cache})")
+    return ("jax" if jax_time < numpy_time else "numpy"), estimate
+
+
+def compiled_key(scenario: Scenario, model: Any, dt: float) -> str:
+    """Return the :func:`fish_sim.core.xla_cache.warm_key` of a run's compiled step.
+
+    The compiled program depends on the model and its constants (the vehicle and force
+    switches are compiled in), the step and the JAX version; a wrong hint (e.g. after the
+    fish_sim source changed) costs one compile, nothing else.
+    """
+    try:
+        jax_version = importlib.metadata.version("jax")
+    except importlib.metadata.PackageNotFoundError:
+        jax_version = None
+    return xla_cache.warm_key({
+        "model": scenario.model, "vehicle": repr(getattr(model, "vehicle", model)),
+        "forces": repr(getattr(model, "forces", None)), "dt": dt, "jax": jax_version})
+
+
+def resolve_backend(backend: str, scenario: Scenario, model: Any, steps: int, dt: float
+                    ) -> tuple[str, str]:
+    """Return ``(backend, reason)`` of a run: ``auto`` resolved by :func:`choose_backend`."""
+    if backend != "auto":
+        return backend, "chosen with --backend"
+    available = importlib.util.find_spec("jax") is not None
+    facts = BackendFacts(steps=steps, closed_loop=scenario.closed_loop,
+                         jax_available=available,
+                         jax_warm=available and xla_cache.is_warm(
+                             compiled_key(scenario, model, dt)))
+    return choose_backend(facts)
+
+
 def run_scenario(scenario: Scenario, model_factory: Callable[[Scenario], Any] | None = None,
                  duration: float | None = None, backend: str = "numpy") -> RunResult:
     """Integrate a scenario in-process.
 
-    Open loop the joint command is passed to ``model.step`` as a function of time (the
-    fish_sim core evaluates it at the RK4 stage times); closed loop the loop's held servo
-    command is passed as an array (zero-order hold, as the servo board receives it).
+    Open loop the joint command is passed to the integrator as a function of time (the
+    fish_sim core evaluates it at the RK4 stage times, for blocks of steps at once);
+    closed loop the loop's held servo command is passed as an array (zero-order hold, as
+    the servo board receives it).
 
     Parameters
     ----------
@@ -118,9 +257,10 @@ def run_scenario(scenario: Scenario, model_factory: Callable[[Scenario], Any] | 
         ``scenario -> model``; default :func:`default_model_factory` (the fish_sim core).
     duration : float, optional
         Overrides the scenario's duration, s.
-    backend : {"numpy", "jax"}
+    backend : {"auto", "numpy", "jax"}
         Integrator of an open-loop run (:func:`fish_sim.core.simulate`): "jax" compiles
-        the step first (seconds), then runs it several times faster. A closed loop steps
+        the step first (seconds, once per machine with the persistent cache), then runs it
+        several times faster; "auto" lets :func:`choose_backend` pick. A closed loop steps
         with numpy: its command depends on the state at every step.
 
     Returns
@@ -128,36 +268,91 @@ def run_scenario(scenario: Scenario, model_factory: Callable[[Scenario], Any] | 
     RunResult
         The integration step actually used is ``duration / ceil(duration / dt)``, so an
         integer number of steps ends exactly at ``duration``
-        (:func:`fish_sim.core.batch.step_count`).
+        (:func:`fish_sim.core.batch.step_count`). ``backend`` and ``backend_reason`` say
+        which integrator ran and why.
     """
+    if backend not in BACKEND_CHOICES:
+        raise ValueError(f"backend must be one of {BACKEND_CHOICES}, got {backend!r}")
     if duration is not None:
         scenario = scenario.with_duration(duration)
     factory = model_factory or default_model_factory
     model = factory(scenario)
     dt_requested = scenario.dt if scenario.dt is not None else float(model.default_dt)
     n, dt = step_count(scenario.duration, dt_requested)
-
-    loop = ClosedLoop(scenario, rows=n + 1) if scenario.closed_loop else None
-    command = loop.initial_command() if loop is not None else scenario.joint_command(0.0)
-    # Open loop the command is a function of time, evaluated by the integrator at its stage
-    # times (continuous input); closed loop it is the held servo command of the loop.
-    open_loop_input = scenario.joint_command
-    initial = scenario.initial
-    joints0 = initial.joints if initial.joints is not None else tuple(command)
-    state = model.initial_state(position=initial.position, rpy=initial.rpy,
-                                velocity=initial.velocity,
-                                angular_velocity=initial.angular_velocity, joints=joints0)
-    thrust = _thrust_argument(scenario)
-    compiled = None
-    if backend != "numpy":
-        if loop is not None:
+    backend, reason = resolve_backend(backend, scenario, model, n, dt)
+    if scenario.closed_loop:
+        if backend != "numpy":
             raise ValueError(f"backend {backend!r} runs open-loop scenarios only; "
                              "a closed loop steps with numpy")
-        # The whole open-loop trajectory comes from the compiled integrator, chunk by chunk.
-        compiled = itertools.chain.from_iterable(trajectory_chunks(
-            model, state[None], np.arange(n) * dt, dt, open_loop_input, thrust,
-            backend=backend))
+        result = _run_closed_loop(scenario, model, n, dt)
+    else:
+        result = _run_open_loop(scenario, model, n, dt, backend)
+        if backend == "jax":
+            from fish_sim.core.compiled import CHUNK_STEPS  # JAX is imported by now
 
+            if n >= CHUNK_STEPS:  # the chunk shape that long runs compile
+                xla_cache.mark_warm(compiled_key(scenario, model, dt))
+    return dataclasses.replace(result, backend=backend, backend_reason=reason)
+
+
+def _initial_state(scenario: Scenario, model: Any, command) -> np.ndarray:
+    initial = scenario.initial
+    joints0 = initial.joints if initial.joints is not None else tuple(command)
+    return model.initial_state(position=initial.position, rpy=initial.rpy,
+                               velocity=initial.velocity,
+                               angular_velocity=initial.angular_velocity, joints=joints0)
+
+
+def _diverged(t: float) -> FloatingPointError:
+    return FloatingPointError(f"the simulation diverged at t = {t:.6g} s (non-finite "
+                              "position); try a smaller dt")
+
+
+def _trajectory(model: Any, t: np.ndarray, states: np.ndarray, commands: np.ndarray,
+                extra: dict[str, np.ndarray]) -> Trajectory:
+    """Return the records of a run from its states (T, 21), by the accessors on whole arrays."""
+    velocity, angular_velocity = model.body_velocity(states)
+    rpy = np.array(model.rpy(states))
+    rpy[:, 2] = np.unwrap(rpy[:, 2])
+    return Trajectory(t, np.array(model.position(states)), rpy, np.asarray(velocity),
+                      np.asarray(angular_velocity), np.asarray(commands, dtype=float),
+                      np.array(model.joint_angles(states)), extra)
+
+
+def _run_open_loop(scenario: Scenario, model: Any, n: int, dt: float, backend: str
+                   ) -> RunResult:
+    """Integrate an open-loop scenario, the command sampled for the whole run as arrays."""
+    command_input = open_loop_input(scenario)
+    t_out = np.arange(n + 1) * dt
+    commands = command_input(t_out)
+    state0 = _initial_state(scenario, model, commands[0])
+    states = np.empty((n + 1,) + state0.shape)
+    states[0] = state0
+    start = time.perf_counter()
+    done = 0
+    for chunk in trajectory_chunks(model, states[:1], t_out[:-1], dt, command_input,
+                                   _thrust_argument(scenario), backend=backend):
+        block = chunk[:, 0]
+        finite = np.all(np.isfinite(model.position(block)), axis=-1)
+        if not finite.all():
+            raise _diverged(t_out[done + 1 + int(np.argmin(finite))])
+        states[done + 1:done + 1 + len(block)] = block
+        done += len(block)
+    wall = time.perf_counter() - start
+    return RunResult(scenario, _trajectory(model, t_out, states, commands, {}), dt, n, wall)
+
+
+def _run_closed_loop(scenario: Scenario, model: Any, n: int, dt: float) -> RunResult:
+    """Step a closed-loop scenario with numpy, the loop's held command at every step.
+
+    The records are taken state by state, as the loop's sensors read them.
+    """
+    # Imported here: the controllers pull in scipy, which an open-loop run never needs.
+    from fish_bringup.closed_loop import ClosedLoop
+
+    loop = ClosedLoop(scenario, rows=n + 1)
+    state = _initial_state(scenario, model, loop.initial_command())
+    thrust = _thrust_argument(scenario)
     rows = n + 1
     t_out = np.empty(rows)
     pos = np.empty((rows, 3))
@@ -170,10 +365,7 @@ def run_scenario(scenario: Scenario, model_factory: Callable[[Scenario], Any] | 
     start = time.perf_counter()
     for k in range(rows):
         t = k * dt
-        if loop is not None:
-            command = loop.command(k, t, state, model)
-        elif k > 0:
-            command = scenario.joint_command(t)
+        command = loop.command(k, t, state, model)
         t_out[k] = t
         pos[k] = model.position(state)
         rpy[k] = model.rpy(state)
@@ -183,19 +375,10 @@ def run_scenario(scenario: Scenario, model_factory: Callable[[Scenario], Any] | 
         cmd[k] = command
         act[k] = model.joint_angles(state)
         if k < n:
-            step_input = np.asarray(command, dtype=float) if loop is not None \
-                else open_loop_input
-            if compiled is not None:
-                state = next(compiled)[0]
-            else:
-                state = model.step(state, t, dt, step_input, thrust=thrust)
+            state = model.step(state, t, dt, np.asarray(command, dtype=float), thrust=thrust)
             if not np.all(np.isfinite(model.position(state))):
-                raise FloatingPointError(
-                    f"the simulation diverged at t = {t + dt:.6g} s (non-finite position); "
-                    "try a smaller dt")
+                raise _diverged(t + dt)
     wall = time.perf_counter() - start
     rpy[:, 2] = np.unwrap(rpy[:, 2])
-    extra = loop.columns() if loop is not None else {}
-    trajectory = Trajectory(t_out, pos, rpy, vel, omega, cmd, act, extra)
+    trajectory = Trajectory(t_out, pos, rpy, vel, omega, cmd, act, loop.columns())
     return RunResult(scenario, trajectory, dt, n, wall, loop)
-

@@ -93,6 +93,10 @@ class RunResult:
     loop : object, optional
         Closed loop only: the :class:`fish_bringup.closed_loop.ClosedLoop` of a headless run
         (or, for a recording, an object with its gait ``period`` s); None open loop.
+    backend : str, optional
+        Headless run: the integrator that ran ("numpy" or "jax"); None for a recording.
+    backend_reason : str, optional
+        Why that backend ran (``--backend`` forced it, or the estimate ``auto`` went by).
     """
 
     scenario: Scenario
@@ -101,6 +105,8 @@ class RunResult:
     steps: int
     wall_time: float
     loop: Any = None
+    backend: str | None = None
+    backend_reason: str | None = None
 
 
 def path_length(position: np.ndarray) -> float:

@@ -21,7 +21,10 @@ from fish_graph.rotations import quaternion_from_rpy
 
 
 class KinematicFish:
-    """State [x, y, z, yaw, u1, u2, u3, u4]; body speed ``speed`` m/s along body x."""
+    """State [x, y, z, yaw, u1, u2, u3, u4]; body speed ``speed`` m/s along body x.
+
+    Like the fish_sim models, it takes states with any leading batch shape.
+    """
 
     default_dt = 0.01
     vehicle = SimpleNamespace(water_density=1000.0, gravity=9.80665)
@@ -34,29 +37,34 @@ class KinematicFish:
 
     def step(self, state, t, dt, joint_command, thrust=None):
         command = joint_command(t) if callable(joint_command) else joint_command
-        x, y, z, yaw = state[:4]
-        tail = 0.5 * (command[0] + command[1])
-        fins = 0.5 * (command[2] + command[3])
+        command = np.broadcast_to(command, state.shape[:-1] + (4,))
+        x, y, z, yaw = np.moveaxis(state[..., :4], -1, 0)
+        tail = 0.5 * (command[..., 0] + command[..., 1])
+        fins = 0.5 * (command[..., 2] + command[..., 3])
         yaw_rate = -self.turn_gain * tail
-        return np.array([x + self.speed * math.cos(yaw) * dt,
-                         y + self.speed * math.sin(yaw) * dt,
+        pose = np.stack([x + self.speed * np.cos(yaw) * dt,
+                         y + self.speed * np.sin(yaw) * dt,
                          z + self.lift_gain * self.speed * fins * dt,
-                         yaw + yaw_rate * dt, *command])
+                         yaw + yaw_rate * dt], axis=-1)
+        return np.concatenate([pose, command], axis=-1)
 
     def position(self, state):
-        return state[:3]
+        return state[..., :3]
 
     def rpy(self, state):
-        return np.array([0.0, 0.0, math.remainder(state[3], 2 * math.pi)])
+        yaw = state[..., 3]
+        wrapped = yaw - 2 * math.pi * np.round(yaw / (2 * math.pi))  # math.remainder
+        return np.stack([np.zeros_like(yaw), np.zeros_like(yaw), wrapped], axis=-1)
 
     def quaternion(self, state):
         return quaternion_from_rpy(self.rpy(state))
 
     def body_velocity(self, state):
-        return np.array([self.speed, 0.0, 0.0]), np.zeros(3)
+        lead = np.shape(state)[:-1]
+        return np.broadcast_to([self.speed, 0.0, 0.0], lead + (3,)), np.zeros(lead + (3,))
 
     def joint_angles(self, state):
-        return state[4:8]
+        return state[..., 4:8]
 
 
 @pytest.fixture

@@ -30,6 +30,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .state_layout import SHAPE
+from .xla_cache import JAX_CACHE_DIR  # noqa: F401 (sets up the persistent compile cache)
 
 jax.config.update("jax_enable_x64", True)
 

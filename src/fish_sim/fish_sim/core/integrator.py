@@ -114,13 +114,18 @@ class PrescribedShapeIntegrator(ABC):
         """Servo RK4 substeps n in a step of ``dt`` s: the fewest of at most SERVO_SUBSTEP."""
         return max(1, int(np.ceil(dt / SERVO_SUBSTEP - 1e-9)))
 
-    def stage_times(self, t: float, dt: float) -> np.ndarray:
-        """Return the times, s, at which a step samples the command: t + j dt / 2n, j = 0..2n."""
+    def stage_times(self, t, dt: float) -> np.ndarray:
+        """Return the times, s, at which a step samples the command: t + j dt / 2n, j = 0..2n.
+
+        ``t`` is a step's start time (shape (2n + 1,) out) or an array of them (shape
+        ``t.shape + (2n + 1,)``, the same values as one call per step).
+        """
         substeps = self.servo_substeps(dt)
         sub = dt / substeps
+        t = np.asarray(t, dtype=float)[..., None]
         starts = t + np.arange(substeps) * sub
-        return np.concatenate([[t], np.column_stack([starts + 0.5 * sub,
-                                                    starts + sub]).ravel()])
+        between = np.stack([starts + 0.5 * sub, starts + sub], axis=-1)
+        return np.concatenate([t, between.reshape(t.shape[:-1] + (2 * substeps,))], axis=-1)
 
     def stage_commands(self, joint_command, t: float, dt: float, lead=()) -> np.ndarray:
         """Joint commands at the :meth:`stage_times` of a step, rad, (2n + 1, B, 4).

@@ -7,10 +7,16 @@ from typing import Any, Callable, Iterator
 
 import numpy as np
 
-__all__ = ["BACKENDS", "SimulationResult", "TrajectoryAccessors", "check_backend", "simulate",
-           "trajectory_chunks"]
+from .state_layout import SHAPE
+
+__all__ = ["BACKENDS", "SimulationResult", "TrajectoryAccessors", "VectorisedInput",
+           "check_backend", "sample_stage_commands", "simulate", "trajectory_chunks"]
 
 BACKENDS = ("numpy", "jax")
+
+SAMPLE_STEPS = 1024
+"""Steps whose stage commands a vectorised input gives in one call on the numpy path (the
+samples of a chunk, steps x stages x vehicles x 4, stay a few MB for a batch of 100)."""
 
 
 def check_backend(backend: str) -> None:
@@ -52,6 +58,48 @@ class TrajectoryAccessors:
     def body_velocity(self) -> tuple[np.ndarray, np.ndarray]:
         """Body twist (V m/s, Omega rad/s) in base_link at the records, each (T, ..., 3)."""
         return self.model.body_velocity(self.states)
+
+
+@dataclass(frozen=True)
+class VectorisedInput:
+    """A joint command given as a function of time that takes whole arrays of times.
+
+    Callable like any command function (``input(t)`` at one time), so every integrator
+    accepts it; :func:`trajectory_chunks` also asks it for the stage commands of many
+    steps at once (:func:`sample_stage_commands`) instead of once per stage time.
+
+    Attributes
+    ----------
+    function : callable
+        ``function(times) -> commands``: ``times`` an array of any shape, s; the commands
+        have shape ``times.shape + (4,)`` (one command for every vehicle) or
+        ``times.shape + (B, 4)``, rad. Each value must not depend on the array's shape,
+        so that one call per time gives the same numbers.
+    """
+
+    function: Callable[[np.ndarray], Any]
+
+    def __call__(self, t) -> np.ndarray:
+        """Return the command at time(s) ``t``, s."""
+        return self.function(np.asarray(t, dtype=float))
+
+
+def sample_stage_commands(model, command: VectorisedInput, times, dt: float, lead=()
+                          ) -> np.ndarray:
+    """Joint commands at the stage times of many steps, rad, shape (S, 2n + 1, B, 4).
+
+    The same values as :meth:`stage_commands` called step by step with ``command``
+    (``lead`` the batch shape of the state, B its size; ``times`` the S step start
+    times, s), from one call of ``command.function``.
+    """
+    stage_times = model.stage_times(np.asarray(times, dtype=float), dt)
+    values = np.asarray(command.function(stage_times), dtype=float)
+    steps, stages = stage_times.shape
+    batch = int(np.prod(lead, dtype=int))
+    if values.shape[2:] != (batch, 4):
+        values = np.broadcast_to(values.reshape((steps, stages, -1, 4)),
+                                 (steps, stages, batch, 4))
+    return values
 
 
 @dataclass(frozen=True)
@@ -110,6 +158,11 @@ def trajectory_chunks(model, flat, times, dt: float, command_fn: Callable[[float
         yield from compiled_trajectory(model, flat, times, dt, command_fn, thrust_fn,
                                        zero_order_hold)
         return
+    if isinstance(command_fn, VectorisedInput) and hasattr(model, "advance"):
+        # Every fish_sim model; another object with only ``step`` gets one call per stage.
+        yield from _vectorised_steps(model, flat, times, dt, command_fn, thrust_fn,
+                                     zero_order_hold)
+        return
     state = flat
     for t in times:
         if zero_order_hold:
@@ -119,6 +172,30 @@ def trajectory_chunks(model, flat, times, dt: float, command_fn: Callable[[float
             command, thrust = command_fn, thrust_fn
         state = model.step(state, t, dt, command, thrust)
         yield state[None]
+
+
+def _vectorised_steps(model, flat, times, dt, command, thrust_fn, zero_order_hold):
+    """Yield the numpy steps of :func:`trajectory_chunks`, commands sampled in blocks.
+
+    Steps with :meth:`advance`, carrying the shape terms of each step's end into the next
+    step as :meth:`step` does, so the states are those of the step-by-step loop.
+    """
+    state = flat
+    lead = flat.shape[:-1]
+    terms = model.shape_terms(flat[:, SHAPE])
+    stages = 2 * model.servo_substeps(dt) + 1
+    for begin in range(0, len(times), SAMPLE_STEPS):
+        block = np.asarray(times[begin:begin + SAMPLE_STEPS], dtype=float)
+        if zero_order_hold:
+            held = sample_stage_commands(model, command, block, dt, lead)[:, :1]
+            commands = np.broadcast_to(held, (len(block), stages) + held.shape[2:])
+        else:
+            commands = sample_stage_commands(model, command, block, dt, lead)
+        for t, stage_commands in zip(block, commands, strict=True):
+            thrust = thrust_fn(t) if zero_order_hold and thrust_fn is not None else thrust_fn
+            forces = model.stage_thrusts(thrust, t, dt, lead)
+            state, terms = model.advance(state, stage_commands, forces, dt, terms)
+            yield state[None]
 
 
 def simulate(model, state0, duration: float, command_fn: Callable[[float], Any],

@@ -14,6 +14,13 @@ gait_generator:
     contribution_timeout: 3.0    # clear a silent controller's contribution, cycles
     lockstep: false              # lockstep simulated time: wait for the controllers' progress
     lockstep_controllers: []     # node names, e.g. [depth_controller] (lockstep only)
+    # Joint program added to the gait's command (a scenario's open-loop `joints:`), rad:
+    # per joint bias, and flat [amplitude rad, frequency rad/s, phase rad, ...] terms.
+    joint_bias: [0.0, 0.0, 0.0, 0.0]
+    joint_terms_peduncle: []
+    joint_terms_caudal: []
+    joint_terms_pectoral_right: []
+    joint_terms_pectoral_left: []
 heading_controller:
   ros__parameters:
     setpoint: 0.0                # ENU yaw, rad

@@ -31,6 +31,15 @@ tick waits for nothing): then every contribution stamped before ``t_k`` is in. A
 whose progress is missing when its clock arrives is deferred and published, with its own
 stamp, from the progress callback that completes it; one publication per tick.
 
+Joint program (``joint_bias``, ``joint_terms_<joint>``; read-only): a scenario's open-loop
+``joints:`` inputs, ``b_i + sum_k a_ik sin(w_ik t + phi_ik)`` (:mod:`fish_control.core.
+joint_program`), with ``t`` from the scheduler's origin (the first tick), added to the
+scheduler's command at every tick, outside the gait's cycle, so the gait, the controllers'
+contributions and the gait state are those without it. A program of a neutral gait is an
+open-loop experiment (dolphin, kicking, pectoral yaw ...); one beside a tail gait drives the
+joints the gait and the controllers leave alone. No program (the default) publishes the
+scheduler's command untouched.
+
 Gait parameters (``gait``, ``amplitudes``, ``frequency``, ``bias``) can be changed at run
 time; a change is validated by the core (:func:`fish_control.core.validation.
 validate_gait_settings`, rejected with the reason) and starts at the next cycle boundary
@@ -47,11 +56,20 @@ from rclpy.time import Time
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from fish_control.core.gaits import GaitScheduler, make_gait
+from fish_control.core.joint_program import (
+    BIAS_PARAMETER,
+    FREQUENCY_RANGE,
+    MAX_JOINT_ANGLE,
+    MAX_TERMS,
+    PHASE_RANGE,
+    TERMS_PARAMETERS,
+    program_from_parameters,
+)
 from fish_control.core.replay import header_stamp_ns, ns_to_seconds
 from fish_control.core.validation import GAIT_RANGES, gait_keywords, validate_gait_settings
 from fish_graph import topics
 from fish_graph.events import StackEvents
-from fish_graph.joints import NUM_JOINTS
+from fish_graph.joints import JOINT_NAMES, NUM_JOINTS
 from fish_graph.node_main import run_node
 from fish_graph.params import accept, declare, reject
 from fish_graph.qos import CLOCK_QOS, COMMAND_QOS, PROGRESS_QOS, STATE_QOS
@@ -103,6 +121,7 @@ class GaitGenerator(StackEvents, Node):
             "lockstep_controllers",
             "Controller nodes whose lockstep progress each tick waits for (lockstep only), "
             "e.g. [depth_controller]")
+        self._program = self._declare_program()
         settings = {name: self.get_parameter(name).value for name in GAIT_PARAMETERS}
         reason = validate_gait_settings(
             settings["gait"], settings["amplitudes"], settings["frequency"], settings["bias"])
@@ -117,6 +136,7 @@ class GaitGenerator(StackEvents, Node):
         self._last_heard = {}  # source -> stamp of its latest applied contribution, ns
         self._active = set()
         self._last_tick_ns = None
+        self._origin_ns = None  # the scheduler's origin, the joint program's t = 0
         self._progress = {}  # controller name -> latest reported progress, ns
         self._deferred = deque()  # tick stamps waiting for progress, ns
 
@@ -156,6 +176,30 @@ class GaitGenerator(StackEvents, Node):
             raise ValueError(f"gait_generator: {name} must be a list of node names, "
                              f"got {value!r}")
         return names
+
+    def _declare_program(self):
+        """Declare the joint program's parameters; return the program, None if it is zero.
+
+        The terms lists are dynamically typed (an empty default would be typed as a byte
+        array) and checked by the core, which refuses a malformed program with the reason.
+        """
+        values = {BIAS_PARAMETER: declare(
+            self, BIAS_PARAMETER, [0.0] * NUM_JOINTS,
+            f"Joint program bias per joint ({', '.join(JOINT_NAMES)}), rad, added to the "
+            "gait's command", read_only=True)}
+        for joint, name in TERMS_PARAMETERS.items():
+            descriptor = ParameterDescriptor(
+                description=(f"Joint program terms of the {joint} joint, flat [amplitude rad, "
+                             f"frequency rad/s in {FREQUENCY_RANGE.describe()}, phase rad in "
+                             f"{PHASE_RANGE.describe()}, ...], at most {MAX_TERMS} terms; "
+                             f"|bias| + sum |amplitude| <= {MAX_JOINT_ANGLE:.4g} rad"),
+                read_only=True, dynamic_typing=True)
+            values[name] = self.declare_parameter(name, [], descriptor).value
+        try:
+            program = program_from_parameters(values)
+        except (TypeError, ValueError) as error:
+            raise ValueError(f"gait_generator: {error}") from None
+        return None if program.is_zero else program
 
     @staticmethod
     def _build_gait(settings):
@@ -262,6 +306,7 @@ class GaitGenerator(StackEvents, Node):
                 self._progress.clear()
             sch = self._scheduler = GaitScheduler(self._gait, t0=t,
                                                   offset_ramp_fraction=self._ramp_fraction)
+            self._origin_ns = ns
             self._active.clear()
         self._last_tick_ns = ns
         self._apply_contributions(sch, ns)  # first: they take effect before t
@@ -278,10 +323,13 @@ class GaitGenerator(StackEvents, Node):
                     sch.clear_contribution(source, t)
                     self._active.discard(source)
         command = sch.step(t)
+        angles = command.angles
+        if self._program is not None:
+            angles = angles + self._program.angles(ns_to_seconds(ns - self._origin_ns))
         stamp = Time(nanoseconds=ns).to_msg()
         servo = ServoCommand()
         servo.header.stamp = stamp
-        servo.angle = [float(a) for a in command.angles]
+        servo.angle = [float(a) for a in angles]
         servo.mask = [True] * NUM_JOINTS
         state = GaitState()
         state.header.stamp = stamp

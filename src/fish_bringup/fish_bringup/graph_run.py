@@ -189,13 +189,15 @@ def node_parameters(scenario: Scenario, bag: Path, real_time_factor: float,
     # The drivers emulate the devices themselves; what they cannot be told, the graph refuses.
     if sensors.model != "emulated":
         raise ScenarioError([("sensors.model", "the ROS graph's drivers emulate the devices "
-                              "(`emulated`); `ideal` sensors exist only in-process")])
+                              "(`emulated`); `ideal` sensors exist only in-process")],
+                            scenario.source)
     if sensors.compass_noise != COMPASS_NOISE:
         raise ScenarioError([("sensors.compass_noise", f"the hmr3300 driver emulates the "
                               f"datasheet's {COMPASS_NOISE:g} deg; other values run "
-                              "in-process only")])
+                              "in-process only")], scenario.source)
     if not 0 <= sensors.seed < 2**31 - 1:
-        raise ScenarioError([("sensors.seed", "the drivers take seeds in [0, 2**31 - 2]")])
+        raise ScenarioError([("sensors.seed", "the drivers take seeds in [0, 2**31 - 2]")],
+                            scenario.source)
     initial = scenario.initial
     simulator = {
         "model": scenario.model,

@@ -103,6 +103,9 @@ def run_command(args: argparse.Namespace) -> int:
         problems = recording_problems(args.bag, args.run_dir, args.overwrite)
         if problems:
             raise ScenarioError(problems, "fish run")
+        from fish_bringup.graph_run import node_parameters  # what only the graph refuses
+
+        node_parameters(scenario, Path("run.mcap"), 0.0)
     if args.check:
         print(f"{scenario.source}: ok")
         return 0

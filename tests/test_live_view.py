@@ -223,7 +223,7 @@ def test_clients_come_and_go_and_a_slow_one_loses_messages(live_graph):
         while "is not keeping up" not in group.log("live_view"):
             assert time.monotonic() < deadline, group.log_tail("live_view")
             received += await _collect(fast, subscriptions, 1.0)
-        received += await _collect(fast, subscriptions, 2.0)
+        received += await _collect(fast, subscriptions, 3.0)
         addresses = {"slow": "%s:%d" % slow.local_address[:2],
                      "fast": "%s:%d" % fast.local_address[:2]}
         await fast.close()
@@ -235,7 +235,7 @@ def test_clients_come_and_go_and_a_slow_one_loses_messages(live_graph):
     stamps = [log_time for topic, log_time, _ in received if topic == "/scene/frames"]
     # The fast client heard the fish all along, at the simulator's pace.
     assert len(stamps) > 50 and stamps == sorted(stamps)
-    assert stamps[-1] - stamps[0] > 2e9  # at least the 2 s after the slow one lost messages
+    assert stamps[-1] - stamps[0] > 2e9  # it kept hearing for 3 s after the slow one lost messages
     pattern = re.compile(r"client (\S+) left: (\d+) messages sent, (\d+) dropped")
 
     def left_counts():

@@ -1,4 +1,4 @@
-"""``fish bag``: commands on recording files (``fish bag repair``)."""
+"""``fish bag``: commands on recording files (``fish bag repair``, ``fish bag scene``)."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ EXIT_BAD_INPUT = 2
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``bag`` subcommand and its own subcommands."""
-    bag = subparsers.add_parser("bag", help="work on recording files (repair)")
+    bag = subparsers.add_parser("bag", help="work on recording files (repair, scene)")
     commands = bag.add_subparsers(dest="bag_command", metavar="BAG_COMMAND", required=True)
     repair = commands.add_parser(
         "repair", help="rewrite a cut-short or damaged bag as a closed, indexed one",
@@ -26,6 +26,19 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="the MCAP file to write (a folder for a folder of split files)")
     repair.add_argument("--overwrite", action="store_true", help="replace an existing OUT")
     repair.set_defaults(handler=repair_command)
+    scene = commands.add_parser(
+        "scene", help="copy a bag with the robot's 3-D scene added, for Foxglove",
+        description="Write OUT: every message of IN unchanged, plus the channels /scene/frames "
+                    "(foxglove.FrameTransforms) and /scene/robot (foxglove.SceneUpdate) made "
+                    "from the recorded /sim/odom and /joint_states, so that Foxglove draws the "
+                    "fish swimming. IN stays a pure rosbag2 recording (rosbag2's readers "
+                    "refuse Foxglove's schemas). Exit status 2 on bad input.")
+    scene.add_argument("input", metavar="IN", help="the MCAP recording")
+    scene.add_argument("output", metavar="OUT", help="the MCAP file to write")
+    scene.add_argument("--vehicle", default="default",
+                       help="vehicle YAML of the recorded robot (default: the stack's)")
+    scene.add_argument("--overwrite", action="store_true", help="replace an existing OUT")
+    scene.set_defaults(handler=scene_command)
 
 
 def repair_command(args: argparse.Namespace) -> int:
@@ -38,4 +51,23 @@ def repair_command(args: argparse.Namespace) -> int:
         return EXIT_BAD_INPUT
     for report in reports:
         print(f"fish bag repair: wrote {report.destination}: {report.describe()}")
+    return 0
+
+
+def scene_command(args: argparse.Namespace) -> int:
+    """Handle ``fish bag scene``; return the exit status (2 on bad input)."""
+    # The scene (Foxglove's SDK) and the vehicle only on this path.
+    from fish_bringup.bag.scene_copy import add_scene
+    from fish_sim.core import load_vehicle
+
+    try:
+        counts = add_scene(args.input, args.output, load_vehicle(args.vehicle),
+                           overwrite=args.overwrite)
+    except (OSError, ValueError) as error:
+        # NotMcapError and a bad vehicle file are ValueErrors.
+        print(f"fish bag scene: {error}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    scene = {t: n for t, n in counts.items() if t.startswith("/scene/")}
+    print(f"fish bag scene: wrote {args.output}: {sum(counts.values())} messages, of which "
+          + ", ".join(f"{n} on {t}" for t, n in scene.items()))
     return 0

@@ -18,30 +18,26 @@ from collections.abc import Sequence
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
-from sensor_msgs.msg import JointState
 
 from fish_bringup.bag import message_definition
 from fish_bringup.foxglove_server import ClientStats, FoxgloveServer
-from fish_bringup.scene import SCENE_ENCODING, SCENE_SCHEMAS, RobotScene, TruthPairer, scene_schema
-from fish_bringup.topic_taps import TopicTaps
+from fish_bringup.scene import (
+    SCENE_ENCODING,
+    SCENE_SCHEMAS,
+    TRUTH_TOPICS,
+    RobotScene,
+    SceneFeed,
+    scene_schema,
+)
+from fish_bringup.topic_taps import TopicTaps, message_class
 from fish_graph import topics
 from fish_graph.events import StackEvents
-from fish_graph.joints import JOINT_NAMES
 from fish_graph.node_main import run_node
 from fish_graph.params import declare
-from fish_msgs.msg import ControllerState
 from fish_sim.core import load_vehicle
-
-ODOM, JOINTS = f"/{topics.SIM_ODOM}", f"/{topics.JOINT_STATES}"
-DEPTH_STATE = f"/{topics.DEPTH_STATE}"
-
-
-def _stamp_ns(header: Any) -> int:
-    return header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
 
 
 class LiveView(StackEvents, Node):
@@ -65,18 +61,10 @@ class LiveView(StackEvents, Node):
                                  read_only=True)
         self._excluded = set(declare(self, "exclude", [""], "Topics never served",
                                      read_only=True)) - {""}
-        discovery_period = declare(self, "discovery_period", 0.2,
-                                   "Look for new topics this often, s", (0.01, 60.0),
-                                   read_only=True)
-        take_period = declare(self, "take_period", 0.02,
-                              "Take the queued messages this often, s", (0.001, 10.0),
-                              read_only=True)
         world = declare(self, "world_frame", "world", "ENU world frame id", read_only=True)
         body = declare(self, "body_frame", "base_link", "Body frame id", read_only=True)
 
-        self._scene = RobotScene(load_vehicle(vehicle), world, body)
-        self._pairer = TruthPairer()
-        self._depth_target = None
+        self._feed = SceneFeed(RobotScene(load_vehicle(vehicle), world, body))
         self._channels = {}  # topic -> channel id
         self._server = FoxgloveServer(host, port, "fish live_view", queue,
                                       send_buffer * 1024 or None, self._on_client)
@@ -88,12 +76,13 @@ class LiveView(StackEvents, Node):
                     topic, SCENE_ENCODING, name, SCENE_ENCODING, data)
         self._taps = TopicTaps(self, lambda t: t not in self._excluded, self._add_topic,
                                self._on_message)
+        # Decoded for the scene: topic -> message class.
+        self._truth_types = ({t: message_class(n) for t, n in TRUTH_TOPICS.items()}
+                             if self._scene_on else {})
         self._diagnostics = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
-        steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self._taps.discover()
-        self.create_timer(discovery_period, self._taps.discover, clock=steady)
-        self.create_timer(take_period, self._taps.take, clock=steady)
-        self.create_timer(1.0, self._publish_diagnostics, clock=steady)
+        self._taps.start()
+        self.create_timer(1.0, self._publish_diagnostics,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(
             f"serving Foxglove's WebSocket protocol on ws://{host}:{self._server.port}")
 
@@ -114,26 +103,11 @@ class LiveView(StackEvents, Node):
     def _on_message(self, topic: str, data: bytes, info: Any) -> None:
         stamp = self.get_clock().now().nanoseconds
         self._server.send(self._channels[topic], stamp, bytes(data))
-        if not self._scene_on:
-            return
-        truth = None
-        # A copy is decoded for the scene; what is served stays the publisher's bytes.
-        if topic == ODOM:
-            odom = deserialize_message(data, Odometry)
-            p, q = odom.pose.pose.position, odom.pose.pose.orientation
-            truth = self._pairer.add_pose(_stamp_ns(odom.header), (p.x, p.y, p.z),
-                                          (q.x, q.y, q.z, q.w))
-        elif topic == JOINTS:
-            joints = deserialize_message(data, JointState)
-            by_name = dict(zip(joints.name, joints.position, strict=False))
-            if all(name in by_name for name in JOINT_NAMES):
-                truth = self._pairer.add_joints(_stamp_ns(joints.header),
-                                                [by_name[n] for n in JOINT_NAMES])
-        elif topic == DEPTH_STATE:
-            self._depth_target = deserialize_message(data, ControllerState).setpoint
-        if truth is not None:
-            for scene_topic, payload in self._scene.messages(truth, self._depth_target):
-                self._server.send(self._channels[scene_topic], truth.stamp_ns, payload)
+        if topic in self._truth_types:
+            # A copy is decoded for the scene; what is served stays the publisher's bytes.
+            message = deserialize_message(data, self._truth_types[topic])
+            for scene_topic, stamp_ns, payload in self._feed.feed(topic, message):
+                self._server.send(self._channels[scene_topic], stamp_ns, payload)
 
     def _publish_diagnostics(self) -> None:
         clients = self._server.clients()

@@ -50,12 +50,6 @@ class Recorder(Node):
         flush_period = declare(self, "flush_period", 1.0,
                                "Write the chunk in progress this often, s (bounds crash loss)",
                                (0.05, 3600.0), read_only=True)
-        discovery_period = declare(self, "discovery_period", 0.2,
-                                   "Look for new topics this often, s", (0.01, 60.0),
-                                   read_only=True)
-        take_period = declare(self, "take_period", 0.02,
-                              "Take the queued messages this often, s", (0.001, 10.0),
-                              read_only=True)
         self._bag = BagWriter(
             self._output,
             chunk_size=chunk_kib * 1024,
@@ -66,13 +60,11 @@ class Recorder(Node):
         )
         self.received = 0
         self._taps = TopicTaps(self, self._records, self._add_topic, self._write)
-        self._taps.discover()
+        self._taps.start()
         # Housekeeping runs on the steady clock: with use_sim_time a paused /clock must not
-        # stop discovery or flushing. Message log times still come from the node clock.
-        steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(discovery_period, self._taps.discover, clock=steady)
-        self.create_timer(take_period, self._taps.take, clock=steady)
-        self.create_timer(flush_period, self._bag.flush, clock=steady)
+        # stop flushing. Message log times still come from the node clock.
+        self.create_timer(flush_period, self._bag.flush,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"recording to {self._output}")
 
     def _records(self, topic: str) -> bool:

@@ -38,10 +38,17 @@ from foxglove.messages import (
 )
 from numpy.typing import ArrayLike
 
+from fish_graph import topics
+from fish_graph.joints import JOINT_NAMES
 from fish_sim.core.frames import LINK_FRAMES, robot_transforms
 from fish_sim.core.links import Links
 from fish_sim.core.vehicle import Vehicle
 
+# What the scene is made from: the simulator's truth and the depth controller's setpoint.
+ODOM_TOPIC, JOINTS_TOPIC = f"/{topics.SIM_ODOM}", f"/{topics.JOINT_STATES}"
+DEPTH_STATE_TOPIC = f"/{topics.DEPTH_STATE}"
+TRUTH_TOPICS = {ODOM_TOPIC: "nav_msgs/msg/Odometry", JOINTS_TOPIC: "sensor_msgs/msg/JointState",
+                DEPTH_STATE_TOPIC: "fish_msgs/msg/ControllerState"}
 FRAMES_TOPIC = "/scene/frames"
 SCENE_TOPIC = "/scene/robot"
 # Channel encoding of both scene topics (the schema encoding is "protobuf" too).
@@ -117,36 +124,31 @@ class TruthPairer:
 
     def __init__(self, backlog: int = 64) -> None:
         self._backlog = backlog
-        self._poses: OrderedDict[int, tuple[np.ndarray, np.ndarray]] = OrderedDict()
-        self._joints: OrderedDict[int, np.ndarray] = OrderedDict()
+        self._poses: OrderedDict = OrderedDict()  # stamp -> (position, quaternion)
+        self._joints: OrderedDict = OrderedDict()  # stamp -> joint angles
 
-    @staticmethod
-    def _keep(store: OrderedDict, backlog: int) -> None:
-        while len(store) > backlog:
-            store.popitem(last=False)
+    def _match(self, stamp_ns: int, mine: OrderedDict, theirs: OrderedDict, value: tuple
+                ) -> tuple | None:
+        """Return ``(value, their value)`` at the stamp if theirs is known, else keep mine."""
+        other = theirs.pop(int(stamp_ns), None)
+        if other is None:
+            mine[int(stamp_ns)] = value
+            while len(mine) > self._backlog:
+                mine.popitem(last=False)
+        return None if other is None else (value, other)
 
     def add_pose(self, stamp_ns: int, position: ArrayLike, quaternion: ArrayLike
                  ) -> Truth | None:
         """Add a body pose; return the truth at its stamp if the joints there are known."""
-        stamp_ns = int(stamp_ns)
         pose = (np.asarray(position, dtype=float), np.asarray(quaternion, dtype=float))
-        joints = self._joints.pop(stamp_ns, None)
-        if joints is None:
-            self._poses[stamp_ns] = pose
-            self._keep(self._poses, self._backlog)
-            return None
-        return Truth(stamp_ns, *pose, joints)
+        matched = self._match(stamp_ns, self._poses, self._joints, pose)
+        return None if matched is None else Truth(int(stamp_ns), *pose, matched[1])
 
     def add_joints(self, stamp_ns: int, angles: ArrayLike) -> Truth | None:
         """Add servo angles; return the truth at their stamp if the pose there is known."""
-        stamp_ns = int(stamp_ns)
         joints = np.asarray(angles, dtype=float)
-        pose = self._poses.pop(stamp_ns, None)
-        if pose is None:
-            self._joints[stamp_ns] = joints
-            self._keep(self._joints, self._backlog)
-            return None
-        return Truth(stamp_ns, *pose, joints)
+        matched = self._match(stamp_ns, self._joints, self._poses, joints)
+        return None if matched is None else Truth(int(stamp_ns), *matched[1], joints)
 
 
 class RobotScene:
@@ -235,3 +237,51 @@ class RobotScene:
         """Return ``[(topic, protobuf bytes)]`` of both scene channels at the truth's stamp."""
         return [(FRAMES_TOPIC, self.frames(truth).encode()),
                 (SCENE_TOPIC, self.shapes(truth, depth_target).encode())]
+
+
+def _stamp_ns(header) -> int:
+    return header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
+
+
+class SceneFeed:
+    """Turn the truth topics' decoded messages into the scene channels' messages.
+
+    The messages may come from any decoder with ROS's field names (rclpy's classes live,
+    ``mcap_ros2``'s from a bag).
+
+    Parameters
+    ----------
+    scene : RobotScene
+        The vehicle's scene builder.
+    """
+
+    def __init__(self, scene: RobotScene) -> None:
+        self.scene = scene
+        self._pairer = TruthPairer()
+        self._depth_target = None
+
+    def feed(self, topic: str, message) -> list[tuple[str, int, bytes]]:
+        """Take one message of :data:`TRUTH_TOPICS`.
+
+        Returns
+        -------
+        list of (str, int, bytes)
+            ``(scene topic, stamp ns, protobuf bytes)``: both scene channels when the
+            message completes the truth at a stamp, else nothing.
+        """
+        truth = None
+        if topic == ODOM_TOPIC:
+            p, q = message.pose.pose.position, message.pose.pose.orientation
+            truth = self._pairer.add_pose(_stamp_ns(message.header), (p.x, p.y, p.z),
+                                          (q.x, q.y, q.z, q.w))
+        elif topic == JOINTS_TOPIC:
+            by_name = dict(zip(message.name, message.position, strict=False))
+            if all(name in by_name for name in JOINT_NAMES):
+                truth = self._pairer.add_joints(_stamp_ns(message.header),
+                                                [by_name[n] for n in JOINT_NAMES])
+        elif topic == DEPTH_STATE_TOPIC:
+            self._depth_target = float(message.setpoint)
+        if truth is None:
+            return []
+        return [(scene_topic, truth.stamp_ns, payload)
+                for scene_topic, payload in self.scene.messages(truth, self._depth_target)]

@@ -11,10 +11,12 @@ import importlib
 from collections.abc import Callable
 from typing import Any
 
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from fish_graph.events import create_taken_subscription, take_queued
+from fish_graph.params import declare
 
 # Messages queued per topic between two takes.
 TAP_DEPTH = 1000
@@ -81,6 +83,23 @@ class TopicTaps:
         self._on_topic = on_topic
         self._on_message = on_message
         self._taps = {}  # topic -> subscription, or None for a type that cannot be loaded
+
+    def start(self) -> None:
+        """Declare the node's ``discovery_period`` and ``take_period``; tap on their timers.
+
+        The timers run on the steady clock: with use_sim_time a paused ``/clock`` must not
+        stop discovery or taking.
+        """
+        discovery_period = declare(self._node, "discovery_period", 0.2,
+                                   "Look for new topics this often, s", (0.01, 60.0),
+                                   read_only=True)
+        take_period = declare(self._node, "take_period", 0.02,
+                              "Take the queued messages this often, s", (0.001, 10.0),
+                              read_only=True)
+        self.discover()
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._node.create_timer(discovery_period, self.discover, clock=steady)
+        self._node.create_timer(take_period, self.take, clock=steady)
 
     def discover(self) -> None:
         """Tap the wanted topics that have appeared since the last call."""

@@ -167,11 +167,28 @@ def repair_recording(source: str | PathLike[str], destination: str | PathLike[st
     return [repair_bag(f, destination / f.name, overwrite=overwrite) for f in files]
 
 
+class ChannelCopies:
+    """The channels (and their schemas) of a source file as registered in a new one."""
+
+    def __init__(self) -> None:
+        self._schema_ids, self._channel_ids = {}, {}  # the source's ids -> the new file's
+
+    def channel_id(self, writer: Writer, channel: Channel, schema: Schema) -> int:
+        """Return the new file's id of ``channel``, registering it (and schema) if new."""
+        if channel.id not in self._channel_ids:
+            if schema.id not in self._schema_ids:
+                self._schema_ids[schema.id] = writer.register_schema(
+                    name=schema.name, encoding=schema.encoding, data=schema.data)
+            self._channel_ids[channel.id] = writer.register_channel(
+                topic=channel.topic, message_encoding=channel.message_encoding,
+                schema_id=self._schema_ids[schema.id], metadata=dict(channel.metadata))
+        return self._channel_ids[channel.id]
+
+
 def _copy(source: Path, stream: BinaryIO, report: RepairReport) -> None:
     """Write the readable records of ``source`` to ``stream``, counting into ``report``."""
     others: list[McapRecord] = []
     writer = None
-    schema_ids, channel_ids = {}, {}  # the source's ids -> the new file's
 
     def start() -> Writer:
         header = next((r for r in others if isinstance(r, Header)), None)
@@ -183,15 +200,10 @@ def _copy(source: Path, stream: BinaryIO, report: RepairReport) -> None:
                   library=f"{header.library} (closed by fish bag repair)".strip())
         return new
 
+    copies = ChannelCopies()
+
     def channel_id(channel: Channel, schema: Schema) -> int:
-        if channel.id not in channel_ids:
-            if schema.id not in schema_ids:
-                schema_ids[schema.id] = writer.register_schema(
-                    name=schema.name, encoding=schema.encoding, data=schema.data)
-            channel_ids[channel.id] = writer.register_channel(
-                topic=channel.topic, message_encoding=channel.message_encoding,
-                schema_id=schema_ids[schema.id], metadata=dict(channel.metadata))
-        return channel_ids[channel.id]
+        return copies.channel_id(writer, channel, schema)
 
     for message, channel, schema in messages_with_channels(
             read_records(source, report.damage), report.damage, others):

@@ -69,7 +69,7 @@ def _hop(name, start, end, offset_ns=0):
 
 
 class _CpuSampler(threading.Thread):
-    """Sample the CPU time (user + system) of the processes started for a run folder."""
+    """Sample the CPU time (user + system) of a run's node processes and of this one."""
 
     def __init__(self, run_dir, period=0.2):
         super().__init__(daemon=True)
@@ -90,9 +90,13 @@ class _CpuSampler(threading.Thread):
                     fields = f.read().rsplit(")", 1)[1].split()
             except OSError:
                 continue
-            if any(self.run_dir in a for a in argv) and "--params-file" in argv:
+            if int(entry) == os.getpid():
+                name = "supervisor (fish run --ros, this process)"
+            elif any(self.run_dir in a for a in argv) and "--params-file" in argv:
                 name = Path(next(a for a in argv if "/lib/fish_" in a)).name
-                found[name] = (int(fields[11]) + int(fields[12])) / tick
+            else:
+                continue
+            found[name] = (int(fields[11]) + int(fields[12])) / tick
         return found
 
     def run(self):

@@ -95,3 +95,37 @@ def test_ground_truth_agrees_with_the_headless_run(runs):
     assert np.max(np.abs(headless.rpy[index] - graph.rpy)) < 1e-6
     assert graph.t[-1] == pytest.approx(DURATION)
     assert Path(runs["first"].bag).stat().st_size > 0
+
+
+def test_a_heading_schedule_is_applied_by_stamp_as_in_the_headless_run(ros, tmp_path):
+    """A heading schedule through the graph is the headless run, setpoint changes included.
+
+    The heading controller applies the schedule itself at the ticks' stamps (the schedule
+    here is compressed to change twice within a short run).
+    """
+    from fish_bringup.graph_run import run_through_graph
+    from fish_bringup.runner import run_scenario
+    from fish_bringup.scenario import load_scenario
+    from graph_helpers import next_domain_id
+
+    scenario = load_scenario(
+        WORKSPACE / "src/fish_bringup/scenarios/heading_track.yaml",
+        overrides=["duration=5", "controllers.heading.setpoint=[[0, 0], [1.5, 0.5], [3.01, 1]]"])
+    graph = run_through_graph(scenario, tmp_path, domain_id=next_domain_id())
+    headless = run_scenario(scenario).trajectory
+    index = np.searchsorted(headless.t, graph.trajectory.t - 1e-9)
+    assert np.max(np.abs(headless.position[index] - graph.trajectory.position)) < 1e-6
+    assert np.max(np.abs(headless.rpy[index] - graph.trajectory.rpy)) < 1e-6
+    # The controller's reported setpoint steps at the first ticks at or after 1.5 and 3.01 s.
+    from fish_bringup.bag import read_messages
+
+    setpoints = {}
+    for item in read_messages(graph.bag, topics=["/heading_controller/state"]):
+        m = item.message
+        setpoints.setdefault(round(m.setpoint, 9), _stamp_s(m))
+    assert sorted(setpoints) == [0.0, 0.5, 1.0]
+    assert setpoints[0.5] >= 1.5 and setpoints[1.0] >= 3.02
+
+
+def _stamp_s(message):
+    return message.header.stamp.sec + 1e-9 * message.header.stamp.nanosec

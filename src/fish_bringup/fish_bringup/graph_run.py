@@ -5,10 +5,11 @@ their ``sim`` transports, the gait generator, the controllers the scenario names
 recorder, each from its installed executable, on a private ``ROS_DOMAIN_ID`` with
 localhost-only discovery and a ``ROS_HOME`` in the run folder. It waits until every node is
 in the graph and the recorder is subscribed to every topic, releases the simulator, follows
-the scenario on simulated time (heading targets are published on the setpoint topic when
-they change), then stops every node with SIGINT (SIGTERM, then SIGKILL only for a node that
-hangs), the recorder last, and reaps them all. The summary is computed from the recording,
-with the same code as the headless run (:func:`fish_bringup.metrics.summarize`).
+the scenario on simulated time (a heading schedule is the heading controller's
+``setpoint_schedule``, applied by stamp), then stops every node with SIGINT (SIGTERM, then
+SIGKILL only for a node that hangs), the recorder last, and reaps them all. The summary is
+computed from the recording, with the same code as the headless run
+(:func:`fish_bringup.metrics.summarize`).
 
 rclpy, the message packages and the ament index are imported by the functions that start
 the graph, so that ``fish run`` without ``--ros`` never loads them.
@@ -255,6 +256,11 @@ def node_parameters(scenario: Scenario, bag: Path, real_time_factor: float,
         }
         if h.output_sign is not None:
             params["heading_controller"]["output_sign"] = float(h.output_sign)
+        if len(h.setpoint) > 1:
+            # Applied by the node at the ticks' stamps, as the headless loop does.
+            params["heading_controller"]["setpoint_schedule"] = [
+                float(v) for point in h.setpoint for v in point]
+            params["heading_controller"]["setpoint_interpolation"] = h.interpolation
     if sim_time:
         clocked = sim_time_parameters(list(params), sensors.command_rate, lockstep)
         for name, values in clocked.items():
@@ -576,11 +582,10 @@ def _run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
     from rosgraph_msgs.msg import Clock
-    from std_msgs.msg import Float64
     from std_srvs.srv import SetBool
 
     from fish_graph.events import create_taken_subscription, take_queued
-    from fish_graph.qos import CLOCK_QOS, COMMAND_QOS
+    from fish_graph.qos import CLOCK_QOS
 
     say = progress or (lambda text: None)
     run_dir = Path(run_dir).resolve()
@@ -631,7 +636,6 @@ def _run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
     def take_clock() -> None:
         for message, _ in take_queued(clock_subscription):
             clock["t"] = max(clock["t"], message.clock.sec + 1e-9 * message.clock.nanosec)
-    heading_pub = node.create_publisher(Float64, topics.HEADING_SETPOINT, COMMAND_QOS)
     # The simulator's own account of its lockstep waits, for the summary and for a stall.
     simulator_status = {"message": "", "stalls": 0, "longest_wait": 0.0}
 
@@ -699,8 +703,6 @@ def _run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
         if on_release is not None:
             on_release(dict(pids))
 
-        schedule = list(scenario.heading.setpoint) if scenario.heading is not None else []
-        next_target = 1 if schedule else 0  # the first target is the node's parameter
         pace = real_time_factor if real_time_factor > 0 else 1.0
         wall_limit = time.monotonic() + scenario.duration / pace * 3 + 30
         reported, advanced, last_t = 0.0, time.monotonic(), clock["t"]
@@ -727,9 +729,6 @@ def _run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
                 raise GraphRunError(
                     f"simulated time reached only {clock['t']:.2f} s of {scenario.duration} s "
                     f"in the allowed wall time; the simulator log:\n{graph.tail('simulator')}")
-            while next_target < len(schedule) and clock["t"] >= schedule[next_target][0]:
-                heading_pub.publish(Float64(data=float(schedule[next_target][1])))
-                next_target += 1
             if clock["t"] - reported >= 5.0:
                 reported = clock["t"]
                 say(f"t = {clock['t']:.0f} s of {scenario.duration:.0f} s")

@@ -18,6 +18,7 @@ gait generator sees a command before the progress that covers its stamp.
 import math
 
 from builtin_interfaces.msg import Time
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64
@@ -29,7 +30,9 @@ from fish_control.core.replay import (
     ControllerReplay,
     GaitTick,
     header_stamp_ns,
+    ns_to_seconds,
 )
+from fish_control.core.schedule import INTERPOLATIONS, schedule_reason, schedule_target
 from fish_graph import topics
 from fish_graph.events import StackEvents
 from fish_graph.joints import NUM_JOINTS
@@ -37,7 +40,8 @@ from fish_graph.params import accept, declare, reject
 from fish_graph.qos import COMMAND_QOS, LOCKSTEP_QOS, PROGRESS_QOS, SENSOR_QOS, STATE_QOS
 from fish_msgs.msg import ControllerState, GaitState, LockstepProgress, ServoCommand
 
-_NODE_ONLY = ("max_lag", "lockstep", "lockstep_source")
+_NODE_ONLY = ("max_lag", "lockstep", "lockstep_source", "setpoint_schedule",
+              "setpoint_interpolation")
 
 
 def time_msg(ns):
@@ -102,6 +106,9 @@ class CycleControllerNode(StackEvents, Node):
             "pdcr4010_driver, hmr3300_driver)", read_only=True)
         if self._lockstep and not self._lockstep_source:
             raise ValueError(f"{node_name}: lockstep needs lockstep_source (a driver name)")
+        self._schedule = self._declare_schedule(node_name, values)
+        # The scheduled target last handed to the front end, core units.
+        self._scheduled = self._schedule[1][0] if self._schedule is not None else None
         reason = validation.validate_user_parameters(loop, values)
         if reason:
             raise ValueError(f"{node_name}: {reason}")
@@ -150,8 +157,54 @@ class CycleControllerNode(StackEvents, Node):
             self.get_logger().warning(f"ignoring gait state with period {msg.period}",
                                       throttle_duration_sec=5.0)
             return
-        self._publish(self.controller_replay.push("gait", header_stamp_ns(msg),
+        stamp = header_stamp_ns(msg)
+        if self._schedule is not None:
+            # Gait states come at every tick: the target is set at the tick's own stamp,
+            # before the tick's events are released (as the headless loop does).
+            times, targets, interpolation = self._schedule
+            target = schedule_target(times, targets, ns_to_seconds(stamp), interpolation)
+            if target != self._scheduled:
+                self._scheduled = target
+                self._publish(self.controller_replay.push("setpoint", stamp, target))
+        self._publish(self.controller_replay.push("gait", stamp,
                                                   GaitTick(msg.cycle_index, msg.period)))
+
+    def _declare_schedule(self, node_name, values):
+        """Declare the setpoint schedule parameters; return (times, core targets, rule).
+
+        None without a schedule. The targets are converted to core units as ``setpoint``
+        is, and the first must equal the ``setpoint`` parameter.
+        """
+        self.declare_parameter("setpoint_schedule", Parameter.Type.DOUBLE_ARRAY,
+                               ParameterDescriptor(
+                                   description="Setpoint schedule [t0, v0, t1, v1, ...] (s, "
+                                   "setpoint unit; t0 = 0, v0 = setpoint), applied by stamp "
+                                   "at the ticks; unset: the setpoint parameter and topic",
+                                   read_only=True))
+        interpolation = declare(
+            self, "setpoint_interpolation", "hold",
+            "Between schedule points: hold (steps) or linear", read_only=True)
+        # Declared by type only: unset unless given (its value is then None).
+        flat = self.get_parameter_or("setpoint_schedule").value
+        if flat is None:
+            return None
+        reason = schedule_reason(flat)
+        if not reason and interpolation not in INTERPOLATIONS:
+            reason = f"setpoint_interpolation must be one of {INTERPOLATIONS}"
+        if not reason:
+            for value in flat[1::2]:
+                reason = validation.validate_user_parameters(
+                    self._loop, {**values, "setpoint": value})
+                if reason:
+                    break
+        if not reason and flat[1] != values["setpoint"]:
+            reason = (f"setpoint_schedule starts at {flat[1]:g}, the setpoint parameter is "
+                      f"{values['setpoint']:g}")
+        if reason:
+            raise ValueError(f"{node_name}: setpoint_schedule: {reason}")
+        targets = [validation.to_core_parameters(self._loop, {"setpoint": v})["setpoint"]
+                   for v in flat[1::2]]
+        return list(flat[0::2]), targets, interpolation
 
     def _on_setpoint(self, msg):
         value = float(msg.data)

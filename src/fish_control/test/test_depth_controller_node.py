@@ -121,6 +121,51 @@ def test_setpoint_topic_and_parameter_validation(harness):
     assert node.controller.pid.output_limit == pytest.approx(math.radians(20.0))
 
 
+def test_a_setpoint_schedule_changes_the_target_at_the_first_tick_at_or_after_it(harness):
+    change = (T0 + 1_010_000_000) / NS  # between two 20 ms ticks
+    node = make_node(harness, setpoint=0.4, setpoint_schedule=[0.0, 0.4, change, 0.6])
+    feed = Feed(node)
+    events = stream(3.0, lambda t: 0.5)
+    # The same stream with the new target pushed just before the tick at T0 + 1.02 s.
+    tick = next(i for i, (kind, ns, _) in enumerate(events)
+                if kind == "gait" and ns / NS >= change)
+    assert events[tick][1] == T0 + 1_020_000_000
+    scheduled = events[:tick] + [("setpoint", events[tick][1], 0.6)] + events[tick:]
+    expected = replay.replay(controllers.DepthController(setpoint=0.4), scheduled)
+    feed.send(events)
+    assert [s.output for s in feed.states] == [e.output.output for e in expected]
+    assert [s.setpoint for s in feed.states] == [e.setpoint for e in expected]
+    assert {s.setpoint for s in feed.states} == {0.4, 0.6}
+    # Without the schedule the target never changes.
+    assert replay.replay(controllers.DepthController(setpoint=0.4), events)[-1].setpoint == 0.4
+
+
+@pytest.mark.parametrize("schedule,reason", [
+    ([0.0, 0.4, 1.0], "t0 = 0"),                 # odd length
+    ([0.5, 0.4], "starts at t = 0"),
+    ([0.0, 0.4, 2.0, 0.5, 1.0, 0.6], "must increase"),
+    ([0.0, 0.4, 1.0, -2.0], "setpoint"),          # above the surface
+    ([0.0, 0.5], "the setpoint parameter is"),    # first target is not the setpoint
+    ([0.0, 0.4, float("nan"), 0.5], "finite"),
+])
+def test_a_bad_setpoint_schedule_is_refused_with_its_reason(harness, schedule, reason):
+    with pytest.raises(ValueError, match=reason):
+        make_node(harness, setpoint=0.4, setpoint_schedule=schedule)
+
+
+def test_schedule_targets_hold_and_interpolate():
+    from fish_control.core.schedule import schedule_target
+
+    times, values = [0.0, 1.0, 3.0], [0.0, 1.0, -1.0]
+    assert schedule_target(times, values, 0.999) == 0.0
+    assert schedule_target(times, values, 1.0) == 1.0  # a point's value from its time on
+    assert schedule_target(times, values, 2.0, "linear") == 0.0
+    assert schedule_target(times, values, 10.0, "linear") == -1.0
+    assert list(schedule_target(times, values, [0.5, 1.5, 3.5])) == [0.0, 1.0, -1.0]
+    with pytest.raises(ValueError, match="interpolation"):
+        schedule_target(times, values, 1.0, "cubic")
+
+
 @pytest.mark.slow  # starts the installed node process
 def test_installed_process_with_defaults_answers_depth_and_gait_states(ros, env, domain_id,
                                                                         tmp_path):

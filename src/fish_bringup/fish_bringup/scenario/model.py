@@ -29,6 +29,7 @@ from pydantic import (
 )
 
 from fish_control.core.gaits import GAIT_FACTORIES
+from fish_control.core.schedule import INTERPOLATIONS, schedule_target
 from fish_control.core.validation import (
     GAIT_PARAMETER_KINDS,
     GAIT_RANGES,
@@ -345,7 +346,7 @@ class HeadingLoop(Schema):
     """
 
     setpoint: Schedule = ((0.0, 0.0),)
-    interpolation: choice(("hold", "linear")) = "hold"
+    interpolation: choice(INTERPOLATIONS) = "hold"
     kp: _node_range("heading", "kp") = 0.32
     ki: _node_range("heading", "ki") = 0.0
     kd: _node_range("heading", "kd") = 0.08
@@ -366,15 +367,8 @@ class HeadingLoop(Schema):
 
     def target(self, t: float | np.ndarray) -> float | np.ndarray:
         """Return the heading target, rad (ENU yaw), at time ``t`` s (scalar or array)."""
-        times = np.array([p[0] for p in self.setpoint])
-        values = np.array([p[1] for p in self.setpoint])
-        t = np.asarray(t, dtype=float)
-        if self.interpolation == "linear":
-            out = np.interp(t, times, values)
-        else:
-            index = np.searchsorted(times, t, side="right") - 1
-            out = values[np.clip(index, 0, len(values) - 1)]
-        return out if np.ndim(out) else float(out)
+        return schedule_target([p[0] for p in self.setpoint], [p[1] for p in self.setpoint],
+                               t, self.interpolation)
 
     @property
     def last_change(self) -> float:

@@ -29,6 +29,12 @@ from pydantic import (
 )
 
 from fish_control.core.gaits import GAIT_FACTORIES
+from fish_control.core.joint_program import (
+    FREQUENCY_RANGE,
+    MAX_JOINT_ANGLE,
+    MAX_TERMS,
+    PHASE_RANGE,
+)
 from fish_control.core.schedule import INTERPOLATIONS, schedule_target
 from fish_control.core.validation import (
     GAIT_PARAMETER_KINDS,
@@ -70,12 +76,11 @@ PRESSURE_NOISE = 0.3
 MAX_DURATION = 3600.0
 #: Largest accepted integration step, s.
 MAX_DT = 0.05
-#: Largest accepted peak joint command |bias| + sum |amplitude|, rad.
-MAX_JOINT_ANGLE = math.pi / 2
-#: Largest accepted joint input frequency, rad/s.
-MAX_FREQUENCY = 200.0
-#: Largest accepted number of sine terms per joint.
-MAX_TERMS = 16
+#: Largest accepted joint input frequency, rad/s. This, the largest peak joint command
+#: ``MAX_JOINT_ANGLE`` (|bias| + sum |amplitude|, rad), ``MAX_TERMS`` per joint and the phase
+#: range are the gait generator's joint program ranges (fish_control.core.joint_program), so
+#: every scenario's ``joints:`` runs through the graph.
+MAX_FREQUENCY = FREQUENCY_RANGE.high
 #: Largest accepted thrust magnitude, N.
 MAX_THRUST = 50.0
 #: Largest accepted initial body speed per axis, m/s, and angular rate per axis, rad/s.
@@ -101,8 +106,7 @@ Step = number(_within(0.0, MAX_DT, "s", low_open=True))
 Rate = number(_within(0.0, 1.0e4, "Hz", low_open=True))
 Model = choice(MODELS)
 JointName = Literal[JOINT_NAMES]
-Term = vector(Angle, number(_within(0.0, MAX_FREQUENCY, "rad/s")),
-              number(_within(-100.0, 100.0, "rad")),
+Term = vector(Angle, number(FREQUENCY_RANGE), number(PHASE_RANGE),
               shape="[amplitude rad, frequency rad/s, phase rad]")
 Position = vector(number(_within(-MAX_XY, MAX_XY, "m")), number(_within(-MAX_XY, MAX_XY, "m")),
                   number(_within(-MAX_DEPTH, 0.0, "m"),

@@ -1,0 +1,267 @@
+"""``fish animate BAG -o FILE.gif|.mp4``: the fish swimming, from a recording's truth.
+
+A side view (x forward, z up, the surface and the depth target) and a top view (x, y) of
+the body ellipse, the peduncle, the caudal plate and the pectoral fins, drawn where the
+frames of :func:`fish_sim.core.frames.robot_transforms` put them (the simulator's own
+kinematics), with the mission time. The view follows the fish. Frames are taken at
+``--fps`` frames per second of the output and ``--speed`` simulated seconds per second
+(1: the bag's rate; more: faster); GIF through Pillow, MP4 through ffmpeg.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from fish_bringup.bag import NotMcapError
+from fish_bringup.mission_bag import trajectory_from_bag
+from fish_bringup.trajectory import Trajectory
+from fish_graph.rotations import quaternion_from_rpy
+from fish_sim.core.frames import robot_transforms
+from fish_sim.core.links import Links
+from fish_sim.core.vehicle import Vehicle
+
+#: Exit status for invalid input (argparse's own usage-error status).
+EXIT_BAD_INPUT = 2
+WRITERS = {".gif": "pillow", ".mp4": "ffmpeg"}
+# Points on each outline of the body ellipse.
+_ELLIPSE_POINTS = 48
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``animate`` subcommand."""
+    parser = subparsers.add_parser(
+        "animate", help="side and top view of the fish swimming, from a recording",
+        description="Draw the recorded fish (body, peduncle, caudal plate, pectoral fins at "
+                    "their recorded angles) in a side and a top view, frame by frame, into an "
+                    "animated GIF or an MP4 (needs ffmpeg). Exit status 2 on bad input.")
+    parser.add_argument("bag", help="MCAP recording with /sim/odom and /joint_states")
+    parser.add_argument("-o", "--output", required=True, metavar="FILE",
+                        help="FILE.gif or FILE.mp4 to write")
+    parser.add_argument("--speed", type=float, default=1.0, metavar="X",
+                        help="simulated seconds per second of animation (default 1: the "
+                             "bag's rate)")
+    parser.add_argument("--fps", type=float, default=25.0, help="frames per second (25)")
+    parser.add_argument("--start", type=float, default=0.0, metavar="S",
+                        help="first instant shown, s of mission time (0)")
+    parser.add_argument("--end", type=float, default=None, metavar="S",
+                        help="last instant shown, s (default: the end of the recording)")
+    parser.add_argument("--width", type=float, default=0.8, metavar="M",
+                        help="width of the views, m (0.8)")
+    parser.add_argument("--dpi", type=float, default=80.0, help="resolution (80)")
+    parser.add_argument("--vehicle", default="default",
+                        help="vehicle YAML of the recorded robot (default: the stack's)")
+    parser.set_defaults(handler=animate_command)
+
+
+def frame_times(t: np.ndarray, fps: float, speed: float, start: float = 0.0,
+                end: float | None = None) -> np.ndarray:
+    """Return the trajectory sample index of each frame.
+
+    Parameters
+    ----------
+    t : numpy.ndarray
+        Sample times, s, increasing.
+    fps, speed : float
+        Frames per output second; simulated seconds per output second.
+    start, end : float
+        The span of simulated time shown, s; to the last sample when ``end`` is None.
+    """
+    last = t[-1] if end is None else min(end, t[-1])
+    wanted = np.arange(max(start, t[0]), last + 1e-9, speed / fps)
+    return np.clip(np.searchsorted(t, wanted - 1e-9), 0, len(t) - 1)
+
+
+class FishDrawing:
+    """The outlines of the fish in the world at one instant, for the side and top views.
+
+    Parameters
+    ----------
+    vehicle : fish_sim.core.vehicle.Vehicle
+        Dimensions and joint positions.
+    """
+
+    def __init__(self, vehicle: Vehicle) -> None:
+        v = vehicle
+        self._links = Links(vehicle, gravity=False)
+        angle = np.linspace(0.0, 2.0 * np.pi, _ELLIPSE_POINTS)
+        a, b, c = v.semi_axes
+        zeros = np.zeros_like(angle)
+        # The body's outline in its x-z plane (side) and x-y plane (top), base_link.
+        self._body_side = np.stack([a * np.cos(angle), zeros, c * np.sin(angle)], axis=1)
+        self._body_top = np.stack([a * np.cos(angle), b * np.sin(angle), zeros], axis=1)
+        chord, half_span = v.caudal_chord, v.caudal_span / 2.0
+        # The caudal plate in its link frame: from the joint back one chord, span along z.
+        self._caudal = np.array([[0, 0, -half_span], [-chord, 0, -half_span],
+                                 [-chord, 0, half_span], [0, 0, half_span],
+                                 [0, 0, -half_span]], dtype=float)
+        lead = v.fin_shaft_chord_fraction * v.fin_chord
+        trail, half = lead - v.fin_chord, v.fin_span / 2.0
+        # A pectoral fin in its link frame: chord along x about the shaft, span along y.
+        self._fin = np.array([[lead, -half, 0], [trail, -half, 0], [trail, half, 0],
+                              [lead, half, 0], [lead, -half, 0]], dtype=float)
+
+    def outlines(self, position: np.ndarray, quaternion: np.ndarray, joints: np.ndarray
+                 ) -> dict[str, np.ndarray]:
+        """Return named polylines, world ENU, m, each of shape (k, 3).
+
+        ``body_side``, ``body_top``, ``peduncle`` (joint to caudal joint), ``caudal``,
+        ``fin_right``, ``fin_left``.
+        """
+        base, *links = robot_transforms(self._links, position, quaternion, joints)
+        body = Rotation.from_quat(base.rotation)
+
+        def world(points: np.ndarray, link=None) -> np.ndarray:
+            if link is not None:
+                points = Rotation.from_quat(link.rotation).apply(points) + link.translation
+            return body.apply(points) + base.translation
+
+        peduncle, caudal, fin_right, fin_left = links
+        return {
+            "body_side": world(self._body_side),
+            "body_top": world(self._body_top),
+            "peduncle": world(np.array([peduncle.translation, caudal.translation])),
+            "caudal": world(self._caudal, caudal),
+            "fin_right": world(self._fin, fin_right),
+            "fin_left": world(self._fin, fin_left),
+        }
+
+
+class FishAnimation:
+    """A matplotlib animation of a trajectory: side view (x, z) above, top view (x, y) below.
+
+    Parameters
+    ----------
+    trajectory : fish_bringup.trajectory.Trajectory
+        With ``extra["depth_setpoint"]`` when the depth controller ran.
+    vehicle : fish_sim.core.vehicle.Vehicle
+    fps, speed : float
+        Output frames per second; simulated seconds per output second.
+    start, end : float, optional
+        The span of mission time shown, s.
+    width : float
+        Width of both views, m (they follow the fish).
+    """
+
+    def __init__(self, trajectory: Trajectory, vehicle: Vehicle, fps: float = 25.0,
+                 speed: float = 1.0, width: float = 0.8, start: float = 0.0,
+                 end: float | None = None) -> None:
+        # matplotlib only on this path (see fish_bringup.cli).
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        self.trajectory = trajectory
+        self.samples = frame_times(trajectory.t, fps, speed, start, end)
+        self._drawing = FishDrawing(vehicle)
+        self._quaternions = quaternion_from_rpy(trajectory.rpy)
+        self._width = width
+        self.figure, (self._side, self._top) = plt.subplots(
+            2, 1, figsize=(5.0, 5.4), gridspec_kw={"height_ratios": [1, 1]})
+        depths = trajectory.depth
+        target = trajectory.extra.get("depth_setpoint")
+        bottom = max(np.nanmax(depths), np.nanmax(target) if target is not None else 0) + 0.2
+        self._side.set_ylim(-bottom, 0.1)
+        self._side.axhline(0.0, color="tab:blue", lw=1.0)
+        self._target = None
+        if target is not None and np.isfinite(target).any():
+            self._target = self._side.axhline(-np.nanmax(target), color="tab:red", lw=1.0,
+                                              ls="--", label="depth target")
+            self._side.legend(loc="lower right", fontsize=8)
+        self._side.set_ylabel("z (m, up)")
+        self._side.set_title("side view", fontsize=9)
+        self._top.set_xlabel("x (m, east)")
+        self._top.set_ylabel("y (m, north)")
+        self._top.set_title("top view", fontsize=9)
+        for axes in (self._side, self._top):
+            axes.set_aspect("equal", adjustable="box")
+        style = {"body": ("tab:orange", 1.5), "tail": ("tab:blue", 2.0),
+                 "fin": ("tab:green", 2.0)}
+        kinds = {"body_side": "body", "body_top": "body", "peduncle": "tail",
+                 "caudal": "tail", "fin_right": "fin", "fin_left": "fin"}
+        self.side_lines = {name: self._side.plot([], [], color=style[k][0], lw=style[k][1])[0]
+                           for name, k in kinds.items() if name != "body_top"}
+        self.top_lines = {name: self._top.plot([], [], color=style[k][0], lw=style[k][1])[0]
+                          for name, k in kinds.items() if name != "body_side"}
+        self.clock = self._side.text(0.01, 0.95, "", transform=self._side.transAxes,
+                                     va="top", fontsize=9, family="monospace")
+        self.figure.tight_layout()
+
+    def draw_frame(self, frame: int) -> list:
+        """Draw frame ``frame``; return the artists drawn."""
+        k = self.samples[frame]
+        traj = self.trajectory
+        outlines = self._drawing.outlines(traj.position[k], self._quaternions[k],
+                                          traj.joints[k])
+        for name, line in self.side_lines.items():
+            line.set_data(outlines[name][:, 0], outlines[name][:, 2])
+        for name, line in self.top_lines.items():
+            line.set_data(outlines[name][:, 0], outlines[name][:, 1])
+        x, y, z = traj.position[k]
+        half = self._width / 2.0
+        self._side.set_xlim(x - half, x + half)
+        self._top.set_xlim(x - half, x + half)
+        self._top.set_ylim(y - half / 2.0, y + half / 2.0)
+        target = traj.extra.get("depth_setpoint")
+        if self._target is not None and np.isfinite(target[k]):
+            self._target.set_ydata([-target[k], -target[k]])
+        self.clock.set_text(f"t = {traj.t[k]:6.2f} s   depth {-z:.3f} m")
+        return [*self.side_lines.values(), *self.top_lines.values(), self.clock]
+
+    def save(self, path: Path, fps: float, dpi: float) -> None:
+        """Write every frame (``.gif`` with Pillow, ``.mp4`` with ffmpeg) and close."""
+        from matplotlib.animation import FuncAnimation
+
+        animation = FuncAnimation(self.figure, self.draw_frame, frames=len(self.samples),
+                                  interval=1000.0 / fps, blit=False)
+        animation.save(str(path), writer=WRITERS[path.suffix.lower()], fps=fps, dpi=dpi)
+        self.close()
+
+    def close(self) -> None:
+        """Release the figure."""
+        import matplotlib.pyplot as plt
+
+        plt.close(self.figure)
+
+
+def animate_command(args: argparse.Namespace) -> int:
+    """Handle ``fish animate``; return the exit status (2 on bad input)."""
+    from matplotlib import animation
+
+    from fish_sim.core import load_vehicle
+
+    output = Path(args.output)
+    suffix = output.suffix.lower()
+    problem = None
+    if suffix not in WRITERS:
+        problem = f"{output}: the output must be a .gif or an .mp4 file"
+    elif not args.speed > 0 or not args.fps > 0 or not args.width > 0 or not args.dpi > 0:
+        problem = "--speed, --fps, --width and --dpi must be positive"
+    elif not animation.writers.is_available(WRITERS[suffix]):
+        problem = f"writing {suffix} needs {WRITERS[suffix]}, which is not installed"
+    elif not output.parent.is_dir():
+        problem = f"{output.parent} is not a folder"
+    if problem is None:
+        try:
+            vehicle = load_vehicle(args.vehicle)
+            trajectory, _ = trajectory_from_bag(args.bag)
+        except (OSError, NotMcapError, ValueError) as error:
+            problem = str(error)
+        else:
+            if len(frame_times(trajectory.t, args.fps, args.speed, args.start, args.end)) < 2:
+                problem = (f"--start {args.start:g} to --end {args.end} holds fewer than two "
+                           f"frames of the recording's 0 to {trajectory.t[-1]:.2f} s")
+    if problem is not None:
+        print(f"fish animate: {problem}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    movie = FishAnimation(trajectory, vehicle, args.fps, args.speed, args.width, args.start,
+                          args.end)
+    movie.save(output, args.fps, args.dpi)
+    shown = trajectory.t[movie.samples]
+    print(f"fish animate: wrote {output} ({len(movie.samples)} frames, {shown[0]:.2f} to "
+          f"{shown[-1]:.2f} s at {args.speed:g}x)")
+    return 0

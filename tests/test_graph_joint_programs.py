@@ -1,14 +1,17 @@
-"""Open-loop ``joints:`` experiments recorded through the ROS graph, as on the robot.
+"""``joints:`` programs recorded through the ROS graph, as on the robot.
 
 ``fish run SCENARIO --ros`` (the command itself, on a domain of the test's own) runs the
-dolphin experiment, the pectoral-yaw gait and the simplified model's pitch turn, shortened:
-the gait generator plays the scenario's joint program. The recorded ``/servo_command`` must
-be the program at every 20 ms tick, and the simulator's ``/sim/odom`` must agree at every
+dolphin experiment, the pectoral-yaw gait and the simplified model's pitch turn, shortened,
+and the heading-track mission with a fin program beside its gait and heading controller:
+the gait generator plays the scenario's joint program on top of the gait. The recorded
+``/servo_command`` must be the program at every 20 ms tick (plus, closed loop, the headless
+loop's gait and controller command), and the simulator's ``/sim/odom`` must agree at every
 sample to 1e-6 m / rad with the headless integration of the same scenario under the same
-held commands: the graph holds each tick's command over the tick (the servo board's
-zero-order hold), whereas the headless ``fish run`` gives the integrator the program as a
-function of time (CONTROL.md, "Joint programs"), so the reference holds the program's value
-at each tick, through fish_sim's own zero-order-hold path.
+held commands. The graph holds each tick's command over the tick (the servo board's
+zero-order hold), as the headless closed loop does, whereas the headless open-loop
+``fish run`` gives the integrator the program as a function of time (CONTROL.md, "Joint
+programs"): the open-loop reference holds the program's value at each tick, through
+fish_sim's own zero-order-hold path.
 """
 
 import json
@@ -23,6 +26,16 @@ pytestmark = pytest.mark.slow
 
 SCENARIOS = WORKSPACE / "src/fish_bringup/scenarios"
 DURATION = 1.5
+# name -> (scenario file, overrides beyond the duration)
+CASES = {
+    "dolphin_experiment": ("dolphin_experiment", ()),
+    "pectoral_yaw": ("pectoral_yaw", ()),
+    "pitch": ("pitch", ()),
+    # a program on the fins beside the forward gait and the heading loop on the tail
+    "heading_track_with_fins": ("heading_track", (
+        "joints.pectoral_right={bias: 0.05, terms: [[0.1, 12.0, 0.0]]}",
+        "joints.pectoral_left={terms: [[0.1, 12.0, 1.0], [0.02, 31.0, 0.0]]}")),
+}
 
 
 def headless_held(scenario):
@@ -57,22 +70,39 @@ def headless_held(scenario):
                     thrust_fn=thrust, zero_order_hold=True)
 
 
-@pytest.fixture(scope="module", params=["dolphin_experiment", "pectoral_yaw", "pitch"])
+def reference(scenario):
+    """Return the headless run's (times s, positions m, rpy rad, commands rad or None).
+
+    Closed loop the headless loop itself (it holds the command per tick); open loop the
+    held integration of :func:`headless_held` (its commands are the program's values).
+    """
+    if scenario.closed_loop:
+        from fish_bringup.runner import run_scenario
+
+        run = run_scenario(scenario).trajectory
+        return run.t, run.position, run.rpy, run.command
+    run = headless_held(scenario)
+    return run.t, run.positions, run.rpy, None
+
+
+@pytest.fixture(scope="module", params=list(CASES))
 def recorded(request, ros, tmp_path_factory):
-    """Run one scenario through ``fish run --ros``; return (scenario, summary, bag)."""
+    """Run one case through ``fish run --ros``; return (scenario, summary, bag)."""
     from fish_bringup.scenario import load_scenario
 
-    path = SCENARIOS / f"{request.param}.yaml"
+    name, overrides = CASES[request.param]
+    path = SCENARIOS / f"{name}.yaml"
+    overrides = (f"duration={DURATION}", *overrides)
     run_dir = tmp_path_factory.mktemp(request.param)
     domain = next_domain_id()
     command = [str(executable("fish_bringup", "fish")), "run", str(path), "--ros",
-               "--set", f"duration={DURATION}", "--run-dir", str(run_dir / "run"),
-               "--domain", str(domain), "--json"]
+               *(arg for override in overrides for arg in ("--set", override)),
+               "--run-dir", str(run_dir / "run"), "--domain", str(domain), "--json"]
     done = subprocess.run(command, env=graph_env(domain, run_dir / "ros_home"),
                           capture_output=True, text=True, timeout=240)
     assert done.returncode == 0, done.stderr[-3000:]
     summary = json.loads(done.stdout.strip().splitlines()[-1])
-    scenario = load_scenario(path, overrides=[f"duration={DURATION}"])
+    scenario = load_scenario(path, overrides=list(overrides))
     return scenario, summary, summary["bag"]
 
 
@@ -87,7 +117,17 @@ def test_the_recorded_servo_command_is_the_program_at_every_tick(recorded):
     assert stamps == [k * 20_000_000 for k in range(round(DURATION / 0.02) + 1)]
     program = np.array([scenario.joint_command(ns_to_seconds(ns)) for ns in stamps])
     angles = np.array([list(c.angle) for c in commands])
-    assert np.max(np.abs(angles - program)) < 1e-12
+    if scenario.gait is None:
+        assert np.max(np.abs(angles - program)) < 1e-12
+    else:
+        # the fins play the program, the tail the gait and the heading loop, all of it
+        # the headless loop's command at the ticks
+        assert np.max(np.abs(angles[:, 2:] - program[:, 2:])) < 1e-12
+        t, _, _, headless_command = reference(scenario)
+        index = np.searchsorted(t, np.array(stamps) / 1e9 - 1e-9)
+        assert np.max(np.abs(angles - headless_command[index])) < 1e-9
+        heading = [m.message for m in read_messages(bag, topics=["/heading_controller/command"])]
+        assert any(abs(c.angle[0]) > 1e-6 for c in heading)  # the loop acted on the tail
     assert np.max(np.ptp(angles, axis=0)) > 0.1 or not any(
         j.oscillates for j in scenario.joints.values())  # the program moved the joints
 
@@ -98,15 +138,15 @@ def test_ground_truth_agrees_with_the_headless_run_under_held_commands(recorded)
 
     scenario, _, bag = recorded
     graph, _ = trajectory_from_bag(bag)
-    reference = headless_held(scenario)
-    index = np.searchsorted(reference.t, graph.t - 1e-9)
-    assert np.allclose(reference.t[index], graph.t, atol=1e-9)
+    t, position, rpy, _ = reference(scenario)
+    index = np.searchsorted(t, graph.t - 1e-9)
+    assert np.allclose(t[index], graph.t, atol=1e-9)
     assert graph.t[-1] == pytest.approx(DURATION)
-    assert np.max(np.abs(reference.positions[index] - graph.position)) < 1e-6
-    assert np.max(np.abs(reference.rpy[index] - graph.rpy)) < 1e-6
+    assert np.max(np.abs(position[index] - graph.position)) < 1e-6
+    assert np.max(np.abs(rpy[index] - graph.rpy)) < 1e-6
     moved = np.max(np.abs(graph.position - graph.position[0]))
     assert moved > 1e-4  # the comparison is about a fish that moved
-    if any(j.oscillates for j in scenario.joints.values()):
+    if not scenario.closed_loop and any(j.oscillates for j in scenario.joints.values()):
         # The headless fish run's continuous-time input differs from the held one by far
         # more than the tolerance: the comparison tells the two semantics apart.
         continuous = run_scenario(scenario).trajectory

@@ -47,6 +47,7 @@ ROSDEP_KEYS = {
     "pytest": "python3-pytest",
     "hypothesis": "python3-hypothesis",
     "psutil": "python3-psutil",
+    "PIL": "python3-pil",
 }
 # Import names with no rosdep key, by their PyPI distribution: package.xml names them in a
 # comment ``<!-- PyPI only (no rosdep key): NAME -->``.

@@ -49,6 +49,8 @@
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>
+  <!-- The animation test counts the frames of the GIF fish animate writes. -->
+  <test_depend>python3-pil</test_depend>
   <test_depend>ament_index_python</test_depend>
 
   <export>

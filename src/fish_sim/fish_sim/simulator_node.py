@@ -48,7 +48,10 @@ from fish_graph.params import declare
 from fish_graph.qos import COMMAND_QOS, SENSOR_PUBLISH_QOS, STATE_QOS
 from fish_msgs.msg import ServoCommand
 from fish_sim.core import ForceSwitches, load_vehicle, make_model
+from fish_sim.core.frames import robot_transforms
+from fish_sim.core.links import Links
 from fish_sim.core.lockstep import NS_PER_S, Lockstep, stamp_text, steps_per_tick
+from fish_sim.tf_frames import transform_stamped
 
 
 class Simulator(StackEvents, Node):
@@ -160,6 +163,16 @@ class Simulator(StackEvents, Node):
             "joints": self.create_publisher(JointState, topics.JOINT_STATES, STATE_QOS),
         }
         self._diagnostics = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
+        self._tf = None
+        try:
+            from tf2_msgs.msg import TFMessage
+        except ImportError:
+            self.get_logger().info("tf2_msgs is not importable here: /tf is not published "
+                                   "(the live view and `fish bag scene` carry the frames)")
+        else:
+            # The frame tree with the odometry, from the links' kinematics (RViz reads /tf).
+            self._tf = (TFMessage, self.create_publisher(TFMessage, "/tf", STATE_QOS),
+                        Links(self._model.vehicle, gravity=False))
         self.create_subscription(ServoCommand, topics.SERVO_COMMAND, self._on_command,
                                  COMMAND_QOS)
         self.create_service(Trigger, "~/reset", self._on_reset)
@@ -404,6 +417,8 @@ class Simulator(StackEvents, Node):
                 v.x, v.y, v.z = (float(x) for x in velocity)
                 w.x, w.y, w.z = (float(x) for x in omega)
                 self._pub["odom"].publish(message)
+                if self._tf is not None:
+                    self._publish_tf(header_stamp, position, quaternion)
             else:
                 message = JointState()
                 message.header.stamp = header_stamp
@@ -411,6 +426,14 @@ class Simulator(StackEvents, Node):
                 message.position = [float(v) for v in model.joint_angles(state)]
                 message.velocity = [float(v) for v in model.joint_rates(state)]
                 self._pub["joints"].publish(message)
+
+    def _publish_tf(self, stamp, position, quaternion):
+        message_type, publisher, links = self._tf
+        frames = robot_transforms(links, position, quaternion,
+                                  self._model.joint_angles(self._state), self._frame_world,
+                                  self._frame_body)
+        publisher.publish(message_type(transforms=[transform_stamped(f, stamp)
+                                                   for f in frames]))
 
     def _publish_imu(self, stamp, quaternion, omega):
         message = Imu()

@@ -1,0 +1,54 @@
+"""The simulator's /tf: the frame tree as TransformStamped messages, or a notice why not."""
+
+import importlib.util
+
+import numpy as np
+import pytest
+
+from fish_sim.core import load_vehicle
+from fish_sim.core.frames import LINK_FRAMES, robot_transforms
+from fish_sim.core.links import Links
+from graph_helpers import executable, graph_env, graph_probe, process_group
+
+NOTICE = "tf2_msgs is not importable here: /tf is not published"
+
+
+def test_transforms_become_stamped_messages_parent_to_child(ros):
+    from builtin_interfaces.msg import Time
+
+    from fish_sim.tf_frames import transform_stamped
+
+    links = Links(load_vehicle(), gravity=False)
+    quaternion = np.array([0.0, 0.0, np.sin(0.2), np.cos(0.2)])
+    frames = robot_transforms(links, [1.0, 2.0, -0.4], quaternion, [0.1, -0.2, 0.3, -0.3])
+    messages = [transform_stamped(f, Time(sec=3, nanosec=20_000_000)) for f in frames]
+    assert [(m.header.frame_id, m.child_frame_id) for m in messages] == [
+        ("world", "base_link"), *(("base_link", link) for link in LINK_FRAMES)]
+    base = messages[0].transform
+    assert (base.translation.x, base.translation.y, base.translation.z) == (1.0, 2.0, -0.4)
+    assert (base.rotation.z, base.rotation.w) == pytest.approx((np.sin(0.2), np.cos(0.2)))
+    fin = messages[-1].transform.rotation
+    # The left fin turned by its joint angle about base y.
+    assert (fin.y, fin.w) == pytest.approx((np.sin(-0.15), np.cos(-0.15)))
+    assert all((m.header.stamp.sec, m.header.stamp.nanosec) == (3, 20_000_000)
+               for m in messages)
+
+
+@pytest.mark.slow
+def test_the_simulator_publishes_tf_or_says_once_why_not(ros, domain_id, tmp_path):
+    has_tf2 = importlib.util.find_spec("tf2_msgs") is not None
+    env = graph_env(domain_id, tmp_path / "ros_home")
+    with process_group(env, tmp_path) as group, graph_probe(domain_id) as probe:
+        group.start("simulator", [executable("fish_sim", "simulator")])
+        # Up once the odometry flows; by then the start-up notices are out.
+        assert probe.spin_until(
+            lambda: "/sim/odom" in dict(probe.node.get_topic_names_and_types()), 30)
+        probe.spin_for(1.0)
+        topics = dict(probe.node.get_topic_names_and_types())
+        log = group.log("simulator")
+    if has_tf2:
+        assert topics.get("/tf") == ["tf2_msgs/msg/TFMessage"]
+        assert NOTICE not in log
+    else:
+        assert "/tf" not in topics
+        assert log.count(NOTICE) == 1, log

@@ -12,9 +12,9 @@ import pytest
 
 from control_helpers import TICK
 from fish_control.core import replay
-from fish_control.core.gaits import GaitScheduler, make_gait
+from fish_control.core.gaits import GAIT_FACTORIES, GaitScheduler, make_gait
 from fish_control.core.joint_program import TERMS_PARAMETERS, JointProgram
-from fish_control.core.validation import gait_keywords
+from fish_control.core.validation import gait_keywords, gait_signature
 from node_harness import deliver, record
 
 T0 = 1000 * replay.NS_PER_S  # ROS time of the first tick, ns
@@ -139,3 +139,19 @@ def test_the_program_is_fixed_for_the_run(harness):
         assert not gen.node.set_parameters([Parameter(name, value=value)])[0].successful
     assert list(gen.node.get_parameter(TERMS_PARAMETERS["pectoral_right"]).value) == \
         DOLPHIN[TERMS_PARAMETERS["pectoral_right"]]
+
+
+@pytest.mark.parametrize("name", sorted(GAIT_FACTORIES))
+def test_every_library_gait_plays_with_its_parameters(harness, name):
+    # Parameters other than the factories' defaults, each within the node's ranges.
+    signature = gait_signature(name)
+    amplitudes = [0.3, -0.2][:len(signature["amplitudes"])] or [0.4, 0.4]
+    bias = 0.15 if signature["bias"] else 0.0
+    gen = Ticked(harness, gait=name, amplitudes=amplitudes, frequency=9.0, bias=bias)
+    gait = make_gait(name, **gait_keywords(name, amplitudes, 9.0, bias))
+    commands = gen.run(40)
+    for ns, angles in commands:
+        assert angles == pytest.approx(gait.angles(replay.ns_to_seconds(ns - T0)), abs=1e-12)
+    assert {s.gait_name for s in gen.states} == {name}
+    moved = np.max(np.abs([a for _, a in commands]))
+    assert moved == 0.0 if name == "neutral" else moved > 0.1  # the gait moved the joints

@@ -34,6 +34,7 @@ controllers' stale timeout are refused.
 
 from __future__ import annotations
 
+import contextlib
 import inspect
 import math
 import time
@@ -203,8 +204,8 @@ class ClosedLoopBatchResult:
         True depth of each vehicle, m positive down.
     yaw : numpy.ndarray, shape (M, N)
         True ENU yaw, rad, unwrapped along time.
-    final : numpy.ndarray, shape (N, 21)
-        States at the end.
+    initial, final : numpy.ndarray, shape (N, 21)
+        States at the start and at the end.
     path_length : numpy.ndarray, shape (N,)
         Length of the body-centre path, m, summed over every step.
     yaw_change : numpy.ndarray, shape (N,)
@@ -231,6 +232,7 @@ class ClosedLoopBatchResult:
     t: np.ndarray
     depth: np.ndarray
     yaw: np.ndarray
+    initial: np.ndarray
     final: np.ndarray
     path_length: np.ndarray
     yaw_change: np.ndarray
@@ -306,12 +308,25 @@ def _heading_targets(scenarios: Sequence[Scenario], times: np.ndarray) -> np.nda
     return table[:, [distinct[key] for key in keys]]
 
 
-def _integrate(model, state, commands, dt, row0, backend, length):
-    """States after each of the held-command steps from row ``row0``: (S, N, 21)."""
-    if backend == "jax":
-        from fish_sim.core.compiled import compiled_held_steps
+def _cycles(cycles: np.ndarray, ticks: np.ndarray, steps: int):
+    """Yield ``(first tick, end tick, end row)`` of each gait cycle's stretch of the run.
 
-        return compiled_held_steps(model, state, commands, dt, length)
+    A stretch runs from the first tick of a cycle (where the controllers may update) to
+    the first tick of the next, or to the last row of the run.
+    """
+    starts = np.flatnonzero(np.diff(cycles, prepend=-1))
+    ends = np.append(starts[1:], len(ticks))
+    rows = np.append(ticks[starts[1:]], steps)
+    yield from zip(starts.tolist(), ends.tolist(), rows.tolist(), strict=True)
+
+
+def _integrate(model, state, commands, dt, row0, compiled, length):
+    """Return the states after each of the held-command steps from row ``row0``: (S, N, 21).
+
+    ``compiled`` is the :mod:`fish_sim.core.compiled` module for the JAX backend, else None.
+    """
+    if compiled is not None:
+        return compiled.compiled_held_steps(model, state, commands, dt, length)
     out = np.empty((len(commands),) + state.shape)
     for i, command in enumerate(commands):
         state = model.step(state, (row0 + i) * dt, dt, command)
@@ -386,7 +401,7 @@ def simulate_closed_loop_batch(model, scenarios: Sequence[Scenario], backend: st
 
     joints0 = np.array([s.initial.joints if s.initial.joints is not None
                         else initial_command(s) for s in scenarios], dtype=float)
-    state = initial_states(
+    state0 = state = initial_states(
         model, positions=np.array([s.initial.position for s in scenarios], dtype=float),
         rpy=np.array([s.initial.rpy for s in scenarios], dtype=float),
         velocity=np.array([s.initial.velocity for s in scenarios], dtype=float),
@@ -453,45 +468,49 @@ def simulate_closed_loop_batch(model, scenarios: Sequence[Scenario], backend: st
                 logs[name]["setpoint"][k] = bank.setpoint
                 logs[name]["output"][k] = bank.output
 
-    starts = np.flatnonzero(np.diff(cycles, prepend=-1))
-    ends = np.append(starts[1:], len(ticks))
-    row_ends = np.append(ticks[starts[1:]], steps)
-    longest = int(np.max(row_ends - ticks[starts]))
-    for k0, k1, row1 in zip(starts, ends, row_ends, strict=True):
-        row0 = int(ticks[k0])
-        # Tick k0: its command (the ramp in force), then the cycle update on its gait state.
-        first_command = commands_at(np.array([k0]))
-        if "heading" in banks:
-            banks["heading"].set_setpoint(targets[k0])  # applied before the gait state
-        updated = [bank.on_gait(int(cycles[k0]), period) for bank in banks.values()]
-        if any(updated):
-            ramp["start"] = offsets_at(times[k0:k0 + 1])[0].copy()
-            ramp["target"] = sum(bank.offsets() for bank in banks.values())
-            ramp["t0"], ramp["duration"] = times[k0], OFFSET_RAMP_FRACTION * period
-        sense(k0, state)
-        inner = np.arange(k0 + 1, k1)
-        tick_command = np.concatenate([first_command, commands_at(inner)])
-        if record:
-            tick_commands[k0:k1] = tick_command
-        if row1 == row0:
-            continue
-        tick_row = ticks[k0:k1]
-        per_step = np.repeat(tick_command, np.diff(np.append(tick_row, row1)), axis=0)
-        segment = _integrate(model, state, per_step, dt, row0, backend, longest)
-        position = model.position(segment)
-        previous = np.concatenate([model.position(state)[None], position[:-1]])
-        step_vector = position - previous
-        path += np.sqrt((step_vector * step_vector).sum(axis=2)).sum(axis=0)
-        depth_rows[row0 + 1:row1 + 1] = -position[:, :, 2]
-        yaw_rows[row0 + 1:row1 + 1] = model.rpy(segment)[:, :, 2]
-        if record:
-            states_rows[row0 + 1:row1 + 1] = segment
-        finite &= np.all(np.isfinite(segment[-1]), axis=1)
-        for k in inner:
-            sense(int(k), segment[int(ticks[k]) - row0 - 1])
-        state = segment[-1]
-        if progress is not None:
-            progress(int(row1), steps)
+    longest = max(row1 - int(ticks[k0]) for k0, _, row1 in _cycles(cycles, ticks, steps))
+    compiled, pinned = None, contextlib.nullcontext()
+    if backend == "jax":
+        # Imported only for this backend: JAX takes seconds to import.
+        from fish_sim.core import compiled
+
+        pinned = compiled.on_xla_cpu()
+    with pinned:
+        for k0, k1, row1 in _cycles(cycles, ticks, steps):
+            row0 = int(ticks[k0])
+            # Tick k0: its command (the ramp in force), then the cycle update on its gait state.
+            first_command = commands_at(np.array([k0]))
+            if "heading" in banks:
+                banks["heading"].set_setpoint(targets[k0])  # applied before the gait state
+            updated = [bank.on_gait(int(cycles[k0]), period) for bank in banks.values()]
+            if any(updated):
+                ramp["start"] = offsets_at(times[k0:k0 + 1])[0].copy()
+                ramp["target"] = sum(bank.offsets() for bank in banks.values())
+                ramp["t0"], ramp["duration"] = times[k0], OFFSET_RAMP_FRACTION * period
+            sense(k0, state)
+            inner = np.arange(k0 + 1, k1)
+            tick_command = np.concatenate([first_command, commands_at(inner)])
+            if record:
+                tick_commands[k0:k1] = tick_command
+            if row1 == row0:
+                continue
+            tick_row = ticks[k0:k1]
+            per_step = np.repeat(tick_command, np.diff(np.append(tick_row, row1)), axis=0)
+            segment = _integrate(model, state, per_step, dt, row0, compiled, longest)
+            position = model.position(segment)
+            previous = np.concatenate([model.position(state)[None], position[:-1]])
+            step_vector = position - previous
+            path += np.sqrt((step_vector * step_vector).sum(axis=2)).sum(axis=0)
+            depth_rows[row0 + 1:row1 + 1] = -position[:, :, 2]
+            yaw_rows[row0 + 1:row1 + 1] = model.rpy(segment)[:, :, 2]
+            if record:
+                states_rows[row0 + 1:row1 + 1] = segment
+            finite &= np.all(np.isfinite(segment[-1]), axis=1)
+            for k in inner:
+                sense(int(k), segment[int(ticks[k]) - row0 - 1])
+            state = segment[-1]
+            if progress is not None:
+                progress(int(row1), steps)
 
     yaw_rows = np.unwrap(yaw_rows, axis=0)
     result = {"states": states_rows}
@@ -507,7 +526,7 @@ def simulate_closed_loop_batch(model, scenarios: Sequence[Scenario], backend: st
                 columns[column] = logs[name][key][latest]
         result["columns"] = columns
     return ClosedLoopBatchResult(
-        t=np.arange(rows) * dt, depth=depth_rows, yaw=yaw_rows, final=state,
+        t=np.arange(rows) * dt, depth=depth_rows, yaw=yaw_rows, initial=state0, final=state,
         path_length=path, yaw_change=yaw_rows[-1] - yaw_rows[0], finite=finite, dt=dt,
         steps=steps, period=period, updates={name: b.updates for name, b in banks.items()},
         **result)

@@ -226,25 +226,69 @@ def closed_loop_summary(result: RunResult) -> dict[str, float | None]:
     """Closed-loop keys of :func:`summarize` (all None for an open-loop run)."""
     s = result.scenario
     tr = result.trajectory
-    keys = ("depth_error", "heading_error", "depth_mean_error", "heading_mean_error",
-            "depth_settling_time", "heading_settling_time", "depth_overshoot",
-            "heading_overshoot", "settling_time", "overshoot")
-    out = dict.fromkeys(keys)
     if not s.closed_loop:
-        return out
-    period = result.loop.period
+        return dict.fromkeys(LOOP_METRICS)
+    return loop_metrics(s, tr.t, tr.depth, tr.rpy[:, 2], result.loop.period)
+
+
+#: Keys of :func:`loop_metrics`, in order.
+LOOP_METRICS = ("depth_error", "heading_error", "depth_mean_error", "heading_mean_error",
+                "depth_settling_time", "heading_settling_time", "depth_overshoot",
+                "heading_overshoot", "settling_time", "overshoot")
+
+
+def loop_metrics(scenario: Any, t: np.ndarray, depth: np.ndarray, yaw: np.ndarray,
+                 period: float) -> dict[str, float | None]:
+    """Settling, overshoot and errors of a closed-loop run's active loops.
+
+    Every figure is taken by :func:`settling_metrics` on the true depth and yaw (not the
+    measured ones) with the gait cycle ``period``; a loop the scenario does not have gives
+    None.
+
+    Parameters
+    ----------
+    scenario : fish_bringup.scenario.Scenario
+        Its depth setpoint (m) and heading schedule (rad).
+    t : numpy.ndarray, shape (n,)
+        Uniform times of the run, s.
+    depth : numpy.ndarray, shape (n,)
+        True depth, m positive down.
+    yaw : numpy.ndarray, shape (n,)
+        True ENU yaw, rad, unwrapped.
+    period : float
+        Gait cycle period, s.
+
+    Returns
+    -------
+    dict
+        ``depth_error`` m and ``heading_error`` rad: mean |target - value| over the last
+        gait cycle (raw, so the body's oscillation at the gait frequency is in it);
+        ``depth_mean_error`` m (depth - target: positive too deep) and
+        ``heading_mean_error`` rad (yaw - target: positive counter-clockwise of it), the
+        signed means over the last gait cycle; ``depth_settling_time``,
+        ``heading_settling_time`` s after the last setpoint change (0 for depth) from which
+        the one-cycle trailing average stays within the band (:data:`DEPTH_TOLERANCE`
+        0.02 m, :data:`HEADING_TOLERANCE` 2 deg) to the end, with at least one cycle left
+        (None if not); ``depth_overshoot`` m, ``heading_overshoot`` rad: the largest
+        excursion of the averaged value past the final target in the direction of the last
+        step, after that step (>= 0); ``settling_time`` s: the later of the active loops'
+        (None if any never settles); ``overshoot``: the largest overshoot of the active
+        loops as a fraction of its step, dimensionless (None when every step is within the
+        band).
+    """
+    out = dict.fromkeys(LOOP_METRICS)
     settle, fractions = [], []
-    if s.depth is not None:
-        m = settling_metrics(tr.t, tr.depth, np.full(len(tr.t), s.depth.setpoint), 0.0,
+    if scenario.depth is not None:
+        m = settling_metrics(t, depth, np.full(len(t), scenario.depth.setpoint), 0.0,
                              period, DEPTH_TOLERANCE)
         out.update(depth_error=m["error"], depth_mean_error=m["mean_error"],
                    depth_settling_time=m["settling_time"], depth_overshoot=m["overshoot"])
         settle.append(m["settling_time"])
         fractions.append(m["overshoot_fraction"])
-    if s.heading is not None:
-        target = s.heading.target(tr.t)
-        m = settling_metrics(tr.t, tr.rpy[:, 2], unwrap_target(target, tr.rpy[:, 2]),
-                             s.heading.last_change, period, HEADING_TOLERANCE)
+    if scenario.heading is not None:
+        target = scenario.heading.target(t)
+        m = settling_metrics(t, yaw, unwrap_target(target, yaw), scenario.heading.last_change,
+                             period, HEADING_TOLERANCE)
         out.update(heading_error=m["error"], heading_mean_error=m["mean_error"],
                    heading_settling_time=m["settling_time"], heading_overshoot=m["overshoot"])
         settle.append(m["settling_time"])

@@ -109,9 +109,9 @@ def run_command(args: argparse.Namespace) -> int:
     if args.check:
         print(f"{scenario.source}: ok")
         return 0
-    if args.backend == "jax" and (args.ros or scenario.closed_loop):
-        raise ScenarioError([("--backend", "the compiled backend runs open-loop scenarios "
-                              "in-process only")], "fish run")
+    if args.backend == "jax" and args.ros:
+        raise ScenarioError([("--backend", "the compiled backend runs in-process only")],
+                            "fish run")
     if args.ros:
         status, summary, trajectory = _run_through_graph(scenario, args)
         if status:

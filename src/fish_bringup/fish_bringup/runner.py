@@ -281,10 +281,12 @@ def run_scenario(scenario: Scenario, model_factory: Callable[[Scenario], Any] | 
     n, dt = step_count(scenario.duration, dt_requested)
     backend, reason = resolve_backend(backend, scenario, model, n, dt)
     if scenario.closed_loop:
-        if backend != "numpy":
-            raise ValueError(f"backend {backend!r} runs open-loop scenarios only; "
-                             "a closed loop steps with numpy")
-        result = _run_closed_loop(scenario, model, n, dt)
+        if backend != "numpy":  # a gait cycle per compiled call
+            from fish_bringup.closed_loop_batch import run_closed_loop
+
+            result = run_closed_loop(scenario, model, backend)
+        else:
+            result = _run_closed_loop(scenario, model, n, dt)
     else:
         result = _run_open_loop(scenario, model, n, dt, backend)
         if backend == "jax":

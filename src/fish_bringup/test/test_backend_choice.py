@@ -102,9 +102,11 @@ def test_json_says_which_backend_ran_and_why(capsys, monkeypatch, tmp_path):
     assert closed["backend"] == "numpy" and "closed loop" in closed["backend_reason"]
 
 
-def test_jax_is_refused_for_a_closed_loop(capsys):
-    assert cli.main(["run", str(SCENARIOS / "depth_hold.yaml"), "--backend", "jax"]) == 2
-    assert "--backend" in capsys.readouterr().err
+@pytest.mark.slow  # imports JAX
+def test_jax_runs_a_closed_loop_when_asked(capsys):
+    summary = run_json(capsys, SCENARIOS / "depth_hold.yaml", "--duration", "1.0",
+                       "--backend", "jax")
+    assert (summary["backend"], summary["backend_reason"]) == ("jax", "chosen with --backend")
 
 
 def test_the_text_summary_names_the_backend(capsys):

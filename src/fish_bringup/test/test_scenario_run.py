@@ -180,7 +180,14 @@ def test_compiled_backend_gives_the_numpy_time_series(tmp_path, capsys):
     assert np.ptp(series["numpy"][:, 5]) > 1e-3       # it pitched: the runs are not trivial
 
 
-def test_compiled_backend_refuses_a_closed_loop(capsys):
-    status = cli.main(["run", str(SCENARIOS / "depth_hold.yaml"), "--backend", "jax"])
-    assert status == 2
-    assert "--backend" in capsys.readouterr().err
+@pytest.mark.slow
+def test_compiled_backend_runs_a_closed_loop_a_cycle_at_a_time(tmp_path, capsys):
+    series = {}
+    for backend in ("numpy", "jax"):
+        csv_path = tmp_path / f"{backend}.csv"
+        status = cli.main(["run", str(SCENARIOS / "depth_hold.yaml"), "--duration", "3",
+                           "--backend", backend, "--csv", str(csv_path)])
+        assert status == 0, capsys.readouterr().err
+        series[backend] = np.genfromtxt(csv_path, delimiter=",", skip_header=1)
+    # every column, the closed loop's measurements and outputs too, to the CSV's digits
+    np.testing.assert_allclose(series["jax"], series["numpy"], rtol=1e-9, atol=1e-12)

@@ -15,7 +15,7 @@ from fish_bringup import scenario as scenario_module
 from fish_bringup.metrics import run_metrics
 from fish_bringup.runner import run_scenario
 from fish_bringup.scenario import parse_key, parse_scenario, set_path
-from fish_bringup.sweep import METRICS, heatmap_grid, load_sweep
+from fish_bringup.sweep import heatmap_grid, load_sweep
 from fish_bringup.sweep import spec as sweep_spec
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
@@ -65,7 +65,8 @@ def test_grid_writes_csv_rows_columns_and_png(tmp_path, workers, capsys):
     status = _fish_sweep(path, "-o", tmp_path / "out", "--workers", workers, "--no-progress")
     assert status == 0, capsys.readouterr().err
     header, rows = _read_csv(tmp_path / "out" / "sweep.csv")
-    assert header == ["sample", "amplitude", "frequency", "finite", *METRICS]
+    assert header == ["sample", "amplitude", "frequency", "finite",
+                      *sweep_spec.TRAJECTORY_METRICS]
     assert len(rows) == 6
     table = np.array([[float(x) for x in row] for row in rows])
     assert_allclose(table[:, 0], np.arange(6))
@@ -211,8 +212,10 @@ BAD = [
     ("scenario: forward.yaml\n", "parameters"),
     ("scenario: nowhere.yaml\nparameters: {a: {keys: [joints.peduncle.bias], values: [0]}}\n",
      "scenario"),
-    ("scenario: depth_hold.yaml\nparameters: {a: {keys: [joints.peduncle.bias], "
-     "values: [0]}}\n", "scenario"),
+    ("scenario: depth_hold.yaml\nparameters: {a: {keys: [gait.frequency], "
+     "values: [10.0]}}\n", "parameters.a.keys[0]"),
+    ("scenario: forward.yaml\nparameters: {a: {keys: [joints.peduncle.bias], values: [0]}}\n"
+     "metrics: [settling_time]\n", "metrics[0]"),
     ("scenario: forward.yaml\nparameters: {a: {keys: [model], values: [1]}}\n",
      "parameters.a.keys[0]"),
     ("scenario: forward.yaml\nparameters:\n  a:\n    keys:\n      - joints.peduncle.terms[3][0]"

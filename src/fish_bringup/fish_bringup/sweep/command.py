@@ -24,10 +24,12 @@ from .spec import METRICS, load_sweep
 def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Add the ``sweep`` subcommand to the ``fish`` command's subparsers."""
     parser = subparsers.add_parser(
-        "sweep", help="sweep gait parameters of a scenario in batch (CSV + heat map)",
-        description="Run every sample of SWEEP.yaml (a grid or random sample of gait "
-                    "parameters of one base scenario) in batch on all local cores; write a "
-                    "CSV with one row per sample and a heat map PNG. Exit status 2 when the "
+        "sweep", help="sweep gait or controller parameters of a scenario in batch "
+                      "(CSV + heat map)",
+        description="Run every sample of SWEEP.yaml (a grid or random sample of gait or "
+                    "controller parameters of one base scenario) in batch on all local "
+                    "cores; write a CSV with one row per sample and a heat map PNG. Exit "
+                    "status 2 when the "
                     "sweep file is invalid.")
     parser.add_argument("sweep", metavar="SWEEP.yaml", help="sweep file")
     parser.add_argument("-o", "--output-dir", metavar="DIR", default=".",

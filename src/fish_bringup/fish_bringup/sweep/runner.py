@@ -1,9 +1,12 @@
 """Running a sweep: every sample integrated in batch, chunked over worker processes.
 
 All samples of a sweep share the model, vehicle, forces, duration and step, so they are
-integrated together with the fish_sim batch API (:func:`fish_sim.core.batch.simulate_batch`),
-one chunk per worker process, each worker on a CPU of its own. A run's metrics
-(:data:`~fish_bringup.sweep.spec.METRICS`) need only its first and last states.
+integrated together, one chunk per worker process, each worker on a CPU of its own: open
+loop with the fish_sim batch API (:func:`fish_sim.core.batch.simulate_batch`), whose
+trajectory metrics need only the first and last states; closed loop with
+:func:`fish_bringup.closed_loop_batch.simulate_closed_loop_batch` (one controller state per
+vehicle, vectorised), whose loop metrics (:func:`fish_bringup.metrics.loop_metrics`) take
+each vehicle's depth and yaw at every step.
 """
 
 from __future__ import annotations
@@ -21,7 +24,8 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from fish_bringup.metrics import trajectory_metrics
+from fish_bringup.closed_loop_batch import simulate_closed_loop_batch
+from fish_bringup.metrics import loop_metrics, trajectory_metrics
 from fish_bringup.runner import default_model_factory
 from fish_bringup.scenario import Scenario
 from fish_graph.joints import JOINT_NAMES
@@ -32,7 +36,7 @@ from fish_sim.core.batch import (
     simulate_batch,
 )
 
-from .spec import METRICS, Sweep
+from .spec import CLOSED_LOOP_METRICS, METRICS, Sweep
 
 #: Integration steps between progress reports of a worker.
 _PROGRESS_STEPS = 20
@@ -95,9 +99,6 @@ def run_chunk(job: tuple[int, list[Scenario], str]) -> tuple[int, dict[str, np.n
     index, scenarios, backend = job
     first = scenarios[0]
     model = default_model_factory(first)
-    gaits, initial, thrust = scenario_inputs(scenarios)
-    states0 = initial_states(model, **initial)
-    dt = first.dt if first.dt is not None else float(model.default_dt)
     queue, count = _QUEUE, len(scenarios)
     reported = [0]
 
@@ -106,15 +107,30 @@ def run_chunk(job: tuple[int, list[Scenario], str]) -> tuple[int, dict[str, np.n
             queue.put((done - reported[0]) * first.duration / total * count)
             reported[0] = done
 
-    result = simulate_batch(model, states0, first.duration, gaits, dt=dt,
-                            record_every=result_stride(first.duration, dt), thrust=thrust,
-                            progress=progress, progress_every=_PROGRESS_STEPS,
-                            backend=backend)
+    closed = {name: np.full(count, np.nan) for name in CLOSED_LOOP_METRICS}
+    if first.closed_loop:
+        # One controller state per vehicle, vectorised (fish_control ControllerBank).
+        result = simulate_closed_loop_batch(model, scenarios, backend=backend,
+                                            progress=progress)
+        states0 = result.initial
+        for i, scenario in enumerate(scenarios):
+            loops = loop_metrics(scenario, result.t, result.depth[:, i], result.yaw[:, i],
+                                 result.period)
+            for name in closed:
+                closed[name][i] = np.nan if loops[name] is None else loops[name]
+    else:
+        gaits, initial, thrust = scenario_inputs(scenarios)
+        states0 = initial_states(model, **initial)
+        dt = first.dt if first.dt is not None else float(model.default_dt)
+        result = simulate_batch(model, states0, first.duration, gaits, dt=dt,
+                                record_every=result_stride(first.duration, dt), thrust=thrust,
+                                progress=progress, progress_every=_PROGRESS_STEPS,
+                                backend=backend)
     rpy = model.rpy(np.stack([states0, result.final]))
     metrics = trajectory_metrics(result.duration, model.position(states0),
                                  model.position(result.final), rpy[0], rpy[1],
                                  result.path_length, result.yaw_change)
-    return index, metrics, result.finite
+    return index, {**metrics, **closed}, result.finite
 
 
 def result_stride(duration: float, dt: float) -> int:

@@ -60,9 +60,27 @@ METRICS = {
     "pitch_change": ("rad", "final minus initial pitch"),
     "roll_change": ("rad", "final minus initial roll"),
 }
+#: Closed-loop metrics (:func:`fish_bringup.metrics.loop_metrics` defines each: bands,
+#: windows, signs): name -> (unit, description), in CSV column order after :data:`METRICS`'
+#: trajectory metrics. NaN for a loop the scenario does not have or that never settles.
+CLOSED_LOOP_METRICS = {
+    "settling_time": ("s", "from the last setpoint change until the cycle-averaged error "
+                           "stays within 2 cm / 2 deg; the later of the loops"),
+    "overshoot": ("fraction", "largest cycle-averaged excursion past the target, over the "
+                              "step"),
+    "depth_error": ("m", "mean |depth - target| over the last gait cycle"),
+    "depth_mean_error": ("m", "mean depth - target over the last gait cycle (+ too deep)"),
+    "heading_error": ("rad", "mean |yaw - target| over the last gait cycle"),
+    "heading_mean_error": ("rad", "mean yaw - target over the last gait cycle (+ "
+                                  "counter-clockwise)"),
+}
+#: The open-loop (trajectory) metrics, which every sweep has.
+TRAJECTORY_METRICS = tuple(METRICS)
+METRICS.update(CLOSED_LOOP_METRICS)
 #: Scenario sections a sweep may vary: every sample shares the model, vehicle, forces,
-#: duration and step, so that the samples integrate together in one batch.
-SWEEPABLE = ("joints", "initial", "thrust")
+#: duration, step, gait and sensors, so that the samples integrate together in one batch;
+#: ``controllers`` carries the gains and setpoints of a closed loop.
+SWEEPABLE = ("joints", "initial", "thrust", "controllers")
 #: Largest number of samples of one sweep.
 MAX_SAMPLES = 100_000
 #: CSV columns besides the parameters and metrics.
@@ -110,7 +128,8 @@ class Target(Schema):
             raise invalid(str(error)) from None
         if path[0] not in SWEEPABLE:
             raise invalid(f"{self.key!r}: only keys under {', '.join(SWEEPABLE)} can be swept "
-                          "(every sample shares the model, vehicle, forces, duration and step)")
+                          "(every sample shares the model, vehicle, forces, duration, step, "
+                          "gait and sensors)")
         return self
 
     @property
@@ -168,7 +187,7 @@ class SweepFile(Schema):
     samples: integer(ParameterRange(1, MAX_SAMPLES, "")) | None = None
     seed: integer(ParameterRange(0, 2**63 - 1, "")) | None = None
     parameters: dict[str, AxisSpec]
-    metrics: vector(choice(tuple(METRICS)), ..., min_length=1) = tuple(METRICS)
+    metrics: vector(choice(tuple(METRICS)), ..., min_length=1) | None = None
     heatmap: Heatmap = Heatmap()
     workers: integer(ParameterRange(1, 1024, "")) | None = None
     backend: choice(BACKENDS) = "numpy"
@@ -207,7 +226,8 @@ class SweepFile(Schema):
         plot = self.heatmap_axes()
         if plot["x"] is not None and plot["x"] == plot["y"]:
             problems.append((("heatmap", "y"), "must differ from heatmap.x"))
-        if self.heatmap.metric is not None and self.heatmap.metric not in self.metrics:
+        if self.heatmap.metric is not None and self.metrics is not None \
+                and self.heatmap.metric not in self.metrics:
             problems.append((("heatmap", "metric"), f"{self.heatmap.metric!r} is not one of "
                              f"the metrics ({', '.join(self.metrics)})"))
         if problems:
@@ -222,7 +242,7 @@ class SweepFile(Schema):
         names = list(self.parameters)
         return {"x": self.heatmap.x or (names[-1] if names else None),
                 "y": self.heatmap.y or (names[-2] if len(names) > 1 else None),
-                "metric": self.heatmap.metric or self.metrics[0]}
+                "metric": self.heatmap.metric or (self.metrics or TRAJECTORY_METRICS)[0]}
 
 
 @dataclass(frozen=True)
@@ -334,8 +354,21 @@ def load_sweep(path: str | os.PathLike[str], samples: int | None = None,
     for key in ("model", "duration", "dt"):
         if getattr(spec, key) is not None:
             base[key] = getattr(spec, key)
+    closed_loop = "controllers" in base
+    metrics = list(spec.metrics or TRAJECTORY_METRICS + (tuple(CLOSED_LOOP_METRICS)
+                                                         if closed_loop else ()))
+    if not closed_loop:
+        problems.extend((format_key(("metrics", i)), f"{name!r} needs a closed-loop scenario "
+                         "(controllers)") for i, name in enumerate(metrics)
+                        if name in CLOSED_LOOP_METRICS)
     if problems:
         raise ScenarioError(problems, source)
+    heatmap = spec.heatmap_axes()
+    if closed_loop and spec.heatmap.metric is None:
+        heatmap["metric"] = "settling_time" if "settling_time" in metrics else metrics[0]
+    if heatmap["metric"] not in metrics:
+        raise ScenarioError([("heatmap.metric", f"{heatmap['metric']!r} is not one of the "
+                              f"metrics ({', '.join(metrics)})")], source)
 
     axes = [Axis(name, spec_axis.keys, spec_axis.grid_values(), spec_axis.range, spec_axis.unit)
             for name, spec_axis in spec.parameters.items()]
@@ -352,7 +385,7 @@ def load_sweep(path: str | os.PathLike[str], samples: int | None = None,
         table = np.column_stack([rng.uniform(a.range[0], a.range[1], spec.samples)
                                  for a in axes])
     sweep = Sweep(source, base, axes, spec.sampling, table.reshape(-1, len(axes)), [],
-                  list(spec.metrics), spec.heatmap_axes(), spec.workers, shape, spec.backend,
+                  metrics, heatmap, spec.workers, shape, spec.backend,
                   scenario_path)
     sweep.scenarios = _sample_scenarios(sweep)
     return sweep
@@ -360,7 +393,7 @@ def load_sweep(path: str | os.PathLike[str], samples: int | None = None,
 
 def _load_base(problems: list[tuple[str, str]], value: str,
                base_dir: Path) -> tuple[str, dict]:
-    """Read the base scenario (a mapping, open loop); problems are keyed ``scenario``."""
+    """Read the base scenario (a mapping); problems are keyed ``scenario``."""
     scenario_path = Path(value).expanduser()
     if not scenario_path.is_absolute():
         scenario_path = base_dir / scenario_path
@@ -372,9 +405,6 @@ def _load_base(problems: list[tuple[str, str]], value: str,
     if not isinstance(data, dict):
         problems.append(("scenario", f"{scenario_path} is not a scenario mapping"))
         return str(scenario_path), {}
-    if "gait" in data or "controllers" in data:
-        problems.append(("scenario", f"{scenario_path} is closed loop (gait/controllers); a "
-                         "sweep runs open-loop joint inputs only"))
     return str(scenario_path), data
 
 

@@ -39,12 +39,17 @@ jax.config.update("jax_enable_x64", True)
 def _on_cpu(cpu):
     """Run the calling thread on ``cpu`` for the block (Linux: affinity is per thread).
 
-    No effect where the OS has no affinity call (``cpu`` is None there).
+    No effect where the OS has no affinity call (``cpu`` is None there), nor inside a block
+    that already runs there (:func:`on_xla_cpu` around many calls saves two affinity calls,
+    a third of a millisecond, per call).
     """
     if cpu is None:
         yield
         return
     allowed = os.sched_getaffinity(0)
+    if allowed == {cpu}:
+        yield
+        return
     os.sched_setaffinity(0, {cpu})
     try:
         yield
@@ -72,7 +77,18 @@ def _start_xla_on_one_cpu():
 
 _XLA_CPU = _start_xla_on_one_cpu()
 
-__all__ = ["CHUNK_STEPS", "MAX_BATCH", "STEP_XP", "compiled_held_steps", "compiled_trajectory"]
+
+def on_xla_cpu():
+    """Return a context that runs the calling thread on the compiled step's CPU.
+
+    For a caller that makes many short compiled calls in a row (a closed loop calls once
+    per gait cycle): each call then skips its own switch of the thread's affinity.
+    """
+    return _on_cpu(_XLA_CPU)
+
+
+__all__ = ["CHUNK_STEPS", "MAX_BATCH", "STEP_XP", "compiled_held_steps", "compiled_trajectory",
+           "on_xla_cpu"]
 
 
 class _UnrolledJaxNumpy:

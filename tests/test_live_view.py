@@ -252,3 +252,19 @@ def test_clients_come_and_go_and_a_slow_one_loses_messages(live_graph):
     assert counts[addresses["fast"]][1] == 0
     assert counts[addresses["fast"]][0] >= len(received)
     assert group.processes["live_view"].poll() is None
+
+
+def test_a_mission_run_with_the_live_view_serves_it_and_stops_it_cleanly(ros, tmp_path):
+    from fish_bringup.graph_run import run_through_graph
+    from fish_bringup.scenario import load_scenario
+    from graph_helpers import WORKSPACE, next_domain_id
+
+    scenario = load_scenario(WORKSPACE / "src/fish_bringup/scenarios/depth_hold.yaml",
+                             overrides=["duration=2.0"])
+    run = run_through_graph(scenario, tmp_path, domain_id=next_domain_id(), live_port=0)
+    assert run.exit_codes["live_view"] == 0
+    assert "live_view" in run.nodes_seen
+    log = (tmp_path / "logs" / "live_view.log").read_text()
+    assert re.search(r"serving Foxglove's WebSocket protocol on ws://127\.0\.0\.1:\d+", log)
+    # The loop does not wait for the live view: the run is as complete as without it.
+    assert run.summary["commands_lost"] == 0

@@ -1,11 +1,21 @@
 """Fixtures shared by every test of the workspace."""
 
+import atexit
 import os
+import shutil
+import tempfile
 
 import pytest
 
 from graph_helpers import graph_env, next_domain_id, ros_available
 from node_harness import NodeHarness
+
+# JAX's persistent compilation cache (fish_sim.core.xla_cache) of this test session and of
+# every process it starts: a folder of its own, never the user's, removed at the end. A test
+# that needs its own folder sets FISH_JAX_CACHE for a process it starts.
+_JAX_CACHE = tempfile.mkdtemp(prefix="fish_test_jax_")
+os.environ["FISH_JAX_CACHE"] = _JAX_CACHE
+atexit.register(shutil.rmtree, _JAX_CACHE, ignore_errors=True)
 
 
 @pytest.fixture(scope="session")

@@ -122,10 +122,11 @@ def open_loop_input(scenario: Scenario) -> VectorisedInput:
 
     def commands(times: np.ndarray) -> np.ndarray:
         t = times[..., None]
-        out = np.broadcast_to(bias, t.shape[:-1] + bias.shape)
+        out = np.empty(times.shape + bias.shape)
+        out[...] = bias
         for amplitude, frequency, phase in terms:
             out = out + amplitude * np.sin(frequency * t + phase)
-        return np.array(out, dtype=float)
+        return out
 
     return VectorisedInput(commands)
 
@@ -160,7 +161,10 @@ class BackendFacts:
 
 @dataclasses.dataclass(frozen=True)
 class BackendCosts:
-    """Wall-time model of a run, s, measured on a 2-core machine (full model, dt 10 ms).
+    """Time model of a run, CPU s (full model, 10 ms step, one process).
+
+    Measured on the 2-core machine of the README's speed table; a machine twice as fast
+    moves every figure alike, and the choice depends only on their ratios.
 
     Attributes
     ----------
@@ -175,9 +179,9 @@ class BackendCosts:
     """
 
     numpy_step: float = 0.8e-3
-    jax_start: float = 2.5
-    jax_compile: float = 5.0
-    jax_step: float = 0.08e-3
+    jax_start: float = 2.2
+    jax_compile: float = 3.5
+    jax_step: float = 0.1e-3
 
 
 def choose_backend(facts: BackendFacts, costs: BackendCosts = BackendCosts()

@@ -124,5 +124,6 @@ def test_a_forced_jax_run_marks_its_compile_warm_and_agrees_with_numpy(capsys, m
     numpy_run = run_json(capsys, path, "--duration", "3", "--backend", "numpy")
     assert jax_run["backend"] == "jax"
     np.testing.assert_allclose(jax_run["position"], numpy_run["position"], rtol=0, atol=1e-12)
+    # JAX's own entries go where the process's first compile pointed it (checked in a
+    # process of its own by test_xla_cache); the marker follows FISH_JAX_CACHE.
     assert "compile cached" in run_json(capsys, path, "--duration", "3")["backend_reason"]
-    assert any(p.name.startswith("jit_chunk") for p in tmp_path.iterdir())

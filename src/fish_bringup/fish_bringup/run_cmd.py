@@ -13,6 +13,7 @@ import argparse
 import json
 import math
 import os
+import socket
 import sys
 import tempfile
 from pathlib import Path
@@ -78,6 +79,10 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
                         help="with --ros: let the simulator free-run on its own clock "
                              "instead of waiting for every command (the summary then counts "
                              "the commands lost)")
+    parser.add_argument("--live", nargs="?", type=int, const=8765, default=None,
+                        metavar="PORT",
+                        help="with --ros: also run the live view, serving the graph and the "
+                             "robot's 3-D scene to Foxglove on ws://localhost:PORT (8765)")
     parser.set_defaults(handler=run_command)
     return parser
 
@@ -99,6 +104,8 @@ def run_command(args: argparse.Namespace) -> int:
     if args.rate is not None and not (math.isfinite(args.rate) and 0.0 < args.rate <= 100.0):
         raise ScenarioError([("--rate", f"must be in (0, 100] simulated s per wall s, got "
                               f"{args.rate}")], "fish run")
+    if args.live is not None:
+        _check_live_port(args.live, args.ros)
     if args.ros:
         problems = recording_problems(args.bag, args.run_dir, args.overwrite)
         if problems:
@@ -140,6 +147,22 @@ def run_command(args: argparse.Namespace) -> int:
             print(f"backend: {summary['backend']} ({summary['backend_reason']})")
     sys.stdout.flush()
     return 0
+
+
+def _check_live_port(port: int, ros: bool) -> None:
+    """Refuse ``--live PORT`` without ``--ros`` or on a port this machine cannot serve."""
+    if not ros:
+        raise ScenarioError([("--live", "only a run with --ros has a graph to watch")],
+                            "fish run")
+    if not 0 <= port <= 65535:
+        raise ScenarioError([("--live", f"must be a TCP port in [0, 65535], got {port}")],
+                            "fish run")
+    with socket.socket() as probe:
+        try:
+            probe.bind(("127.0.0.1", port))
+        except OSError as error:
+            raise ScenarioError([("--live", f"cannot serve on port {port}: "
+                                  f"{error.strerror}")], "fish run") from None
 
 
 def recording_problems(bag: str | None, run_dir: str | None, overwrite: bool
@@ -202,7 +225,7 @@ def _run_through_graph(scenario: Scenario, args: argparse.Namespace
     try:
         run = run_through_graph(scenario, run_dir, real_time_factor=args.rate, progress=say,
                                 bag=args.bag, lockstep=args.lockstep, domain_id=args.domain,
-                                overwrite=args.overwrite)
+                                overwrite=args.overwrite, live_port=args.live)
     except GraphRunError as error:
         print(f"fish run --ros: {error}", file=sys.stderr)
         return 1, None, None

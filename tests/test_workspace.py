@@ -214,3 +214,28 @@ def test_a_stop_signal_during_start_up_is_a_clean_stop(ros, env, domain_id, tmp_
         assert importing.wait(timeout=60.0) == 0, group.log_tail("importing")
         for label in ("early", "importing"):
             assert "Traceback" not in group.log(label), group.log_tail(label)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("package,script", [("fish_sim", "simulator"),
+                                            ("fish_drivers", "hmr3300_driver"),
+                                            ("fish_bringup", "recorder")])
+def test_a_second_sigint_during_the_stop_is_still_a_clean_stop(ros, env, domain_id, tmp_path,
+                                                               package, script):
+    """A second SIGINT while a node stops (``ros2 launch`` sends its own after the terminal's).
+
+    One that lands while the stopped node's interpreter is finalising must not kill it
+    (exit status -2).
+    """
+    with process_group(env, tmp_path) as group, graph_probe(domain_id) as probe:
+        process = group.start(script, [executable(package, script)])
+        wait_until_started(probe, group, package, script)
+        process.send_signal(signal.SIGINT)
+        # The second once the node has left the graph: its process is then finalising.
+        name = NODES[(package, script)]
+        probe.spin_until(lambda: name not in probe.node_names() or process.poll() is not None,
+                         timeout=30.0)
+        if process.poll() is None:
+            process.send_signal(signal.SIGINT)
+        assert process.wait(timeout=30.0) == 0, group.log_tail(script)
+        assert "Traceback" not in group.log(script), group.log_tail(script)

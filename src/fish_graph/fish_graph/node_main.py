@@ -11,8 +11,8 @@ rclpy's own handlers cannot promise that: they chain to Python's, which raises
 and a signal that lands after rclpy has uninstalled its handler at shutdown kills the
 process (exit status -2). So :func:`run_node` installs no rclpy handler; the signals are
 caught by :mod:`fish_graph.stop_signals` (installed by the console entry point before the
-heavy imports, or here at the latest). A signal before the node is built means it is never
-built; the first signal after that shuts the ROS context down, which wakes the executor
+heavy imports, or here at the latest). A signal before rclpy is initialised ends the
+process at once; the first signal after that shuts the ROS context down, which wakes the executor
 and ends the spin; a signal during construction makes the next rclpy call fail on the
 invalid context, which is then a clean stop too. A third signal ends a node that hangs in
 its teardown at once (status 1), so a stop can always be forced.
@@ -90,8 +90,8 @@ def run_node(node_factory: Callable[[], Node], args: Sequence[str] | None = None
         if stop.stopping or not rclpy.ok():
             # Cut off by the stop itself (a service created on the invalidated context, a
             # publish during the shutdown): the stop is still clean.
-            print(f"[shutdown] stopped while {'running' if node else 'starting'}: "
-                  f"{type(error).__name__}: {error}", file=sys.stderr)
+            print(f"[shutdown] stopped while {'running' if node else 'starting'} (a ROS "
+                  "call was cut short by the stop)", file=sys.stderr)
         elif isinstance(error, (ValueError, RuntimeError, OSError)):
             # Configuration errors end the process with a readable reason, not a traceback.
             print(f"[fatal] {type(error).__name__}: {error}", file=sys.stderr)
@@ -103,4 +103,5 @@ def run_node(node_factory: Callable[[], Node], args: Sequence[str] | None = None
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+        stop.ignore_from_now()
     return status

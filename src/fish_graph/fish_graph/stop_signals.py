@@ -7,14 +7,18 @@ nodes' console entry points (the ``entry_points`` module of each package) call
 :func:`install` before importing anything heavy. From then on Python's handlers do nothing;
 the C-level part of Python's handling still writes the signal's number to a wake-up pipe
 (``signal.set_wakeup_fd``) from whichever thread the kernel chose, and a thread of ours reads
-it and records the stop. :func:`fish_graph.node_main.run_node` acts on it: a node not yet
-built is never built, a running one is stopped through its ROS context.
+it and acts: until :func:`fish_graph.node_main.run_node` has a ROS context to shut down, a
+stop ends the process at once (status 0, nothing to tear down); from then on it shuts the
+context down, and a running node stops through it. After the teardown the signals are
+ignored, so a second one during Python's finalisation cannot kill the stopped process.
 
-Before :func:`install` runs (the interpreter's start and the console script's own imports,
-tens of milliseconds) a signal would still meet Python's default handling. A supervisor
-closes that window by starting its nodes with the stop signals blocked
-(:func:`blocked_in_children`): blocked signals stay pending across ``exec`` and reach the
-handler when :func:`install` unblocks them.
+Before :func:`install` runs (the interpreter's start and the console script's own imports:
+0.3 s idle, over a second with seven nodes starting on two cores) a signal still meets
+Python's default handling. A supervisor closes that window by starting its nodes with the
+stop signals blocked (:func:`blocked_in_children`), as ``fish run --ros`` does: blocked
+signals stay pending across ``exec`` and reach the handler when :func:`install` unblocks
+them. ``ros2 launch`` cannot; a Ctrl-C in that first moment of a node's life may still end
+it with Python's ``KeyboardInterrupt``.
 """
 
 from __future__ import annotations
@@ -35,13 +39,16 @@ FORCED_STOP_AFTER = 3
 class StopSignals:
     """The stop signals of this process, read off Python's wake-up pipe in a thread.
 
-    Until :meth:`arm` is called a signal is only recorded: the process acts on it when it
-    looks (:attr:`stopping`). Once armed, a signal calls the stop action at once.
+    Until :meth:`arm` is called a signal ends the process at once with status 0: it is
+    still importing, with nothing to tear down, and under load the imports can outlast a
+    launcher's patience (``ros2 launch`` escalates to SIGTERM after 5 s). Once armed, a
+    signal calls the stop action, and :attr:`stopping` tells the process it came.
     """
 
     def __init__(self) -> None:
         self.received: list[int] = []
-        self._on_stop: Callable[[], None] | None = None
+        # Until a process has something to stop cleanly (a ROS context), a stop ends it.
+        self._on_stop: Callable[[], None] = _exit_at_once
         self._lock = threading.Lock()
         reader, writer = socket.socketpair()
         writer.setblocking(False)
@@ -84,8 +91,22 @@ class StopSignals:
         if count >= FORCED_STOP_AFTER:
             print(f"[shutdown] {count} stop signals: ending now", file=sys.stderr, flush=True)
             os._exit(1)
-        if on_stop is not None:
-            on_stop()
+        on_stop()
+
+    def ignore_from_now(self) -> None:
+        """Ignore the stop signals for the rest of the process: its stop is complete.
+
+        Python's finalisation puts the default action back for every signal it handles,
+        so a launcher's second SIGINT arriving during it would kill the process (exit
+        status -2) after a clean stop; an ignored signal stays ignored.
+        """
+        for number in STOP_SIGNALS:
+            signal.signal(number, signal.SIG_IGN)
+
+
+def _exit_at_once() -> None:
+    print("[shutdown] stopped while starting", file=sys.stderr, flush=True)
+    os._exit(0)
 
 
 _installed: StopSignals | None = None

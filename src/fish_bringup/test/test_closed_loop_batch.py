@@ -50,6 +50,9 @@ def test_vehicle_in_a_batch_equals_the_vehicle_alone(name, key, values):
         data["controllers"][loop][key] = value
         if loop == "heading":  # a target change inside the short run
             data["controllers"][loop]["setpoint"] = [[0.0, 0.0], [1.5, 0.4 + value]]
+            # the fins nobody drives keep the vehicle's own open-loop input
+            data["joints"] = {"pectoral_right": {"bias": 0.1 * value,
+                                                 "terms": [[0.05, 3.0, value]]}}
         scenarios.append(type(base).model_validate(data))
     model = default_model_factory(base)
     batch = simulate_closed_loop_batch(model, scenarios, backend="numpy", record=True)

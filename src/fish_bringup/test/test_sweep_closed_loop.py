@@ -41,6 +41,16 @@ def test_closed_loop_sweep_equals_single_runs(tmp_path, name, capsys):
     assert status == 0, capsys.readouterr().err
     with open(tmp_path / f"{path.stem}.csv", newline="") as stream:
         rows = list(csv.DictReader(stream))
+    if name == "depth_gains.yaml":  # the compiled batch, a gait cycle per call, agrees
+        assert cli.main(["sweep", str(path), "-o", str(tmp_path / "jax"), "--workers", "1",
+                         "--backend", "jax", "--no-progress"]) == 0
+        with open(tmp_path / "jax" / f"{path.stem}.csv", newline="") as stream:
+            for compiled, row in zip(csv.DictReader(stream), rows, strict=True):
+                for metric in spec["metrics"]:
+                    assert (compiled[metric] == "") == (row[metric] == "")
+                    if row[metric]:
+                        assert float(compiled[metric]) == pytest.approx(
+                            float(row[metric]), rel=1e-9, abs=1e-12), metric
     assert len(rows) == 4 and all(row["finite"] == "1" for row in rows)
     base = yaml.safe_load(Path(spec["scenario"]).read_text())
     settled = []

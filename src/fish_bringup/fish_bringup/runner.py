@@ -169,28 +169,42 @@ class BackendCosts:
     Attributes
     ----------
     numpy_step : float
-        One numpy step.
+        One numpy step, open loop.
+    numpy_closed_step : float
+        One step of the numpy closed loop (:class:`fish_bringup.closed_loop.ClosedLoop`:
+        the step, the loop's sensors and the records).
     jax_start : float
         Importing JAX and tracing the step, paid by every compiled run.
     jax_compile : float
         XLA's compile of the step when it is not in the persistent cache.
     jax_step : float
         One compiled step (with the per-step input sampling and the copy out).
+    jax_closed_step : float
+        One step of the compiled closed loop (a gait cycle per compiled call,
+        :func:`fish_bringup.closed_loop_batch.run_closed_loop`), per step.
+    cold_slack : float
+        A run that JAX would win once its compile is cached compiles even when that makes
+        this run up to ``cold_slack`` times slower than numpy (else the cache never fills
+        for runs near the break-even and they never get faster).
     """
 
     numpy_step: float = 0.8e-3
+    numpy_closed_step: float = 1.5e-3
     jax_start: float = 2.2
     jax_compile: float = 3.5
     jax_step: float = 0.1e-3
+    jax_closed_step: float = 0.15e-3
+    cold_slack: float = 1.5
 
 
 def choose_backend(facts: BackendFacts, costs: BackendCosts = BackendCosts()
                    ) -> tuple[str, str]:
     """Pick the faster backend of a headless run; the one place ``--backend auto`` decides.
 
-    Closed loops step with numpy (their command depends on the state at every step). Open
-    loop, the estimated wall times ``steps * numpy_step`` and ``jax_start (+ jax_compile
-    when the compile is not cached) + steps * jax_step`` are compared.
+    The estimated times ``steps * numpy_step`` and ``jax_start (+ jax_compile when the
+    compile is not cached) + steps * jax_step`` are compared (with the closed-loop step
+    costs for a closed loop); a cold compile is also accepted when the run costs at most
+    ``cold_slack`` times numpy's and JAX wins it once cached.
 
     Parameters
     ----------
@@ -202,25 +216,35 @@ def choose_backend(facts: BackendFacts, costs: BackendCosts = BackendCosts()
     tuple of (str, str)
         ``(backend, reason)``: "numpy" or "jax", and a short sentence saying why.
     """
-    if facts.closed_loop:
-        return "numpy", "closed loop: steps with numpy"
     if not facts.jax_available:
         return "numpy", "JAX is not installed"
-    numpy_time = facts.steps * costs.numpy_step
+    if facts.closed_loop:
+        numpy_step, jax_step, kind = costs.numpy_closed_step, costs.jax_closed_step, \
+            "closed loop, "
+    else:
+        numpy_step, jax_step, kind = costs.numpy_step, costs.jax_step, ""
+    numpy_time = facts.steps * numpy_step
     overhead = costs.jax_start + (0.0 if facts.jax_warm else costs.jax_compile)
-    jax_time = overhead + facts.steps * costs.jax_step
+    jax_time = overhead + facts.steps * jax_step
     cache = "compile cached" if facts.jax_warm else "compile not cached"
-    estimate = (f"{facts.steps} steps: about {numpy_time:.1f} s with numpy, "
+    estimate = (f"{kind}{facts.steps} steps: about {numpy_time:.1f} s with numpy, "
                 f"{jax_time:.1f} s with jax ({cache})")
-    return ("jax" if jax_time < numpy_time else "numpy"), estimate
+    if jax_time < numpy_time:
+        return "jax", estimate
+    warm_time = costs.jax_start + facts.steps * jax_step
+    if not facts.jax_warm and warm_time < numpy_time \
+            and jax_time <= costs.cold_slack * numpy_time:
+        return "jax", f"{estimate}; compiling now makes the next runs faster"
+    return "numpy", estimate
 
 
 def compiled_key(scenario: Scenario, model: Any, dt: float) -> str:
     """Return the :func:`fish_sim.core.xla_cache.warm_key` of a run's compiled step.
 
     The compiled program depends on the model and its constants (the vehicle and force
-    switches are compiled in), the step and the JAX version; a wrong hint (e.g. after the
-    fish_sim source changed) costs one compile, nothing else.
+    switches are compiled in), the step, the JAX version and, closed loop, the gait (its
+    cycle is the length of a compiled call); a wrong hint (e.g. after the fish_sim source
+    changed) costs one compile, nothing else.
     """
     try:
         jax_version = importlib.metadata.version("jax")
@@ -228,7 +252,8 @@ def compiled_key(scenario: Scenario, model: Any, dt: float) -> str:
         jax_version = None
     return xla_cache.warm_key({
         "model": scenario.model, "vehicle": repr(getattr(model, "vehicle", model)),
-        "forces": repr(getattr(model, "forces", None)), "dt": dt, "jax": jax_version})
+        "forces": repr(getattr(model, "forces", None)), "dt": dt, "jax": jax_version,
+        "gait": repr(scenario.gait) if scenario.closed_loop else None})
 
 
 def resolve_backend(backend: str, scenario: Scenario, model: Any, steps: int, dt: float
@@ -289,6 +314,7 @@ def run_scenario(scenario: Scenario, model_factory: Callable[[Scenario], Any] | 
             from fish_bringup.closed_loop_batch import run_closed_loop
 
             result = run_closed_loop(scenario, model, backend)
+            xla_cache.mark_warm(compiled_key(scenario, model, dt))
         else:
             result = _run_closed_loop(scenario, model, n, dt)
     else:

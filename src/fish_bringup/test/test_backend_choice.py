@@ -11,7 +11,8 @@ from fish_bringup.scenario import load_scenario, parse_scenario, read_yaml
 from graph_helpers import WORKSPACE
 
 SCENARIOS = WORKSPACE / "src" / "fish_bringup" / "scenarios"
-COSTS = BackendCosts(numpy_step=1e-3, jax_start=2.0, jax_compile=5.0, jax_step=1e-4)
+COSTS = BackendCosts(numpy_step=1e-3, jax_start=2.0, jax_compile=5.0, jax_step=1e-4,
+                     cold_slack=1.0)
 
 
 def facts(steps, closed_loop=False, jax_available=True, jax_warm=False):
@@ -35,11 +36,35 @@ def test_the_reason_gives_the_estimates():
     assert "compile not cached" in choose_backend(facts(30_000), COSTS)[1]
 
 
-def test_closed_loops_and_machines_without_jax_use_numpy():
-    assert choose_backend(facts(10**6, closed_loop=True, jax_warm=True), COSTS) == \
-        ("numpy", "closed loop: steps with numpy")
-    assert choose_backend(facts(10**6, jax_available=False), COSTS) == \
-        ("numpy", "JAX is not installed")
+def test_closed_loops_weigh_their_own_step_costs():
+    costs = BackendCosts(numpy_step=1e-3, numpy_closed_step=2e-3, jax_start=2.0,
+                         jax_compile=5.0, jax_step=1e-4, jax_closed_step=2e-4,
+                         cold_slack=1.0)
+    # Break-even: 2 s of start-up (+ 5 s cold) against 1.8 ms saved per closed-loop step.
+    assert choose_backend(facts(1_000, closed_loop=True, jax_warm=True), costs)[0] == "numpy"
+    backend, reason = choose_backend(facts(1_200, closed_loop=True, jax_warm=True), costs)
+    assert backend == "jax" and reason.startswith("closed loop, 1200 steps")
+    assert choose_backend(facts(3_800, closed_loop=True), costs)[0] == "numpy"
+    assert choose_backend(facts(4_000, closed_loop=True), costs)[0] == "jax"
+
+
+def test_a_cold_compile_is_accepted_within_the_slack_when_jax_wins_once_cached():
+    costs = BackendCosts(numpy_step=1e-3, jax_start=2.0, jax_compile=5.0, jax_step=1e-4,
+                         cold_slack=1.5)
+    # 5,100 steps: numpy 5.1 s; jax 7.51 s cold (under 1.5x), 2.51 s once cached.
+    backend, reason = choose_backend(facts(5_100), costs)
+    assert backend == "jax" and reason.endswith("compiling now makes the next runs faster")
+    assert choose_backend(facts(4_900), costs)[0] == "numpy"  # 7.49 s > 1.5 x 4.9 s
+    # Too short to win even when cached: no compile.
+    assert choose_backend(facts(2_000), BackendCosts(
+        numpy_step=1e-3, jax_start=2.0, jax_compile=0.1, jax_step=1e-4, cold_slack=10.0)
+    )[0] == "numpy"
+
+
+def test_machines_without_jax_use_numpy():
+    for closed_loop in (False, True):
+        assert choose_backend(facts(10**6, closed_loop, jax_available=False), COSTS) == \
+            ("numpy", "JAX is not installed")
 
 
 def test_resolve_keeps_a_forced_backend():
@@ -99,7 +124,8 @@ def test_json_says_which_backend_ran_and_why(capsys, monkeypatch, tmp_path):
     assert auto["backend_reason"].startswith("50 steps: about")
     assert auto["position"] == forced["position"]
     closed = run_json(capsys, SCENARIOS / "depth_hold.yaml", "--duration", "0.5")
-    assert closed["backend"] == "numpy" and "closed loop" in closed["backend_reason"]
+    assert closed["backend"] == "numpy"
+    assert closed["backend_reason"].startswith("closed loop, 50 steps: about")
 
 
 @pytest.mark.slow  # imports JAX

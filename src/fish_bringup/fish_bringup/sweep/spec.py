@@ -355,8 +355,7 @@ def load_sweep(path: str | os.PathLike[str], samples: int | None = None,
         if getattr(spec, key) is not None:
             base[key] = getattr(spec, key)
     closed_loop = "controllers" in base
-    metrics = list(spec.metrics or TRAJECTORY_METRICS + (tuple(CLOSED_LOOP_METRICS)
-                                                         if closed_loop else ()))
+    metrics = list(spec.metrics or default_metrics(base.get("controllers")))
     if not closed_loop:
         problems.extend((format_key(("metrics", i)), f"{name!r} needs a closed-loop scenario "
                          "(controllers)") for i, name in enumerate(metrics)
@@ -389,6 +388,20 @@ def load_sweep(path: str | os.PathLike[str], samples: int | None = None,
                   scenario_path)
     sweep.scenarios = _sample_scenarios(sweep)
     return sweep
+
+
+def default_metrics(controllers: Any) -> tuple[str, ...]:
+    """Return the metrics that apply to a base scenario with this ``controllers`` section.
+
+    Open loop (None) the trajectory metrics; closed loop also ``settling_time`` and
+    ``overshoot``, and the error metrics of the loops it has (``depth_*``, ``heading_*``).
+    """
+    if controllers is None:
+        return TRAJECTORY_METRICS
+    loops = set(controllers) if isinstance(controllers, dict) else set()
+    own = tuple(name for name in CLOSED_LOOP_METRICS
+                if name.split("_")[0] not in ("depth", "heading") or name.split("_")[0] in loops)
+    return TRAJECTORY_METRICS + own
 
 
 def _load_base(problems: list[tuple[str, str]], value: str,

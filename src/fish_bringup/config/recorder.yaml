@@ -4,3 +4,4 @@ recorder:
     output: run.mcap
     overwrite: false   # an existing output file is refused unless true
     topics: [""]
+    scene: false   # true: also the robot's 3-D scene for Foxglove (rosbag2 readers refuse it)

@@ -8,9 +8,10 @@ from typing import Any
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 
 from fish_bringup.bag import BagWriter
-from fish_bringup.topic_taps import TopicTaps
+from fish_bringup.topic_taps import TopicTaps, message_class
 from fish_graph.node_main import run_node
 from fish_graph.params import declare
 
@@ -21,7 +22,10 @@ class Recorder(Node):
     The subscription of each topic takes the publishers' offered QoS into account (best
     effort if any publisher is best effort, transient local only if all are), so that every
     publisher matches (:class:`fish_bringup.topic_taps.TopicTaps`). Messages are taken as
-    serialized bytes and written unchanged.
+    serialized bytes and written unchanged. With ``scene`` the robot's 3-D scene
+    (:mod:`fish_bringup.scene`) is written beside them, so that Foxglove draws the fish from
+    the file itself; rosbag2's readers (``rosbags``, ``ros2 bag``) refuse a file with
+    Foxglove's schemas, hence off by default (``fish bag scene`` makes such a copy).
 
     The executor never wakes for a recorded message: every ``take_period`` a timer takes all
     that are queued (1,000 per topic). rclpy costs about 1 ms of CPU per executor wake
@@ -59,6 +63,29 @@ class Recorder(Node):
             overwrite=overwrite,
         )
         self.received = 0
+        self._scene = None
+        if declare(self, "scene", False,
+                   "Also write the robot's 3-D scene for Foxglove (/scene/frames, "
+                   "/scene/robot); rosbag2's readers refuse such a file", read_only=True):
+            vehicle = declare(self, "vehicle", "default",
+                              "Vehicle YAML of the scene, or 'default'", read_only=True)
+            # Only with the scene: the dynamics core and Foxglove's SDK take seconds to load,
+            # and the recorder starts first in every graph.
+            from fish_bringup.scene import (
+                SCENE_ENCODING,
+                SCENE_SCHEMAS,
+                TRUTH_TOPICS,
+                RobotScene,
+                SceneFeed,
+                scene_schema,
+            )
+            from fish_sim.core import load_vehicle
+
+            self._scene = SceneFeed(RobotScene(load_vehicle(vehicle)))
+            self._truth_types = {t: message_class(n) for t, n in TRUTH_TOPICS.items()}
+            for topic in SCENE_SCHEMAS:
+                name, data = scene_schema(topic)
+                self._bag.add_foreign_topic(topic, name, SCENE_ENCODING, data)
         self._taps = TopicTaps(self, self._records, self._add_topic, self._write)
         self._taps.start()
         # Housekeeping runs on the steady clock: with use_sim_time a paused /clock must not
@@ -78,12 +105,18 @@ class Recorder(Node):
 
     def _write(self, topic: str, data: bytes, info: Any) -> None:
         self.received += 1
+        log_time = self.get_clock().now().nanoseconds
         self._bag.write(
             topic,
             data,
-            self.get_clock().now().nanoseconds,
+            log_time,
             info.get("source_timestamp") if isinstance(info, dict) else None,
         )
+        if self._scene is not None and topic in self._truth_types:
+            # A copy is decoded for the scene; the recorded bytes are the publisher's.
+            message = deserialize_message(data, self._truth_types[topic])
+            for scene_topic, stamp_ns, payload in self._scene.feed(topic, message):
+                self._bag.write(scene_topic, payload, log_time, stamp_ns)
 
     def destroy_node(self) -> None:
         """Take what is still queued, finalise the recording, then destroy the node."""

@@ -91,7 +91,9 @@ class BagWriter:
             "lz4": CompressionType.LZ4,
             "none": CompressionType.NONE,
         }[compression]
-        self._topics = {}  # topic -> (type name, metadata)
+        # topic -> (schema name, schema encoding, schema data (None: the composed ros2msg
+        # definition), message encoding, channel metadata)
+        self._topics = {}
         self.counts = {}  # topic -> messages written, over all files
         self.paths = []
         self._open()
@@ -137,23 +139,43 @@ class BagWriter:
         """
         if topic in self._topics:
             return
-        self._topics[topic] = (type_name, {"offered_qos_profiles": qos_metadata(offered_qos)})
+        self._topics[topic] = (type_name, "ros2msg", None, "cdr",
+                               {"offered_qos_profiles": qos_metadata(offered_qos)})
         self.counts[topic] = 0
+
+    def add_foreign_topic(self, topic: str, schema_name: str, encoding: str,
+                          schema: bytes) -> None:
+        """Declare a topic whose messages are not ROS messages, before its first message.
+
+        Parameters
+        ----------
+        topic : str
+        schema_name : str
+            For example ``foxglove.SceneUpdate``.
+        encoding : str
+            Schema and message encoding, e.g. ``protobuf``.
+        schema : bytes
+            The schema (for protobuf a ``FileDescriptorSet``).
+        """
+        if topic not in self._topics:
+            self._topics[topic] = (schema_name, encoding, bytes(schema), encoding, {})
+            self.counts[topic] = 0
 
     def _channel(self, topic: str) -> int:
         channel = self._channels.get(topic)
         if channel is None:
-            type_name, metadata = self._topics[topic]
-            schema = self._schemas.get(type_name)
+            name, schema_encoding, data, message_encoding, metadata = self._topics[topic]
+            schema = self._schemas.get(name)
             if schema is None:
                 schema = self._writer.register_schema(
-                    name=type_name,
-                    encoding="ros2msg",
-                    data=message_definition(type_name).encode(),
+                    name=name,
+                    encoding=schema_encoding,
+                    data=message_definition(name).encode() if data is None else data,
                 )
-                self._schemas[type_name] = schema
+                self._schemas[name] = schema
             channel = self._writer.register_channel(
-                topic=topic, message_encoding="cdr", schema_id=schema, metadata=metadata
+                topic=topic, message_encoding=message_encoding, schema_id=schema,
+                metadata=metadata
             )
             self._channels[topic] = channel
         return channel

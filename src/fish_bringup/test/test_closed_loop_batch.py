@@ -68,3 +68,16 @@ def test_vehicle_in_a_batch_equals_the_vehicle_alone(name, key, values):
                                    atol=1e-12)
     outputs = batch.columns["fin_angle" if loop == "depth" else "tail_bias"]
     assert np.ptp(outputs[-1]) > 1e-3  # the gains made a difference
+
+
+@pytest.mark.slow  # numpy closed loops
+@pytest.mark.parametrize("name", ["depth_hold.yaml", "heading_track.yaml"])
+def test_ideal_sensors_and_ticks_off_the_step_grid(name):
+    # 40 Hz ticks on a 7.5 ms step: a tick is taken at the first step at or after it
+    data = load_scenario(SCENARIOS / name).with_duration(3.0).to_dict()
+    data.update(dt=0.0075)
+    data["sensors"].update(model="ideal", command_rate=40.0, pressure_rate=15.0)
+    scenario = load_scenario(SCENARIOS / name).model_validate(data)
+    reference = run_scenario(scenario)
+    result = run_closed_loop(scenario, default_model_factory(scenario), backend="numpy")
+    assert_same_run(reference, result, atol=1e-12)

@@ -8,7 +8,9 @@ fish_drivers emulators and parsers (or ideally), and the cycle-averaged controll
 the events through the nodes' own stamp-ordered front end
 (:class:`fish_control.core.replay.ControllerReplay`).
 :func:`fish_bringup.runner.run_scenario` asks :meth:`ClosedLoop.command` for the servo
-command at every integration step.
+command at every integration step. :mod:`fish_bringup.closed_loop_batch` runs the same loop
+a gait cycle at a time, compiled and for batches of vehicles, from these sensor classes; the
+tests hold the two to each other.
 """
 
 from __future__ import annotations

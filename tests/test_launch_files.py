@@ -70,7 +70,9 @@ def test_sim_time_puts_the_whole_loop_in_lockstep():
     from fish_bringup.graph_description import NODES, sim_time_parameters
 
     params = sim_time_parameters(list(NODES), 50.0)
-    assert params["simulator"] == {"publish_clock": True, "lockstep": True, "tick": 0.02}
+    # Paused until fish_bringup.lockstep_release (or fish run --ros) sees the loop up.
+    assert params["simulator"] == {"publish_clock": True, "lockstep": True, "tick": 0.02,
+                                   "start_paused": True}
     assert all(params[name]["use_sim_time"] for name in NODES if name != "simulator")
     assert params["depth_controller"]["lockstep_source"] == "pdcr4010_driver"
     assert params["heading_controller"]["lockstep_source"] == "hmr3300_driver"
@@ -83,3 +85,49 @@ def test_sim_time_puts_the_whole_loop_in_lockstep():
     free = sim_time_parameters(list(NODES), 50.0, lockstep=False)
     assert free["simulator"] == {"publish_clock": True, "lockstep": False}
     assert not any("lockstep" in values for name, values in free.items() if name != "simulator")
+
+
+@pytest.mark.slow
+def test_the_launch_graph_in_lockstep_is_released_once_the_loop_is_up(ros, env, domain_id,
+                                                                      tmp_path):
+    """The nodes of ``sim.launch.py use_sim_time:=true`` start paused and are released.
+
+    Started at once with their config files and the sim-time rule (as launch starts them),
+    plus ``lockstep_release``: the simulator waits paused, the release node lets it go and
+    exits 0, and simulated time advances.
+    """
+    import yaml
+
+    from fish_bringup.graph_description import (
+        CONFIG_FILES,
+        LOOP_INPUTS,
+        NODES,
+        RELEASE,
+        sim_time_parameters,
+    )
+    from graph_helpers import executable, graph_probe, process_group
+
+    overrides = sim_time_parameters(list(NODES), 50.0)
+    overrides["recorder"]["output"] = str(tmp_path / "run.mcap")
+    overrides[RELEASE[1]] = {"nodes": [n for n in NODES if n in LOOP_INPUTS]}
+    with process_group(env, tmp_path) as group, graph_probe(domain_id) as probe:
+        for name, (package, script) in [*NODES.items(), (RELEASE[1], RELEASE)]:
+            files = []
+            if name in CONFIG_FILES:
+                config_package, file_name = CONFIG_FILES[name]
+                files.append(WORKSPACE / "install" / config_package / "share" /
+                             config_package / "config" / file_name)
+            extra = tmp_path / f"{name}.params.yaml"
+            extra.write_text(yaml.safe_dump({name: {"ros__parameters": overrides[name]}}))
+            arguments = [a for f in [*files, extra] for a in ("--params-file", str(f))]
+            group.start(name, [executable(package, script), "--ros-args", *arguments])
+        release = group.processes[RELEASE[1]]
+        assert release.wait(timeout=120.0) == 0, group.log_tail(RELEASE[1])
+        assert "simulator is released" in group.log(RELEASE[1])
+        from rosgraph_msgs.msg import Clock
+
+        ticks = []
+        probe.node.create_subscription(Clock, "/clock", ticks.append, 10)
+        assert probe.spin_until(lambda: len(ticks) >= 5, timeout=60.0), group.log_tail(
+            "simulator")
+        assert ticks[-1].clock.sec * 10**9 + ticks[-1].clock.nanosec > 0

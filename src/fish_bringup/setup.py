@@ -31,6 +31,7 @@ setup(
         "console_scripts": [
             "recorder = fish_bringup.entry_points:recorder",
             "live_view = fish_bringup.entry_points:live_view",
+            "lockstep_release = fish_bringup.entry_points:lockstep_release",
             "fish = fish_bringup.cli:main",
         ],
     },

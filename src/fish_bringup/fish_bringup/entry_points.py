@@ -20,3 +20,10 @@ def live_view() -> int:
     from fish_bringup.live_view_node import main
 
     return main()
+
+
+def lockstep_release() -> int:
+    """``ros2 run fish_bringup lockstep_release``."""
+    from fish_bringup.lockstep_release import main
+
+    return main()

@@ -26,6 +26,9 @@ NODES = {
 OPTIONAL_NODES = {
     "live_view": ("fish_bringup", "live_view"),
 }
+# In lockstep the simulator starts paused; this node releases it once the loop is up
+# (fish_bringup.lockstep_release; ``fish run --ros`` releases it itself).
+RELEASE = ("fish_bringup", "lockstep_release")
 DRIVERS = ("hmr3300_driver", "pdcr4010_driver")
 # In lockstep each controller waits for the progress of the driver that measures for it.
 LOCKSTEP_SOURCES = {"depth_controller": "pdcr4010_driver",
@@ -80,6 +83,8 @@ def sim_time_parameters(nodes: list[str], command_rate: float, lockstep: bool = 
         if lockstep:
             # One tick per servo command: the truth, the command and the clock share a grid.
             params["simulator"]["tick"] = 1.0 / float(command_rate)
+            # Tick 0 must not go out before the loop can hear it: released by RELEASE.
+            params["simulator"]["start_paused"] = True
     if not lockstep:
         return params
     for name in DRIVERS:

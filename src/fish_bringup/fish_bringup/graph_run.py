@@ -37,7 +37,6 @@ from fish_bringup.closed_loop import initial_command
 from fish_bringup.graph_description import (
     DRIVERS,
     LOCKSTEP_SOURCES,
-    LOOP_INPUTS,
     NODES,
     OPTIONAL_NODES,
     sim_time_parameters,
@@ -70,8 +69,6 @@ DOMAIN_PROBE_TIME = 1.0
 DOMAIN_ATTEMPTS = 10
 # s of wall time between two looks for a node outside the run.
 FOREIGN_CHECK_PERIOD = 0.5
-# s of wall time between seeing every endpoint of the loop and releasing the simulator.
-DISCOVERY_SETTLE = 1.0
 # s of wall time without any advance of simulated time before a run is declared stuck.
 STALL_TIMEOUT = 30.0
 # Wall time between two looks of the run's loop at the clock and the loop's progress, s.
@@ -584,6 +581,7 @@ def _run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
     from rosgraph_msgs.msg import Clock
     from std_srvs.srv import SetBool
 
+    from fish_bringup.lockstep_release import DISCOVERY_SETTLE, unheard_loop_inputs
     from fish_graph.events import create_taken_subscription, take_queued
     from fish_graph.qos import CLOCK_QOS
 
@@ -671,10 +669,7 @@ def _run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
             missing = [n for n in params if n not in nodes_seen]
             unrecorded = [t for t in wanted_topics if not any(
                 i.node_name == "recorder" for i in node.get_subscriptions_info_by_topic(t))]
-            unheard = [f"{name} on {t}" for name, inputs in LOOP_INPUTS.items()
-                       if lockstep and name in params for t in inputs
-                       if not any(i.node_name == name
-                                  for i in node.get_subscriptions_info_by_topic(t))]
+            unheard = unheard_loop_inputs(node, params) if lockstep else []
             if not missing and not unrecorded and not unheard:
                 break
             if time.monotonic() > deadline:

@@ -5,8 +5,9 @@ controllers and the MCAP recorder, each its own process, parameters from the pac
 ``config/*.yaml``; which nodes and the sim-time rule come from
 :mod:`fish_bringup.graph_description`, as for ``fish run --ros``. ``use_sim_time:=true``
 runs the graph in lockstep on the simulator's ``/clock``, unpaced unless
-``real_time_factor`` is given. ``live:=true`` also starts the live view (Foxglove's
-WebSocket protocol on ``live_port``, 8765 by default).
+``real_time_factor`` is given; the simulator starts paused and the ``lockstep_release``
+node releases it once every node of the loop hears its inputs. ``live:=true`` also starts
+the live view (Foxglove's WebSocket protocol on ``live_port``, 8765 by default).
 """
 
 import os
@@ -21,10 +22,34 @@ from launch_ros.actions import Node
 
 from fish_bringup.graph_description import (
     CONFIG_FILES,
+    LOOP_INPUTS,
     NODES,
     OPTIONAL_NODES,
+    RELEASE,
     sim_time_parameters,
 )
+
+_TRUE, _FALSE = ("true", "1", "yes", "on"), ("false", "0", "no", "off")
+
+
+def _flag(context: LaunchContext, name: str) -> bool:
+    """Return a boolean launch argument; refuse anything but true/false (yes/no, 1/0)."""
+    value = LaunchConfiguration(name).perform(context).strip().lower()
+    if value not in _TRUE + _FALSE:
+        raise ValueError(f"launch argument {name}:={value!r}: expected true or false")
+    return value in _TRUE
+
+
+def _number(context: LaunchContext, name: str, kind: type = float):
+    """Return a numeric launch argument (None when empty); refuse one that is not a number."""
+    value = LaunchConfiguration(name).perform(context).strip()
+    if not value:
+        return None
+    try:
+        return kind(value)
+    except ValueError:
+        raise ValueError(f"launch argument {name}:={value!r}: expected a "
+                         f"{'whole ' if kind is int else ''}number") from None
 
 
 def _config(name: str) -> str:
@@ -39,15 +64,13 @@ def _command_rate() -> float:
 
 
 def _nodes(context: LaunchContext) -> list[Node]:
-    sim_time = LaunchConfiguration("use_sim_time").perform(context).lower() == "true"
-    lockstep = LaunchConfiguration("lockstep").perform(context).lower() == "true"
-    bag = LaunchConfiguration("bag").perform(context) or os.path.join(
-        "runs", time.strftime("%Y%m%dT%H%M%SZ", time.gmtime()), "run.mcap")
-    live = LaunchConfiguration("live").perform(context).lower() == "true"
+    sim_time, lockstep, live = (_flag(context, n) for n in ("use_sim_time", "lockstep", "live"))
+    bag = os.path.abspath(LaunchConfiguration("bag").perform(context) or os.path.join(
+        "runs", time.strftime("%Y%m%dT%H%M%SZ", time.gmtime()), "run.mcap"))
     names = list(NODES) + (["live_view"] if live else [])
     overrides = {name: {} for name in names}
     if live:
-        overrides["live_view"]["port"] = int(LaunchConfiguration("live_port").perform(context))
+        overrides["live_view"]["port"] = _number(context, "live_port", int)
     overrides["recorder"]["output"] = bag
     for name in ("hmr3300_driver", "pdcr4010_driver"):
         overrides[name]["transport"] = "sim"
@@ -55,8 +78,9 @@ def _nodes(context: LaunchContext) -> list[Node]:
         clocked = sim_time_parameters(names, _command_rate(), lockstep)
         for name, values in clocked.items():
             overrides[name].update(values)
-        rate = LaunchConfiguration("real_time_factor").perform(context)
-        overrides["simulator"]["real_time_factor"] = float(rate or (0.0 if lockstep else 1.0))
+        rate = _number(context, "real_time_factor")
+        overrides["simulator"]["real_time_factor"] = (
+            rate if rate is not None else (0.0 if lockstep else 1.0))
     nodes = [
         Node(
             package=package,
@@ -66,6 +90,12 @@ def _nodes(context: LaunchContext) -> list[Node]:
         )
         for name, (package, executable) in NODES.items()
     ]
+    if sim_time and lockstep:
+        # The simulator starts paused (the sim-time rule); this releases it once the loop
+        # hears its inputs, then exits.
+        package, executable = RELEASE
+        nodes.append(Node(package=package, executable=executable, output="screen",
+                          parameters=[{"nodes": [n for n in names if n in LOOP_INPUTS]}]))
     if live:
         package, executable = OPTIONAL_NODES["live_view"]
         nodes.append(Node(package=package, executable=executable,

@@ -4,10 +4,12 @@ Usage::
 
     fish run SCENARIO.yaml [--json] [--csv FILE] [--duration S] [--set KEY=VALUE] [--check]
              [--backend {auto,numpy,jax}] [--ros [--run-dir DIR] [--bag FILE] [--overwrite]
-             [--rate X]] [--plot FILE]
+             [--rate X] [--live [PORT]]] [--plot FILE]
     fish info BAG.mcap [--json]
     fish plot BAG.mcap [-o FILE.png]
     fish bag repair IN.mcap OUT.mcap [--overwrite]
+    fish bag scene IN.mcap OUT.mcap [--vehicle FILE] [--overwrite]
+    fish animate BAG.mcap -o FILE.gif|FILE.mp4 [--speed X] [--fps N] [--start S] [--end S]
     fish sweep SWEEP.yaml [-o DIR] [--workers N] [--backend {numpy,jax}] [--check]
     fish brackets [BRACKET ...] [--json]
     fish cache {info,clear}
@@ -43,6 +45,7 @@ COMMAND_MODULES = (
     "fish_bringup.run_cmd",
     "fish_bringup.recording_cmds",
     "fish_bringup.bag_cmd",
+    "fish_bringup.animate_cmd",
     "fish_bringup.sweep",
     "fish_bringup.brackets_cmd",
     "fish_bringup.cache_cmd",

@@ -5,6 +5,8 @@
   yaw against time.
 - ``docs/figures/depth_hold.png`` and ``heading_track.png``: the closed loops of the paper's
   figures 13 and 12, headless, in the mission-figure layout.
+- ``docs/figures/depth_hold_swim.gif``: ``fish animate`` of the reference recording
+  (``bags/depth_hold.mcap``), 4 s of the dive at the bag's rate.
 """
 
 import sys
@@ -16,6 +18,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from fish_bringup.cli import main as fish  # noqa: E402
 from fish_bringup.plots import plot_trajectory  # noqa: E402
 from fish_bringup.runner import run_scenario  # noqa: E402
 from fish_bringup.scenario import load_scenario  # noqa: E402
@@ -58,6 +61,9 @@ def main(out_dir):
         plot_trajectory(_run(name), out_dir / f"{name}.png", title=title)
         print(f"wrote {out_dir / f'{name}.png'}")
     print(f"wrote {out_dir / 'forward_gait.png'}")
+    fish(["animate", str(ROOT / "bags" / "depth_hold.mcap"), "-o",
+          str(out_dir / "depth_hold_swim.gif"), "--start", "4", "--end", "8", "--fps", "12",
+          "--dpi", "60"])
 
 
 if __name__ == "__main__":

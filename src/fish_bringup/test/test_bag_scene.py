@@ -82,6 +82,8 @@ def test_the_scene_turns_the_fins_by_the_recorded_joint_angles(copies):
 def test_bad_input_exits_2_naming_the_problem(tmp_path, capsys):
     assert main(["bag", "scene", str(tmp_path / "none.mcap"), str(tmp_path / "out.mcap")]) == 2
     assert "no recording file" in capsys.readouterr().err
+    assert main(["bag", "scene", str(tmp_path), str(tmp_path / "out.mcap")]) == 2
+    assert "is a folder" in capsys.readouterr().err
     not_mcap = tmp_path / "text.mcap"
     not_mcap.write_text("hello")
     assert main(["bag", "scene", str(not_mcap), str(tmp_path / "out.mcap")]) == 2

@@ -62,6 +62,9 @@ def add_scene(source: str | PathLike[str], destination: str | PathLike[str],
         When ``source`` is not an MCAP file.
     """
     source, destination = Path(source), Path(destination)
+    if source.is_dir():
+        raise IsADirectoryError(f"{source} is a folder (a split recording?): give one of its "
+                                ".mcap files")
     if not source.is_file():
         raise FileNotFoundError(f"no recording file at {source}")
     if destination.is_dir():

@@ -37,7 +37,14 @@ from fish_graph import topics
 from fish_graph.events import StackEvents
 from fish_graph.joints import NUM_JOINTS
 from fish_graph.params import accept, declare, reject
-from fish_graph.qos import COMMAND_QOS, LOCKSTEP_QOS, PROGRESS_QOS, SENSOR_QOS, STATE_QOS
+from fish_graph.qos import (
+    COMMAND_QOS,
+    LOCKSTEP_QOS,
+    OUTPUT_QOS,
+    PROGRESS_QOS,
+    SENSOR_QOS,
+    STATE_QOS,
+)
 from fish_msgs.msg import ControllerState, GaitState, LockstepProgress, ServoCommand
 
 _NODE_ONLY = ("max_lag", "lockstep", "lockstep_source", "setpoint_schedule",
@@ -117,13 +124,14 @@ class CycleControllerNode(StackEvents, Node):
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
 
-        self._command_pub = self.create_publisher(ServoCommand, command_topic, COMMAND_QOS)
-        self._state_pub = self.create_publisher(ControllerState, state_topic, STATE_QOS)
+        self._command_pub = self.create_publisher(ServoCommand, command_topic, OUTPUT_QOS)
+        self._state_pub = self.create_publisher(ControllerState, state_topic, OUTPUT_QOS)
         msg_type, topic = measurement
         # In lockstep a lost sample would change the run: the stream is taken reliably.
         self.create_subscription(msg_type, topic, self._on_measurement,
                                  LOCKSTEP_QOS if self._lockstep else SENSOR_QOS)
-        self.create_subscription(GaitState, topics.GAIT_STATE, self._on_gait_state, STATE_QOS)
+        self.create_subscription(GaitState, topics.GAIT_STATE, self._on_gait_state,
+                                 LOCKSTEP_QOS if self._lockstep else STATE_QOS)
         self.create_subscription(Float64, setpoint_topic, self._on_setpoint, COMMAND_QOS)
         self._mask = [j in self.controller.joints for j in range(NUM_JOINTS)]
         self._progress_pub = None

@@ -72,7 +72,7 @@ from fish_graph.events import StackEvents
 from fish_graph.joints import JOINT_NAMES, NUM_JOINTS
 from fish_graph.node_main import run_node
 from fish_graph.params import accept, declare, reject
-from fish_graph.qos import CLOCK_QOS, COMMAND_QOS, PROGRESS_QOS, STATE_QOS
+from fish_graph.qos import CLOCK_QOS, COMMAND_QOS, LOCKSTEP_QOS, OUTPUT_QOS, PROGRESS_QOS
 from fish_msgs.msg import GaitState, LockstepProgress, ServoCommand
 
 GAIT_PARAMETERS = ("gait", "amplitudes", "frequency", "bias")
@@ -141,12 +141,14 @@ class GaitGenerator(StackEvents, Node):
         self._deferred = deque()  # tick stamps waiting for progress, ns
 
         self._command_pub = self.create_publisher(ServoCommand, topics.SERVO_COMMAND,
-                                                  COMMAND_QOS)
-        self._state_pub = self.create_publisher(GaitState, topics.GAIT_STATE, STATE_QOS)
+                                                  OUTPUT_QOS)
+        self._state_pub = self.create_publisher(GaitState, topics.GAIT_STATE, OUTPUT_QOS)
+        contribution_qos = LOCKSTEP_QOS if self._lockstep else COMMAND_QOS
         for source, topic in CONTRIBUTION_TOPICS.items():
             self.create_subscription(
                 ServoCommand, topic,
-                lambda msg, source=source: self._on_contribution(source, msg), COMMAND_QOS)
+                lambda msg, source=source: self._on_contribution(source, msg),
+                contribution_qos)
         self._timer = None
         self._next_tick_ns = None
         if self._lockstep:

@@ -45,7 +45,14 @@ from fish_graph.events import StackEvents
 from fish_graph.joints import JOINT_NAMES
 from fish_graph.node_main import run_node
 from fish_graph.params import declare
-from fish_graph.qos import COMMAND_QOS, SENSOR_PUBLISH_QOS, STATE_QOS
+from fish_graph.qos import (
+    CLOCK_QOS,
+    COMMAND_QOS,
+    LOCKSTEP_QOS,
+    OUTPUT_QOS,
+    SENSOR_PUBLISH_QOS,
+    STATE_QOS,
+)
 from fish_msgs.msg import ServoCommand
 from fish_sim.core import ForceSwitches, load_vehicle, make_model
 from fish_sim.core.frames import robot_transforms
@@ -159,8 +166,8 @@ class Simulator(StackEvents, Node):
             "imu": self.create_publisher(Imu, topics.SIM_IMU, SENSOR_PUBLISH_QOS),
             "pressure": self.create_publisher(FluidPressure, topics.SIM_PRESSURE,
                                               SENSOR_PUBLISH_QOS),
-            "odom": self.create_publisher(Odometry, topics.SIM_ODOM, STATE_QOS),
-            "joints": self.create_publisher(JointState, topics.JOINT_STATES, STATE_QOS),
+            "odom": self.create_publisher(Odometry, topics.SIM_ODOM, OUTPUT_QOS),
+            "joints": self.create_publisher(JointState, topics.JOINT_STATES, OUTPUT_QOS),
         }
         self._diagnostics = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
         self._tf = None
@@ -173,13 +180,14 @@ class Simulator(StackEvents, Node):
             # The frame tree with the odometry, from the links' kinematics (RViz reads /tf).
             self._tf = (TFMessage, self.create_publisher(TFMessage, "/tf", STATE_QOS),
                         Links(self._model.vehicle, gravity=False))
+        # In lockstep a command sent before the two nodes matched must still arrive.
         self.create_subscription(ServoCommand, topics.SERVO_COMMAND, self._on_command,
-                                 COMMAND_QOS)
+                                 LOCKSTEP_QOS if self._lockstep_on else COMMAND_QOS)
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(SetBool, "~/pause", self._on_pause)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         if self._lockstep is not None:
-            self._clock_pub = self.create_publisher(ClockMsg, "/clock", 10)
+            self._clock_pub = self.create_publisher(ClockMsg, "/clock", CLOCK_QOS)
             # One-shot: re-armed with the wall time until each paced tick is due.
             self._pace_timer = self.create_timer(1.0, self._on_pace_timer, clock=self._steady,
                                                  autostart=False)
@@ -187,7 +195,7 @@ class Simulator(StackEvents, Node):
                 # Tick 0 from the first executor pass, once the node is spinning.
                 self._start_timer = self.create_timer(0.0, self._on_start, clock=self._steady)
         elif self._publish_clock:
-            self._clock_pub = self.create_publisher(ClockMsg, "/clock", 10)
+            self._clock_pub = self.create_publisher(ClockMsg, "/clock", CLOCK_QOS)
             self._sim_time = 0.0
             self._timer = self.create_timer(self._tick / self._rate_factor, self._on_tick_sim,
                                             clock=Clock(clock_type=ClockType.STEADY_TIME))

@@ -39,6 +39,23 @@ def test_sampled_stage_commands_equal_the_per_step_ones(lead):
         np.testing.assert_array_equal(step, model.stage_commands(gait, t, dt, lead))
 
 
+@pytest.mark.parametrize("lead", [(), (1,), (3,), (2, 3)])
+@pytest.mark.parametrize("dt", [0.01, 0.025])
+def test_one_step_samples_its_stages_in_one_call(lead, dt):
+    # The compiled path asks stage_commands step by step: a vectorised input answers all
+    # of a step's stage times at once, with the values of one call per time.
+    model = make_model("full", VEHICLE)
+    calls = []
+
+    def counted(t):
+        calls.append(np.shape(t))
+        return gait(t)
+
+    sampled = model.stage_commands(VectorisedInput(counted), 1.3, dt, lead)
+    np.testing.assert_array_equal(sampled, model.stage_commands(gait, 1.3, dt, lead))
+    assert calls == [(2 * model.servo_substeps(dt) + 1,)]
+
+
 @pytest.mark.parametrize("kind", ["full", "planar"])
 @pytest.mark.parametrize("zero_order_hold", [False, True])
 def test_a_vectorised_input_gives_the_step_by_step_trajectory(kind, zero_order_hold):

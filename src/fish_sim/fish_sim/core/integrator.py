@@ -141,6 +141,14 @@ class PrescribedShapeIntegrator(ABC):
                 value = np.broadcast_to(value, command_shape)
             return value.reshape(-1, NUM_JOINTS)
 
+        if getattr(joint_command, "takes_arrays", False):
+            # A function of arrays of times (fish_sim.core.simulate.VectorisedInput): one
+            # call for all the stage times, the same values as one call per time.
+            times = self.stage_times(t, dt)
+            values = np.asarray(joint_command(times), dtype=float)
+            batch = int(np.prod(lead, dtype=int))
+            return np.broadcast_to(values.reshape(len(times), -1, NUM_JOINTS),
+                                   (len(times), batch, NUM_JOINTS))
         if callable(joint_command):
             return np.stack([as_command(joint_command(time))
                              for time in self.stage_times(t, dt)])

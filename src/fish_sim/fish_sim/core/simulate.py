@@ -79,6 +79,10 @@ class VectorisedInput:
 
     function: Callable[[np.ndarray], Any]
 
+    takes_arrays = True
+    """Read by :meth:`~fish_sim.core.integrator.PrescribedShapeIntegrator.stage_commands`,
+    which then samples a step's stage times in one call."""
+
     def __call__(self, t) -> np.ndarray:
         """Return the command at time(s) ``t``, s."""
         return self.function(np.asarray(t, dtype=float))

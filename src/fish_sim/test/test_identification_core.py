@@ -1,0 +1,115 @@
+"""The identification core: model constants as inputs, command hold, exact Jacobians."""
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from fish_graph.rotations import quaternion_from_rpy, rpy_from_quaternion
+from fish_sim.core import load_vehicle, make_model
+from fish_sim.core.identification import (
+    ModelConstants,
+    Recording,
+    SensorNoise,
+    held_commands,
+    rpy_from_quaternion_xp,
+)
+
+CHANGED = {"caudal_fin.lift_slope_per_deg": 0.07, "body.buoyancy_center_height": 0.027,
+           "peduncle.mass": 0.1, "body.drag_coefficients": [0.7, 1.2, 1.0]}
+
+
+def _gait(t):
+    return np.array([0.42 * np.sin(14.0 * t), 0.63 * np.cos(14.0 * t), 0.2, -0.1])
+
+
+def test_a_model_rebuilt_from_another_vehicles_constants_steps_as_that_vehicle():
+    base = make_model("full", load_vehicle())
+    changed = make_model("full", load_vehicle(overrides=CHANGED))
+    mine, theirs = ModelConstants.collect(base), ModelConstants.collect(changed)
+    assert mine.keys() == theirs.keys()
+    differing = {p: v for p, v in theirs.items()
+                 if not np.array_equal(np.asarray(v), np.asarray(mine[p]))}
+    assert differing, "the changed vehicle must change some constant"
+    twin = ModelConstants.rebuild(base, differing)
+    state = changed.initial_state(rpy=(0.2, -0.1, 0.3), joints=_gait(0.0))
+    a = b = c = state
+    for k in range(60):
+        a = twin.step(a, 0.01 * k, 0.01, _gait(0.01 * k))
+        b = changed.step(b, 0.01 * k, 0.01, _gait(0.01 * k))
+        c = base.step(c, 0.01 * k, 0.01, _gait(0.01 * k))
+    assert_allclose(a, b, rtol=0, atol=1e-13)
+    assert np.abs(b - c).max() > 1e-4  # the two vehicles really differ
+    # The original model is untouched: still the base vehicle.
+    assert all(np.array_equal(np.asarray(v), np.asarray(ModelConstants.collect(base)[p]))
+               for p, v in mine.items())
+
+
+def test_rpy_of_the_traceable_formula_equals_the_stack_rotations():
+    rng = np.random.default_rng(3)
+    rpy = np.column_stack([rng.uniform(-3, 3, 200), rng.uniform(-1.4, 1.4, 200),
+                           rng.uniform(-3, 3, 200)])
+    q = quaternion_from_rpy(rpy)
+    assert_allclose(rpy_from_quaternion_xp(q), rpy_from_quaternion(q), atol=1e-12)
+
+
+def test_each_step_holds_the_last_command_stamped_at_or_before_its_start():
+    commands = np.arange(12, dtype=float).reshape(3, 4)
+    recording = Recording("r", np.array([0.0, 0.02, 0.05]), commands, np.zeros(1),
+                          np.zeros((1, 3)), np.zeros(1), np.zeros(1))
+    held = held_commands(recording, 0.01, 8)
+    assert_allclose(held[:, 0], [0, 0, 4, 4, 4, 8, 8, 8])
+
+
+def test_initial_guess_averages_the_first_readings():
+    t = np.arange(0, 2, 0.125)
+    attitude = np.column_stack([np.full(16, 0.1), np.full(16, -0.05), np.full(16, np.pi)])
+    attitude[1::2, 2] = -np.pi + 1e-3  # yaw across the +-pi cut averages to pi, not 0
+    recording = Recording("r", np.zeros(1), np.zeros((1, 4)), t, attitude,
+                          np.arange(0, 2, 0.05), np.full(40, 0.8))
+    guess = recording.initial_guess()
+    assert_allclose(guess[:3], [0.8, 0.1, -0.05])
+    assert abs(abs(guess[3]) - np.pi) < 1e-3
+    assert_allclose(guess[4:], 0.0)
+
+
+@pytest.mark.slow
+def test_traced_jacobian_equals_central_differences_of_the_prediction():
+    from fish_sim.core.identification import _Problem
+
+    keys = ["caudal_fin.lift_slope_per_deg", "body.buoyancy_center_height"]
+
+    def build(theta):
+        overrides = dict(zip(keys, map(float, theta), strict=True))
+        return make_model("full", load_vehicle(overrides=overrides))
+
+    ticks = np.arange(100) * 0.02
+    commands = np.array([_gait(t) for t in ticks])
+    truth = build([0.06, 0.025])
+    state = truth.initial_state(position=(0, 0, -1), rpy=(0.2, 0.05, 0.3), joints=commands[0])
+    states = [state]
+    for j in range(200):
+        state = truth.step(state, 0.01 * j, 0.01, commands[j // 2])
+        states.append(state)
+    states = np.array(states)
+    t = np.arange(201) * 0.01
+    recording = Recording("r", ticks, commands, t[::12], rpy_from_quaternion(states[::12, 3:7]),
+                          t[::5], -states[::5, 2])
+    problem = _Problem([recording], build, np.array([0.05, 0.02]), np.array([0.05, 0.02]),
+                       SensorNoise(0.007, 0.017, 0.007), 0.01)
+    x = np.array([0.1, 0.1, 0.2, -0.3, 0.1, 0.2, 0.5, -0.4])
+    r, jacobian = problem.residuals(x, tangents=True)
+    for i in range(len(x)):
+        h = 1e-4
+        plus, minus = x.copy(), x.copy()
+        plus[i] += h
+        minus[i] -= h
+        column = (problem.residuals(plus) - problem.residuals(minus)) / (2 * h)
+        assert np.abs(column).max() > 1e-2, f"x[{i}] moves the prediction"
+        assert_allclose(jacobian[:, i], column, rtol=0, atol=1e-5 * np.abs(column).max())
+    # At the true parameters (x for theta = truth, initial conditions exact) the
+    # residuals vanish: the replay is the simulator's stepping.
+    exact = np.zeros(len(x))
+    exact[:2] = [0.2, 0.25]
+    exact[2:] = (np.array([1.0, 0.2, 0.05, 0.3, 0.0, 0.0]) - problem.initial0[0]) \
+        / problem.initial_scale
+    assert np.abs(problem.residuals(exact)).max() < 1e-9

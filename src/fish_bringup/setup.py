@@ -14,6 +14,8 @@ setup(
         ("share/" + package_name + "/config", glob("config/*.yaml")),
         ("share/" + package_name + "/launch", glob("launch/*.launch.py")),
         ("share/" + package_name + "/scenarios", glob("scenarios/*.yaml")),
+        ("share/" + package_name + "/scenarios/identification",
+         glob("scenarios/identification/*.yaml")),
         ("share/" + package_name + "/sweeps", glob("sweeps/*.yaml")),
         ("share/" + package_name + "/foxglove", glob("foxglove/*.json")),
     ],

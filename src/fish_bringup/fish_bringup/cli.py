@@ -49,6 +49,7 @@ COMMAND_MODULES = (
     "fish_bringup.sweep",
     "fish_bringup.brackets_cmd",
     "fish_bringup.cache_cmd",
+    "fish_bringup.fit_cmd",
 )
 
 #: Exit status for invalid input (argparse's own usage-error status).

@@ -1,0 +1,234 @@
+"""``fish fit``: calibrate the vehicle model from the robot's own recordings.
+
+Usage::
+
+    fish fit BAG [BAG ...] --vehicle BASE.yaml --params KEY[,KEY...] -o FITTED.yaml
+             [--validate BAG ...] [--variants] [--json] [--plot FILE] [--overwrite]
+
+Only ``/servo_command``, ``/imu`` (the HMR3300's attitude) and ``/depth`` (or
+``/pressure``) are read (:mod:`fish_bringup.fit.recordings`); the method is
+``src/fish_sim/IDENTIFICATION.md``. ``FITTED.yaml`` is the base vehicle file with the fitted
+values, each commented with its standard deviation, accepted by every command that takes a
+vehicle. ``--json`` prints one object as the last stdout line: ``params`` (KEY ->
+``value``, ``std``, ``initial``), ``residual_rms`` (``before`` and ``after``, each
+``roll``, ``pitch``, ``yaw`` in rad and ``depth`` in m), ``correlated`` (pairs with
+|correlation| > 0.95), ``unidentifiable`` (keys), ``initial_conditions`` (per bag),
+``wall_time`` (s); with ``--validate`` also ``validation`` (the held-out bags' residual RMS
+with the base and the fitted vehicle), with ``--variants`` also ``variants``.
+
+Exit status: 0; 1 when the fit fails (the model diverges or leaves the vehicle file's
+ranges); 2 for invalid input (unknown key, unreadable bag, a bag without the topics).
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from fish_bringup.scenario import ScenarioError
+
+#: The discrete model choices ``--variants`` compares (vehicle file keys and values).
+VARIANTS = {
+    "options.foil_velocity_chord_fraction": (0.25, 0.75),
+    "options.foil_lift": ("paper_vector", "reversible"),
+    "options.link_added_mass": (True, False),
+}
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``fit`` subcommand."""
+    parser = subparsers.add_parser(
+        "fit", help="fit vehicle parameters to the robot's own recordings")
+    parser.add_argument("bags", nargs="+", metavar="BAG", help="recordings (MCAP file or "
+                        "folder) with /servo_command, /imu and /depth or /pressure")
+    parser.add_argument("--vehicle", default="default",
+                        help="base vehicle YAML (default: fish_sim's vehicle.yaml)")
+    parser.add_argument("--params", required=True, metavar="KEY[,KEY...]",
+                        help="dotted keys of the vehicle file to fit, with list indices, "
+                        "e.g. caudal_fin.lift_slope_per_deg,body.drag_coefficients[0]")
+    parser.add_argument("-o", "--output", required=True, metavar="FITTED.yaml",
+                        help="fitted vehicle file to write")
+    parser.add_argument("--model", default="full", choices=("full", "planar", "simplified"),
+                        help="fish_sim model (default full)")
+    parser.add_argument("--validate", nargs="+", default=[], metavar="BAG",
+                        help="held-out recordings predicted with the base and the fitted "
+                        "vehicle (initial conditions fitted, parameters not)")
+    parser.add_argument("--variants", action="store_true",
+                        help="compare the discrete model choices by held-out residual: fit "
+                        "on all bags but the last, predict the last")
+    parser.add_argument("--max-evaluations", type=int, default=30,
+                        help="most model evaluations of the optimiser (default 30)")
+    parser.add_argument("--json", action="store_true",
+                        help="print the results as one JSON object (last stdout line)")
+    parser.add_argument("--plot", metavar="FILE", help="measured vs predicted, before and "
+                        "after, for each channel and bag")
+    parser.add_argument("--overwrite", action="store_true",
+                        help="replace an existing FITTED.yaml or plot")
+    parser.set_defaults(handler=fit_command)
+
+
+def _check_outputs(args) -> None:
+    problems = []
+    for option, path in (("-o", args.output), ("--plot", args.plot)):
+        if path and Path(path).exists() and not args.overwrite:
+            problems.append((option, f"{path} exists: not overwriting it (--overwrite "
+                             "replaces it)"))
+    if args.variants and len(args.bags) < 2:
+        problems.append(("--variants", "needs at least two bags (the last is held out)"))
+    if args.max_evaluations < 1:
+        problems.append(("--max-evaluations", "must be at least 1"))
+    if problems:
+        raise ScenarioError(problems, "fish fit")
+
+
+def _read(paths):
+    from fish_bringup.fit.recordings import read_recording
+
+    recordings = []
+    for path in paths:
+        recording, warnings = read_recording(path)
+        for line in warnings:
+            print(f"fish fit: {path}: {line}", file=sys.stderr)
+        recordings.append(recording)
+    return recordings
+
+
+def _fit(recordings, keys, noise, dt, max_evaluations):
+    from fish_sim.core.identification import fit_parameters
+
+    return fit_parameters(recordings, keys.build_model, keys.initial, noise, dt,
+                          max_evaluations=max_evaluations)
+
+
+def _held_out(recordings, keys, theta, noise, dt):
+    """Residual RMS of recordings predicted at ``theta``, their initial conditions fitted."""
+    from fish_sim.core.identification import fit_parameters
+
+    return fit_parameters(recordings, keys.build_model, theta, noise, dt,
+                          fit_global=False).rms_after
+
+
+def _rounded(rms):
+    return {name: float(value) for name, value in rms.items()}
+
+
+def fit_command(args: argparse.Namespace) -> int:
+    """Fit, write the fitted vehicle, report; see the module docstring for the status."""
+    from fish_bringup.fit.noise import sensor_noise
+    from fish_bringup.fit.vehicle_keys import VehicleKeys
+
+    started = time.perf_counter()
+    _check_outputs(args)
+    keys = VehicleKeys(args.vehicle, [k for k in args.params.split(",") if k.strip()],
+                       args.model)
+    recordings = _read(args.bags)
+    held_out = _read(args.validate)
+    noise = sensor_noise()
+    dt = keys.build_model(keys.initial).default_dt
+    try:
+        result = _fit(recordings, keys, noise, dt, args.max_evaluations)
+        validation = None
+        if held_out:
+            validation = {"before": _rounded(_held_out(held_out, keys, keys.initial, noise,
+                                                       dt)),
+                          "after": _rounded(_held_out(held_out, keys, result.value, noise,
+                                                      dt))}
+        variants = _variants(args, keys, recordings, noise, dt) if args.variants else None
+    except (ValueError, FloatingPointError) as error:
+        print(f"fish fit: the fit failed: {error}", file=sys.stderr)
+        return 1
+    keys.write(args.output, result.value, result.std, header=[
+        f"Vehicle fitted by fish fit to {', '.join(args.bags)}",
+        f"from {keys.source}: {', '.join(keys.keys)} (std from the Jacobian's covariance).",
+        "Residual RMS before -> after: " + ", ".join(
+            f"{name} {result.rms_before[name]:.4g} -> {result.rms_after[name]:.4g}"
+            for name in result.rms_after) + " (rad, m).",
+    ])
+    summary = {
+        "params": {key: {"value": float(v), "std": float(s), "initial": float(i)}
+                   for key, v, s, i in zip(keys.keys, result.value, result.std,
+                                           result.initial, strict=True)},
+        "residual_rms": {"before": _rounded(result.rms_before),
+                         "after": _rounded(result.rms_after)},
+        "correlated": [[keys.keys[i], keys.keys[j], c] for i, j, c in result.correlated],
+        "unidentifiable": [keys.keys[i] for i in result.unidentifiable],
+        "residual_scale": result.residual_scale,
+        "evaluations": result.evaluations,
+        "initial_conditions": {
+            bag: dict(zip(("depth", "roll", "pitch", "yaw", "surge", "heave"),
+                          map(float, row), strict=True))
+            for bag, row in zip(args.bags, result.initial_conditions, strict=True)},
+        "output": str(args.output),
+    }
+    if validation is not None:
+        summary["validation"] = validation
+    if variants is not None:
+        summary["variants"] = variants
+    if args.plot:
+        from fish_bringup.fit.plot import plot_fit
+
+        plot_fit(args.plot, recordings, keys, result, dt)
+    summary["wall_time"] = time.perf_counter() - started
+    _print(summary, noise)
+    if args.json:
+        print(json.dumps(_finite(summary), allow_nan=False))
+    return 0
+
+
+def _finite(value):
+    """JSON has no NaN: an undefined standard deviation is written as null."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_finite(v) for v in value]
+    return value
+
+
+def _variants(args, keys, recordings, noise, dt):
+    """Fit each combination of :data:`VARIANTS` on all bags but the last; score the last."""
+    from fish_bringup.fit.vehicle_keys import VehicleKeys
+
+    rows = []
+    for values in itertools.product(*VARIANTS.values()):
+        options = dict(zip(VARIANTS, values, strict=True))
+        variant = VehicleKeys(args.vehicle, keys.keys, args.model, options=options)
+        fitted = _fit(recordings[:-1], variant, noise, dt, args.max_evaluations)
+        rms = _held_out(recordings[-1:], variant, fitted.value, noise, dt)
+        score = float(np.mean([(rms[name] / noise.of(name)) ** 2 for name in rms]))
+        rows.append({"options": options, "params": dict(zip(keys.keys, map(float, fitted.value),
+                                                             strict=True)),
+                     "held_out_rms": _rounded(rms), "held_out_score": score})
+    rows.sort(key=lambda row: row["held_out_score"])
+    return rows
+
+
+def _print(summary, noise) -> None:
+    print(f"{'parameter':40s} {'initial':>11s} {'fitted':>11s} {'std':>10s}")
+    for key, entry in summary["params"].items():
+        print(f"{key:40s} {entry['initial']:11.5g} {entry['value']:11.5g} {entry['std']:10.3g}")
+    print(f"{'residual RMS':16s} {'before':>10s} {'after':>10s} {'noise':>10s}")
+    for name, before in summary["residual_rms"]["before"].items():
+        print(f"{name:16s} {before:10.4g} {summary['residual_rms']['after'][name]:10.4g} "
+              f"{noise.of(name):10.4g}")
+    if summary["correlated"]:
+        print("correlated: " + ", ".join(f"{a} ~ {b} ({c:+.3f})"
+                                         for a, b, c in summary["correlated"]))
+    if summary["unidentifiable"]:
+        print("unidentifiable from these recordings: " + ", ".join(summary["unidentifiable"]))
+    if "validation" in summary:
+        print("held-out residual RMS base -> fitted: " + ", ".join(
+            f"{name} {summary['validation']['before'][name]:.4g} -> "
+            f"{summary['validation']['after'][name]:.4g}"
+            for name in summary["validation"]["after"]))
+    for row in summary.get("variants", []):
+        print(f"variant {row['options']}: held-out score {row['held_out_score']:.3g}")
+    print(f"wrote {summary['output']} in {summary['wall_time']:.1f} s")

@@ -1,0 +1,166 @@
+"""``fish fit``: keys, recordings, the fitted file, bad input; the synthetic-truth proof (slow)."""
+
+import json
+
+import numpy as np
+import pytest
+import yaml
+
+from fish_bringup.cli import main
+from fish_bringup.fit.recordings import read_recording
+from fish_bringup.fit.synthetic import forward_gait, record_synthetic
+from fish_bringup.fit.vehicle_keys import VehicleKeys
+from fish_bringup.scenario import ScenarioError
+from fish_sim.core import load_vehicle, make_model
+
+# The true vehicle of the synthetic recordings: four parameters 20-40 % off the base file.
+TRUE = {"caudal_fin.lift_slope_per_deg": 0.065, "body.buoyancy_center_height": 0.026,
+        "pectoral_fins.lift_slope_per_deg": 0.05, "body.drag_coefficients[0]": 0.65}
+
+
+def _fin_steps(t):
+    return np.radians(15.0) * (1.0 if (t // 4) % 2 == 0 else -1.0)
+
+
+@pytest.fixture(scope="module")
+def short_bag(tmp_path_factory):
+    path = tmp_path_factory.mktemp("fit") / "short.mcap"
+    record_synthetic(path, make_model("full", load_vehicle()), forward_gait(_fin_steps), 2.0)
+    return path
+
+
+def test_unknown_and_non_numeric_keys_are_refused_naming_each(capsys, short_bag, tmp_path):
+    status = main(["fit", str(short_bag), "--params",
+                   "body.nope,caudal_fin.lift_slope_per_deg,options.foil_lift,body.semi_axes",
+                   "-o", str(tmp_path / "f.yaml")])
+    err = capsys.readouterr().err
+    assert status == 2
+    assert "'body.nope' is not a key" in err
+    assert "'options.foil_lift'" in err and "'body.semi_axes'" in err
+    assert "caudal_fin.lift_slope_per_deg" not in err
+    assert not (tmp_path / "f.yaml").exists()
+
+
+def test_a_bag_without_the_robots_topics_is_refused_with_the_reason(capsys, tmp_path):
+    from fish_bringup.bag import BagWriter
+
+    empty = tmp_path / "empty.mcap"
+    BagWriter(empty).close()
+    status = main(["fit", str(empty), "--params", "peduncle.mass", "-o",
+                   str(tmp_path / "f.yaml")])
+    err = capsys.readouterr().err
+    assert status == 2
+    assert "/servo_command, /imu and /depth (or /pressure)" in err
+    assert "0 on /servo_command" in err
+
+
+def test_a_file_that_is_no_bag_and_a_truncated_bag(capsys, short_bag, tmp_path):
+    junk = tmp_path / "junk.mcap"
+    junk.write_text("not a bag")
+    assert main(["fit", str(junk), "--params", "peduncle.mass", "-o",
+                 str(tmp_path / "f.yaml")]) == 2
+    assert "not an MCAP file" in capsys.readouterr().err
+    data = short_bag.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[:200])  # the header and hardly anything else
+    assert main(["fit", str(cut), "--params", "peduncle.mass", "-o",
+                 str(tmp_path / "f.yaml")]) == 2
+    assert "a fit needs the robot's own recordings" in capsys.readouterr().err
+
+
+def test_a_non_finite_reading_is_refused_naming_topic_and_message(tmp_path):
+    from rclpy.serialization import serialize_message
+
+    from fish_bringup.bag import BagWriter, read_messages
+
+    source = tmp_path / "source.mcap"
+    record_synthetic(source, make_model("full", load_vehicle()), forward_gait(_fin_steps), 2.0)
+    bad = tmp_path / "nan.mcap"
+    writer = BagWriter(bad)
+    depth_count = 0
+    for item in read_messages(source):
+        writer.add_topic(item.topic, item.type_name, [])
+        data = item.data
+        if item.topic == "/depth":
+            if depth_count == 3:
+                from fish_msgs.msg import Depth
+                message = Depth(depth=float("nan"))
+                message.header.stamp.sec = item.message.header.stamp.sec
+                message.header.stamp.nanosec = item.message.header.stamp.nanosec
+                data = serialize_message(message)
+            depth_count += 1
+        writer.write(item.topic, data, item.log_time_ns)
+    writer.close()
+    with pytest.raises(ScenarioError, match=r"/depth message 3 .* non-finite"):
+        read_recording(bad)
+
+
+def test_recording_uses_only_the_robots_topics_from_the_first_command(short_bag):
+    recording, warnings = read_recording(short_bag)
+    assert warnings == []
+    assert recording.command_t[0] == 0.0
+    assert len(recording.command_t) == 100  # 2 s of 50 Hz commands
+    assert np.allclose(np.diff(recording.attitude_t), 0.125, atol=0.016)  # 8 Hz on 50 Hz stamps
+    assert len(recording.depth_t) == 41
+    assert np.allclose(recording.depth, 1.0, atol=0.02)  # released at 1 m
+
+
+def test_fitted_file_is_a_complete_vehicle_with_each_fitted_value_commented(tmp_path):
+    keys = VehicleKeys("default", list(TRUE))
+    assert keys.keys == list(TRUE)
+    assert keys.initial == [0.05, 0.02, 0.07, 0.5]
+    out = tmp_path / "fitted.yaml"
+    keys.write(out, list(TRUE.values()), [1e-3, 2e-4, 3e-3, 0.01], header=["a test"])
+    text = out.read_text()
+    assert "lift_slope_per_deg: 0.065  # fitted: std 0.001 (base 0.05)" in text
+    assert "drag_coefficients: [0.65, 1.0, 1.0]  # [0] fitted: std 0.01 (base 0.5)" in text
+    fitted = load_vehicle(out)
+    assert fitted == load_vehicle(overrides={
+        "caudal_fin.lift_slope_per_deg": 0.065, "body.buoyancy_center_height": 0.026,
+        "pectoral_fins.lift_slope_per_deg": 0.05, "body.drag_coefficients": [0.65, 1.0, 1.0]})
+    # Every entry of the base file is there, in its order.
+    base = yaml.safe_load(open(keys.source, encoding="utf-8"))
+    assert list(yaml.safe_load(text)) == list(base)
+
+
+@pytest.mark.slow
+def test_fit_recovers_a_changed_vehicle_from_emulated_recordings(tmp_path, capsys):
+    """Synthetic truth: 4 parameters changed by 20-40 %; recovered within 5 % and 3 std."""
+    truth = VehicleKeys("default", list(TRUE)).build_model(list(TRUE.values()))
+    bags = {
+        "steps": (forward_gait(_fin_steps), {}),
+        "heel": (forward_gait(lambda t: 0.0, 10.0), {"rpy": (0.3, 0.1, 0.0)}),
+        # Another gait: a turning tail, larger and faster fin steps.
+        "held_out": (forward_gait(lambda t: 4 / 3 * _fin_steps(0.75 * t), 12.0, bias=0.15), {}),
+    }
+    for seed, (name, (command, initial)) in enumerate(bags.items()):
+        record_synthetic(tmp_path / f"{name}.mcap", truth, command, 12.0, seed=seed, **initial)
+    out = tmp_path / "fitted.yaml"
+    status = main(["fit", str(tmp_path / "steps.mcap"), str(tmp_path / "heel.mcap"),
+                   "--params", ",".join(TRUE), "-o", str(out), "--json",
+                   "--validate", str(tmp_path / "held_out.mcap"),
+                   "--plot", str(tmp_path / "fit.png")])
+    assert status == 0
+    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert summary["unidentifiable"] == []
+    for key, true in TRUE.items():
+        entry = summary["params"][key]
+        error = entry["value"] - true
+        assert abs(error) < 0.05 * abs(true), (key, entry)
+        assert abs(error) < 3 * entry["std"], (key, entry)
+    from fish_bringup.fit.noise import sensor_noise
+
+    noise = sensor_noise()
+    held = summary["validation"]
+    for channel in ("roll", "pitch", "yaw", "depth"):
+        assert held["after"][channel] < 1.5 * noise.of(channel), (channel, held)
+        assert summary["residual_rms"]["after"][channel] < 1.5 * noise.of(channel)
+        assert summary["residual_rms"]["before"][channel] > 2 * noise.of(channel)
+    # The base vehicle predicts the held-out gait several times worse than the sensors' noise
+    # (measured: roll 4x, pitch 10x, yaw 7x, depth 2.8x).
+    for channel in ("roll", "pitch", "yaw", "depth"):
+        floor = 2.5 if channel == "depth" else 3.0
+        assert held["before"][channel] > floor * noise.of(channel), (channel, held)
+    assert load_vehicle(out).caudal_lift_slope == pytest.approx(
+        np.degrees(summary["params"]["caudal_fin.lift_slope_per_deg"]["value"]))
+    assert (tmp_path / "fit.png").stat().st_size > 10_000

@@ -164,3 +164,54 @@ def test_fit_recovers_a_changed_vehicle_from_emulated_recordings(tmp_path, capsy
     assert load_vehicle(out).caudal_lift_slope == pytest.approx(
         np.degrees(summary["params"]["caudal_fin.lift_slope_per_deg"]["value"]))
     assert (tmp_path / "fit.png").stat().st_size > 10_000
+
+
+def test_variants_need_a_held_out_bag_and_outputs_are_not_overwritten(capsys, short_bag,
+                                                                       tmp_path):
+    assert main(["fit", str(short_bag), "--params", "peduncle.mass", "-o",
+                 str(tmp_path / "f.yaml"), "--variants"]) == 2
+    assert "needs at least two bags" in capsys.readouterr().err
+    existing = tmp_path / "exists.yaml"
+    existing.write_text("keep me")
+    assert main(["fit", str(short_bag), "--params", "peduncle.mass", "-o",
+                 str(existing)]) == 2
+    assert "not overwriting" in capsys.readouterr().err
+    assert existing.read_text() == "keep me"
+
+
+def test_variants_fit_every_combination_and_rank_them_by_held_out_residual(monkeypatch):
+    from types import SimpleNamespace
+
+    from fish_bringup import fit_cmd
+    from fish_bringup.fit.noise import sensor_noise
+
+    noise = sensor_noise()
+    seen = []
+
+    def fake_fit(recordings, keys, noise_, dt, max_evaluations):
+        seen.append((len(recordings), dict(keys.tree["options"])))
+        return SimpleNamespace(value=np.array(keys.initial))
+
+    def fake_held_out(recordings, keys, theta, noise_, dt):
+        options = keys.tree["options"]
+        # A made-up truth: the quarter-chord, reversible, no-link-added-mass model.
+        wrong = ((options["foil_velocity_chord_fraction"] != 0.25)
+                 + (options["foil_lift"] != "reversible") + options["link_added_mass"])
+        return {name: noise.of(name) * (1 + wrong) for name in ("roll", "pitch", "yaw",
+                                                                  "depth")}
+
+    monkeypatch.setattr(fit_cmd, "_fit", fake_fit)
+    monkeypatch.setattr(fit_cmd, "_held_out", fake_held_out)
+    args = SimpleNamespace(vehicle="default", model="full", max_evaluations=3)
+    keys = VehicleKeys("default", ["peduncle.mass"])
+    rows = fit_cmd._variants(args, keys, ["a", "b", "c"], noise, 0.01)
+    assert len(rows) == 8
+    assert all(count == 2 for count, _ in seen)  # the last bag is held out of every fit
+    combos = {tuple(row["options"].values()) for row in rows}
+    assert len(combos) == 8
+    assert rows[0]["options"] == {"options.foil_velocity_chord_fraction": 0.25,
+                                  "options.foil_lift": "reversible",
+                                  "options.link_added_mass": False}
+    assert rows[0]["held_out_score"] == pytest.approx(1.0)
+    scores = [row["held_out_score"] for row in rows]
+    assert scores == sorted(scores)

@@ -24,14 +24,7 @@ from rclpy.serialization import deserialize_message
 
 from fish_bringup.bag import message_definition
 from fish_bringup.foxglove_server import ClientStats, FoxgloveServer
-from fish_bringup.scene import (
-    SCENE_ENCODING,
-    SCENE_SCHEMAS,
-    TRUTH_TOPICS,
-    RobotScene,
-    SceneFeed,
-    scene_schema,
-)
+from fish_bringup.scene import SCENE_ENCODING, TRUTH_TOPICS, SceneFeed, scene_channels
 from fish_bringup.topic_taps import TopicTaps, message_class
 from fish_graph import topics
 from fish_graph.events import StackEvents
@@ -64,14 +57,13 @@ class LiveView(StackEvents, Node):
         world = declare(self, "world_frame", "world", "ENU world frame id", read_only=True)
         body = declare(self, "body_frame", "base_link", "Body frame id", read_only=True)
 
-        self._feed = SceneFeed(RobotScene(load_vehicle(vehicle), world, body))
+        self._feed = SceneFeed(load_vehicle(vehicle), world, body)
         self._channels = {}  # topic -> channel id
         self._server = FoxgloveServer(host, port, "fish live_view", queue,
                                       send_buffer * 1024 or None, self._on_client)
         self._server.start()
         if self._scene_on:
-            for topic in SCENE_SCHEMAS:
-                name, data = scene_schema(topic)
+            for topic, name, data in scene_channels():
                 self._channels[topic] = self._server.add_channel(
                     topic, SCENE_ENCODING, name, SCENE_ENCODING, data)
         self._taps = TopicTaps(self, lambda t: t not in self._excluded, self._add_topic,

@@ -71,20 +71,12 @@ class Recorder(Node):
                               "Vehicle YAML of the scene, or 'default'", read_only=True)
             # Only with the scene: the dynamics core and Foxglove's SDK take seconds to load,
             # and the recorder starts first in every graph.
-            from fish_bringup.scene import (
-                SCENE_ENCODING,
-                SCENE_SCHEMAS,
-                TRUTH_TOPICS,
-                RobotScene,
-                SceneFeed,
-                scene_schema,
-            )
+            from fish_bringup.scene import SCENE_ENCODING, TRUTH_TOPICS, SceneFeed, scene_channels
             from fish_sim.core import load_vehicle
 
-            self._scene = SceneFeed(RobotScene(load_vehicle(vehicle)))
+            self._scene = SceneFeed(load_vehicle(vehicle))
             self._truth_types = {t: message_class(n) for t, n in TRUTH_TOPICS.items()}
-            for topic in SCENE_SCHEMAS:
-                name, data = scene_schema(topic)
+            for topic, name, data in scene_channels():
                 self._bag.add_foreign_topic(topic, name, SCENE_ENCODING, data)
         self._taps = TopicTaps(self, self._records, self._add_topic, self._write)
         self._taps.start()

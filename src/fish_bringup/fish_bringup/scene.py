@@ -73,6 +73,11 @@ def scene_schema(topic: str) -> tuple[str, bytes]:
     return schema.name, bytes(schema.data)
 
 
+def scene_channels() -> list[tuple[str, str, bytes]]:
+    """Return ``(topic, schema name, schema)`` of both scene channels (:data:`SCENE_ENCODING`)."""
+    return [(topic, *scene_schema(topic)) for topic in SCENE_SCHEMAS]
+
+
 def _timestamp(stamp_ns: int) -> Timestamp:
     return Timestamp(int(stamp_ns) // 1_000_000_000, int(stamp_ns) % 1_000_000_000)
 
@@ -251,12 +256,15 @@ class SceneFeed:
 
     Parameters
     ----------
-    scene : RobotScene
-        The vehicle's scene builder.
+    vehicle : fish_sim.core.vehicle.Vehicle
+        The robot drawn.
+    world, base : str
+        Frame ids of the world (ENU) and the body.
     """
 
-    def __init__(self, scene: RobotScene) -> None:
-        self.scene = scene
+    def __init__(self, vehicle: Vehicle, world: str = "world", base: str = "base_link"
+                 ) -> None:
+        self.scene = RobotScene(vehicle, world, base)
         self._pairer = TruthPairer()
         self._depth_target = None
 

@@ -20,14 +20,7 @@ from mcap_ros2.decoder import DecoderFactory
 
 from fish_bringup.bag.reader import ReadDamage, messages_with_channels, read_records
 from fish_bringup.bag.repair import ChannelCopies
-from fish_bringup.scene import (
-    SCENE_ENCODING,
-    SCENE_SCHEMAS,
-    TRUTH_TOPICS,
-    RobotScene,
-    SceneFeed,
-    scene_schema,
-)
+from fish_bringup.scene import SCENE_ENCODING, TRUTH_TOPICS, SceneFeed, scene_channels
 from fish_sim.core.vehicle import Vehicle
 
 _CHUNK_SIZE = 256 * 1024
@@ -77,7 +70,7 @@ def add_scene(source: str | PathLike[str], destination: str | PathLike[str],
     try:
         with open(temporary, "wb") as stream:
             counts = _copy_with_scene(source, stream, vehicle)
-        if not any(counts.get(topic) for topic in SCENE_SCHEMAS):
+        if not any(counts.get(topic) for topic, _, _ in scene_channels()):
             raise ValueError(f"{source} has no {' and '.join(list(TRUTH_TOPICS)[:2])} at "
                              "matching stamps: there is no truth to draw the robot from")
         os.replace(temporary, destination)
@@ -90,16 +83,14 @@ def _copy_with_scene(source: Path, stream, vehicle: Vehicle) -> dict[str, int]:
     writer = Writer(stream, chunk_size=_CHUNK_SIZE, compression=CompressionType.ZSTD)
     # Not the ros2 profile: the scene channels are protobuf.
     writer.start(profile="", library="fish bag scene")
-    scene_channels = {}
-    for topic in SCENE_SCHEMAS:
-        name, data = scene_schema(topic)
+    scene_ids = {}  # scene topic -> channel id
+    for topic, name, data in scene_channels():
         schema_id = writer.register_schema(name=name, encoding=SCENE_ENCODING, data=data)
-        scene_channels[topic] = writer.register_channel(
+        scene_ids[topic] = writer.register_channel(
             topic=topic, message_encoding=SCENE_ENCODING, schema_id=schema_id)
-    feed = SceneFeed(RobotScene(vehicle))
+    feed = SceneFeed(vehicle)
     decoders, copies = {}, ChannelCopies()
     counts: dict[str, int] = {}
-
     damage = ReadDamage()
     for message, channel, schema in messages_with_channels(read_records(source, damage),
                                                            damage):
@@ -115,7 +106,7 @@ def _copy_with_scene(source: Path, stream, vehicle: Vehicle) -> dict[str, int]:
                                                                 schema)
         for topic, stamp_ns, payload in feed.feed(channel.topic,
                                                   decoders[channel.id](message.data)):
-            writer.add_message(channel_id=scene_channels[topic], log_time=message.log_time,
+            writer.add_message(channel_id=scene_ids[topic], log_time=message.log_time,
                                publish_time=stamp_ns, sequence=counts.get(topic, 0),
                                data=payload)
             counts[topic] = counts.get(topic, 0) + 1

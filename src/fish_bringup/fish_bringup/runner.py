@@ -191,7 +191,7 @@ class BackendCosts:
     numpy_step: float = 0.8e-3
     numpy_closed_step: float = 1.5e-3
     jax_start: float = 2.2
-    jax_compile: float = 3.5
+    jax_compile: float = 5.0
     jax_step: float = 0.1e-3
     jax_closed_step: float = 0.15e-3
     cold_slack: float = 1.5

@@ -58,6 +58,7 @@ PYPI_ONLY = {
     "rosbags": "rosbags",
     "foxglove": "foxglove-sdk",
     "websockets": "websockets",
+    "distributed": "distributed",
 }
 # ROS packages the workspace imports (the import name is the package name).
 ROS_PACKAGES = {

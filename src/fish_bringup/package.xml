@@ -46,6 +46,8 @@
   <!-- PyPI only (no rosdep key): protobuf -->
   <!-- The compiled backend of fish run and fish sweep, and fish brackets (through fish_sim). -->
   <!-- PyPI only (no rosdep key): jax -->
+  <!-- Sweeps on a Dask cluster (the scheduler option of fish sweep). -->
+  <!-- PyPI only (no rosdep key): distributed -->
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>

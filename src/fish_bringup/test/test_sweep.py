@@ -49,9 +49,11 @@ def _write(tmp_path, text, name="sweep.yaml"):
 
 
 def _read_csv(path):
+    """Header and rows without the last column, ``error``, which must be empty."""
     with open(path, newline="") as stream:
         rows = list(csv.reader(stream))
-    return rows[0], rows[1:]
+    assert rows[0][-1] == "error" and all(row[-1] == "" for row in rows[1:])
+    return rows[0][:-1], [row[:-1] for row in rows[1:]]
 
 
 def _fish_sweep(*argv):
@@ -78,7 +80,8 @@ def test_grid_writes_csv_rows_columns_and_png(tmp_path, workers, capsys):
     png = (tmp_path / "out" / "sweep.png").read_bytes()
     assert png.startswith(PNG_MAGIC) and len(png) > 5000
     out = capsys.readouterr().out
-    assert "6 samples (2 x 3)" in out and f"on {workers} worker" in out
+    # Six samples make one chunk (the chunks do not depend on the workers): one worker runs.
+    assert "6 samples (2 x 3)" in out and "on 1 worker " in out
 
 
 @pytest.mark.slow

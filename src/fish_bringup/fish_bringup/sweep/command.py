@@ -16,9 +16,15 @@ import numpy as np
 from fish_bringup.scenario import ScenarioError
 from fish_sim.core.simulate import BACKENDS
 
+from .cluster import parse_scheduler
 from .output import write_csv, write_heatmap
 from .runner import run_sweep
 from .spec import METRICS, load_sweep
+
+#: Exit status when some samples raised (the others are in the CSV).
+EXIT_SAMPLES_FAILED = 1
+#: Exit status when the Dask scheduler cannot be reached.
+EXIT_UNAVAILABLE = 3
 
 
 def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -40,6 +46,10 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
                         help="heat map path (default: DIR/<sweep name>.png)")
     parser.add_argument("--workers", type=int, metavar="N",
                         help="worker processes (default: the file's, else all local cores)")
+    parser.add_argument("--scheduler", metavar="ADDRESS",
+                        help="run the chunks as Dask tasks: tcp://host:8786 (a running "
+                             "scheduler) or local:N (N local worker processes); default the "
+                             "file's, else the local pool")
     parser.add_argument("--backend", choices=BACKENDS,
                         help="integrator: numpy, or jax (compiled; default: the file's, "
                              "else numpy)")
@@ -66,6 +76,11 @@ def sweep_command(args: argparse.Namespace) -> int:
     if args.duration is not None and not args.duration > 0:
         raise ScenarioError([("--duration", f"must be > 0 s, got {args.duration}")],
                             "fish sweep")
+    if args.scheduler is not None:
+        try:
+            parse_scheduler(args.scheduler)
+        except ValueError as error:
+            raise ScenarioError([("--scheduler", str(error))], "fish sweep") from None
     sweep = load_sweep(args.sweep, samples=args.samples, duration=args.duration)
     first = sweep.scenarios[0]
     shape = " x ".join(str(n) for n in sweep.shape) if sweep.sampling == "grid" else "random"
@@ -80,16 +95,21 @@ def sweep_command(args: argparse.Namespace) -> int:
     out_dir.mkdir(parents=True, exist_ok=True)
     csv_path = Path(args.csv) if args.csv else out_dir / f"{stem}.csv"
     png_path = Path(args.png) if args.png else out_dir / f"{stem}.png"
-    outcome = run_sweep(sweep, workers=args.workers, show_progress=args.progress,
-                        backend=args.backend)
+    try:
+        outcome = run_sweep(sweep, workers=args.workers, show_progress=args.progress,
+                            backend=args.backend, scheduler=args.scheduler)
+    except OSError as error:  # an unreachable scheduler
+        print(f"fish sweep: {error}", file=sys.stderr)
+        return EXIT_UNAVAILABLE
     write_csv(sweep, outcome, csv_path)
     write_heatmap(sweep, outcome, png_path)
     metric = sweep.heatmap["metric"]
     values = outcome["metrics"][metric]
     rate = outcome["vehicle_seconds"] / max(outcome["wall_time"], 1e-9)
     print(f"{describe}")
+    where = f" of Dask scheduler {outcome['scheduler']}" if outcome["scheduler"] else ""
     print(f"ran {outcome['vehicle_seconds']:g} vehicle-s in {outcome['wall_time']:.2f} s wall "
-          f"on {outcome['workers']} worker{'s' if outcome['workers'] > 1 else ''} "
+          f"on {outcome['workers']} worker{'s' if outcome['workers'] > 1 else ''}{where} "
           f"({rate:.0f} vehicle-s/s, {outcome['backend']} backend)")
     if np.isfinite(values).any():
         best = int(np.nanargmax(values))
@@ -101,4 +121,9 @@ def sweep_command(args: argparse.Namespace) -> int:
     if diverged:
         print(f"warning: {diverged} samples diverged (finite = 0 in the CSV)", file=sys.stderr)
     print(f"wrote {csv_path} and {png_path}")
+    failed = [i for i, error in enumerate(outcome["errors"]) if error]
+    if failed:
+        print(f"error: {len(failed)} samples raised (their error is in the CSV), first: sample "
+              f"{failed[0]}: {outcome['errors'][failed[0]]}", file=sys.stderr)
+        return EXIT_SAMPLES_FAILED
     return 0

@@ -19,16 +19,21 @@ from .spec import METRICS, Sweep
 
 
 def write_csv(sweep: Sweep, outcome: Mapping[str, Any], path: str | os.PathLike[str]) -> None:
-    """Write one row per sample: ``sample``, the parameters, ``finite``, the metrics."""
+    """Write one row per sample: ``sample``, the parameters, ``finite``, the metrics, ``error``.
+
+    ``error`` is empty for a sample that ran, else why its simulation raised.
+    """
     names = [a.name for a in sweep.axes]
+    errors = outcome.get("errors") or [""] * sweep.size
     with open(path, "w", newline="", encoding="utf-8") as stream:
         writer = csv.writer(stream)
-        writer.writerow(["sample", *names, "finite", *sweep.metrics])
+        writer.writerow(["sample", *names, "finite", *sweep.metrics, "error"])
         for index, row in enumerate(sweep.table):
             values = [outcome["metrics"][m][index] for m in sweep.metrics]
             writer.writerow([index, *(f"{v:.12g}" for v in row),
                              int(outcome["finite"][index]),
-                             *("" if not math.isfinite(v) else f"{v:.12g}" for v in values)])
+                             *("" if not math.isfinite(v) else f"{v:.12g}" for v in values),
+                             errors[index]])
 
 
 def heatmap_grid(sweep: Sweep, values: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

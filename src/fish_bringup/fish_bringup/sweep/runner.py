@@ -30,6 +30,7 @@ from fish_bringup.runner import default_model_factory
 from fish_bringup.scenario import Scenario
 from fish_graph.joints import JOINT_NAMES
 from fish_sim.core.batch import (
+    BLAS_THREAD_VARIABLES,
     GaitBatch,
     initial_states,
     one_blas_thread_in_children,
@@ -40,6 +41,18 @@ from .spec import CLOSED_LOOP_METRICS, METRICS, Sweep
 
 #: Integration steps between progress reports of a worker.
 _PROGRESS_STEPS = 20
+
+#: Largest number of samples in one chunk (one batch), by backend. The chunks depend only
+#: on the number of samples, never on the workers: a sample's last bits depend on the batch
+#: it was integrated in (BLAS blocks a batch's matrix products by its size), so this is what
+#: makes a sweep's CSV the same on one worker, on every local core and on a Dask cluster.
+CHUNK_SAMPLES = {"numpy": 16, "jax": 128}
+
+
+def sweep_chunks(size: int, backend: str) -> list[list[int]]:
+    """Return the sample indices of each chunk of a sweep of ``size`` samples."""
+    count = max(1, math.ceil(size / CHUNK_SAMPLES[backend]))
+    return [c.tolist() for c in np.array_split(np.arange(size), count)]
 
 
 def scenario_inputs(scenarios: Sequence[Scenario]) -> tuple[GaitBatch, dict, tuple | None]:
@@ -133,6 +146,29 @@ def run_chunk(job: tuple[int, list[Scenario], str]) -> tuple[int, dict[str, np.n
     return index, {**metrics, **closed}, result.finite
 
 
+def run_chunk_safely(job: tuple[int, list[Scenario], str]
+                     ) -> tuple[int, dict[str, np.ndarray], np.ndarray, list[str]]:
+    """:func:`run_chunk`, with the error of each sample whose simulation raises.
+
+    Returns ``(index, metrics, finite, errors)``; ``errors`` holds one string per sample,
+    empty when it ran. When the chunk raises, its samples are run one by one so that only
+    the failing ones are lost (their metrics NaN, ``finite`` false, the error kept): a
+    raising sample is reported, never retried.
+    """
+    try:
+        index, metrics, finite = run_chunk(job)
+        return index, metrics, finite, [""] * len(job[1])
+    except Exception as error:  # noqa: BLE001 (reported per sample, in the CSV)
+        index, scenarios, backend = job
+        if len(scenarios) == 1:
+            nan = {name: np.full(1, np.nan) for name in METRICS}
+            return index, nan, np.zeros(1, dtype=bool), [f"{type(error).__name__}: {error}"]
+    parts = [run_chunk_safely((index, [scenario], backend)) for scenario in scenarios]
+    metrics = {name: np.concatenate([p[1][name] for p in parts]) for name in METRICS}
+    return (index, metrics, np.concatenate([p[2] for p in parts]),
+            [e for p in parts for e in p[3]])
+
+
 def result_stride(duration: float, dt: float) -> int:
     """Record stride of a sweep run: the metrics need only the first and last states."""
     return max(1, int(math.ceil(duration / dt)))
@@ -162,41 +198,49 @@ class _InProcessProgress:
 
 
 def run_sweep(sweep: Sweep, workers: int | None = None, show_progress: bool | None = None,
-              backend: str | None = None) -> dict[str, Any]:
-    """Run every sample of a sweep in batch, chunked over worker processes.
+              backend: str | None = None, scheduler: str | None = None) -> dict[str, Any]:
+    """Run every sample of a sweep in batch, chunked over worker processes or Dask.
 
     Parameters
     ----------
     sweep : Sweep
     workers : int, optional
-        Processes; default the sweep file's ``workers`` or every local core. One worker runs
-        in this process.
+        Local processes; default the sweep file's ``workers`` or every local core. One
+        worker runs in this process. Ignored with a ``scheduler``.
     show_progress : bool, optional
         tqdm progress bar on stderr (None: only on a terminal).
     backend : {"numpy", "jax"}, optional
         Integrator; default the sweep file's.
+    scheduler : str, optional
+        Dask: ``tcp://host:port`` of a running scheduler, or ``local:N`` (see
+        :mod:`fish_bringup.sweep.cluster`); default the sweep file's ``scheduler``, else
+        the local pool.
 
     Returns
     -------
     dict
-        ``metrics`` (name -> (N,) array), ``finite`` (N,) bool, ``workers``, ``wall_time`` s,
-        ``vehicle_seconds``, ``backend``.
+        ``metrics`` (name -> (N,) array), ``finite`` (N,) bool, ``errors`` (N,) str (empty
+        for a sample that ran), ``workers``, ``wall_time`` s, ``vehicle_seconds``,
+        ``backend``, ``scheduler`` (None for the local pool).
     """
-    workers = int(workers or sweep.workers or default_workers())
-    workers = max(1, min(workers, sweep.size))
-    chunks = [c.tolist() for c in np.array_split(np.arange(sweep.size), workers)]
     backend = backend or sweep.backend
+    scheduler = scheduler or sweep.scheduler
+    chunks = sweep_chunks(sweep.size, backend)
     jobs = [(i, [sweep.scenarios[j] for j in chunk], backend) for i, chunk in enumerate(chunks)]
+    workers = int(workers or sweep.workers or default_workers())
+    workers = max(1, min(workers, len(jobs)))
     total = sweep.size * sweep.scenarios[0].duration
     disable = None if show_progress is None else not show_progress
     start = time.perf_counter()
     with tqdm(total=total, unit="veh-s", desc="sweep", disable=disable,
               bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} vehicle-s [{elapsed}<{remaining}]",
               file=sys.stderr) as bar:
-        if workers == 1:
+        if scheduler is not None:
+            outputs, workers = _run_dask(jobs, scheduler, bar)
+        elif workers == 1 and _blas_single_threaded():
             _init_worker(_InProcessProgress(bar))
             try:
-                outputs = [run_chunk(jobs[0])]
+                outputs = [run_chunk_safely(job) for job in jobs]
             finally:
                 _init_worker(None)
         else:
@@ -207,8 +251,32 @@ def run_sweep(sweep: Sweep, workers: int | None = None, show_progress: bool | No
     finite = np.concatenate([o[2] for o in outputs])
     for name in metrics:
         metrics[name] = np.where(finite, metrics[name], np.nan)
-    return {"metrics": metrics, "finite": finite, "workers": workers, "wall_time": wall,
-            "vehicle_seconds": total, "backend": backend}
+    return {"metrics": metrics, "finite": finite,
+            "errors": [e for o in outputs for e in o[3]], "workers": workers,
+            "wall_time": wall, "vehicle_seconds": total, "backend": backend,
+            "scheduler": scheduler}
+
+
+def _blas_single_threaded() -> bool:
+    """Whether numpy's BLAS runs one thread here, as in every worker process.
+
+    The thread count changes how BLAS splits a batch's products, and so a sample's last
+    bits: a chunk runs in this process only when it would give the workers' result.
+    """
+    return all(os.environ.get(name) == "1" for name in BLAS_THREAD_VARIABLES)
+
+
+def _run_dask(jobs: list[tuple[int, list[Scenario], str]], scheduler: str,
+              bar: tqdm) -> tuple[list[tuple], int]:
+    """Run the chunks as Dask tasks; return their outputs and the number of workers."""
+    from .cluster import connect, parse_scheduler, run_tasks
+
+    def done(index: int, output: tuple) -> None:
+        _advance(bar, len(jobs[index][1]) * jobs[index][1][0].duration)
+
+    with connect(parse_scheduler(scheduler)) as client:
+        workers = max(1, len(client.scheduler_info().get("workers", {})))
+        return run_tasks(client, run_chunk_safely, jobs, on_done=done), workers
 
 
 def _advance(bar: tqdm, amount: float) -> None:
@@ -232,7 +300,7 @@ def _run_pool(jobs: list[tuple[int, list[Scenario], str]], workers: int,
     blas = one_blas_thread_in_children() if cpus is not None else contextlib.nullcontext()
     with blas, context.Pool(workers, initializer=_init_worker,
                             initargs=(progress, cpus)) as pool:
-        pending = [pool.apply_async(run_chunk, (job,)) for job in jobs]
+        pending = [pool.apply_async(run_chunk_safely, (job,)) for job in jobs]
         while not all(p.ready() for p in pending):
             try:
                 _advance(bar, progress.get(timeout=0.1))

@@ -191,6 +191,19 @@ class SweepFile(Schema):
     heatmap: Heatmap = Heatmap()
     workers: integer(ParameterRange(1, 1024, "")) | None = None
     backend: choice(BACKENDS) = "numpy"
+    scheduler: _Text | None = None
+
+    @field_validator("scheduler")
+    @classmethod
+    def _scheduler(cls, text: str | None) -> str | None:
+        from .cluster import parse_scheduler
+
+        if text is not None:
+            try:
+                parse_scheduler(text)
+            except ValueError as error:
+                raise invalid(str(error)) from None
+        return text
 
     @field_validator("parameters")
     @classmethod
@@ -289,6 +302,8 @@ class Sweep:
         ``numpy`` or ``jax`` (see :func:`fish_sim.core.simulate`).
     scenario_source : str
         Path of the base scenario file.
+    scheduler : str or None
+        Dask scheduler (``tcp://host:port`` or ``local:N``); None: the local pool.
     """
 
     source: str
@@ -303,6 +318,7 @@ class Sweep:
     shape: tuple[int, ...] = ()
     backend: str = "numpy"
     scenario_source: str = ""
+    scheduler: str | None = None
 
     @property
     def size(self) -> int:
@@ -385,7 +401,7 @@ def load_sweep(path: str | os.PathLike[str], samples: int | None = None,
                                  for a in axes])
     sweep = Sweep(source, base, axes, spec.sampling, table.reshape(-1, len(axes)), [],
                   metrics, heatmap, spec.workers, shape, spec.backend,
-                  scenario_path)
+                  scenario_path, spec.scheduler)
     sweep.scenarios = _sample_scenarios(sweep)
     return sweep
 

@@ -32,10 +32,11 @@ from fish_graph.joints import NUM_JOINTS
 from .simulate import TrajectoryAccessors, trajectory_chunks
 from .state_layout import STATE_SIZE
 
-__all__ = ["BatchResult", "GaitBatch", "initial_states", "one_blas_thread_in_children",
+__all__ = ["BLAS_THREAD_VARIABLES", "BatchResult", "GaitBatch", "initial_states",
+           "one_blas_thread_in_children",
            "simulate_batch", "step_count"]
 
-_BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 
 
 @contextlib.contextmanager
@@ -49,8 +50,8 @@ def one_blas_thread_in_children() -> Iterator[None]:
     pools and 960 with one thread each. The variables are read when a child imports numpy;
     this process's own values are restored on exit.
     """
-    saved = {name: os.environ.get(name) for name in _BLAS_THREAD_VARIABLES}
-    os.environ.update(dict.fromkeys(_BLAS_THREAD_VARIABLES, "1"))
+    saved = {name: os.environ.get(name) for name in BLAS_THREAD_VARIABLES}
+    os.environ.update(dict.fromkeys(BLAS_THREAD_VARIABLES, "1"))
     try:
         yield
     finally:

@@ -209,17 +209,19 @@ def test_the_loop_stops_after_the_tick_at_the_end_time(harness):
 
 
 def test_paced_lockstep_publishes_each_tick_at_its_wall_instant(harness):
-    # 0.2x real time: 20 ms of simulated time per 100 ms of wall time.
-    rig = LockstepRig(harness, real_time_factor=0.2)
+    # 0.02x real time: 20 ms of simulated time per second of wall time, so that only a
+    # stall of this test's process longer than a second could put tick 1 before command 0
+    # (the schedule itself is tested with injected wall times in fish_sim test_lockstep).
+    rig = LockstepRig(harness, real_time_factor=0.02)
     rig.unpause()
     started = time.monotonic()
     rig.command(0)
     assert rig.clock_ns == [0], "a paced tick came before its wall instant"
-    deadline = started + 5.0
+    deadline = started + 30.0
     while len(rig.clock) < 2 and time.monotonic() < deadline:
         harness.executor.spin_once(timeout_sec=0.01)
     assert rig.clock_ns == [0, TICK_NS]
-    assert time.monotonic() - started >= 0.09
+    assert time.monotonic() - started >= 0.5  # waited for its instant, not at once
 
 
 def test_reset_restarts_the_ticks_at_zero(harness):

@@ -70,7 +70,12 @@ def test_markers_live_in_the_folder_and_go_with_clear(tmp_path):
 def test_an_unwritable_folder_is_not_an_error(tmp_path):
     blocker = tmp_path / "file"
     blocker.write_text("")
-    xla_cache.mark_warm("k", {"FISH_JAX_CACHE": str(blocker / "cache")})
+    environ = {"FISH_JAX_CACHE": str(blocker / "cache")}
+    xla_cache.mark_warm("k", environ)
+    config = RecordingConfig()
+    with pytest.warns(UserWarning, match="compilation cache disabled: cannot create"):
+        assert xla_cache.configure(config, environ) is None
+    assert config.values == {}
 
 
 COMPILE = """

@@ -27,6 +27,7 @@ import hashlib
 import json
 import os
 import shutil
+import warnings
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -79,11 +80,18 @@ def configure(config: Any, environ: Mapping[str, str] | None = None) -> Path | N
     Returns
     -------
     pathlib.Path or None
-        The folder in use, or None when the cache is disabled (JAX's config is then left
-        untouched).
+        The folder in use (created if missing), or None when the cache is disabled or the
+        folder cannot be created (with a warning); JAX's config is then left untouched.
     """
     folder = cache_dir(environ)
     if folder is None:
+        return None
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        # Without a usable folder JAX would warn at every entry; compile as if disabled.
+        warnings.warn(f"compilation cache disabled: cannot create {folder}: {error}",
+                      stacklevel=2)
         return None
     config.update("jax_compilation_cache_dir", str(folder))
     config.update("jax_persistent_cache_min_compile_time_secs", 0.0)

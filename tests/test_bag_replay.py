@@ -79,39 +79,41 @@ def test_control_core_reproduces_the_recorded_commands(ros):
 @pytest.mark.slow
 def test_running_controller_node_reproduces_the_recorded_commands(ros, env, domain_id,
                                                                   tmp_path):
-    from fish_graph.qos import COMMAND_QOS, SENSOR_QOS, STATE_QOS
-    from fish_msgs.msg import Depth, GaitState, ServoCommand
+    from fish_graph.qos import COMMAND_QOS, LOCKSTEP_QOS
+    from fish_graph.topics import LOCKSTEP_PROGRESS
+    from fish_msgs.msg import Depth, GaitState, LockstepProgress, ServoCommand
 
     recorded = _recorded_commands()
-    inputs = [(m.topic, m.message) for m in read_messages(BAG, topics=list(INPUTS))]
+    progress = f"/{LOCKSTEP_PROGRESS}"
+    # The recorded bytes themselves, in recording order.
+    inputs = [(m.topic, m.data) for m in read_messages(BAG, topics=[*INPUTS, progress])
+              if m.topic != progress or m.message.node == "pdcr4010_driver"]
     received = []
     with process_group(env, tmp_path / "logs") as group, graph_probe(domain_id) as probe:
-        # The recording's parameters, but out of lockstep: the replay sends the inputs, not
-        # the driver's progress (the commands are the same: progress only releases sooner).
+        # The recording's parameters, lockstep included: the node takes every stream
+        # reliably and deep, and the driver's recorded progress is its watermark, so however
+        # loaded the machine no input is lost and nothing depends on arrival times.
         group.start("depth_controller", [executable("fish_control", "depth_controller"),
-                                         "--ros-args", "--params-file", PARAMETERS,
-                                         "-p", "lockstep:=false"])
+                                         "--ros-args", "--params-file", PARAMETERS])
         probe.node.create_subscription(ServoCommand, COMMAND.lstrip("/"), received.append,
                                        COMMAND_QOS)
-        depth = probe.node.create_publisher(Depth, "depth", SENSOR_QOS)
-        gait = probe.node.create_publisher(GaitState, "gait_state", STATE_QOS)
-        assert probe.spin_until(lambda: depth.get_subscription_count() > 0
-                                and gait.get_subscription_count() > 0, 20.0), \
+        publishers = {
+            "/depth": probe.node.create_publisher(Depth, "depth", LOCKSTEP_QOS),
+            "/gait_state": probe.node.create_publisher(GaitState, "gait_state", LOCKSTEP_QOS),
+            progress: probe.node.create_publisher(LockstepProgress, LOCKSTEP_PROGRESS,
+                                                  LOCKSTEP_QOS),
+        }
+        assert probe.spin_until(lambda: all(p.get_subscription_count() > 0
+                                            for p in publishers.values()), 60.0), \
             group.log_tail("depth_controller")
         probe.spin_for(0.5)
-        for topic, message in inputs:
-            (depth if topic == "/depth" else gait).publish(
-                Depth(header=message.header, depth=message.depth,
-                      variance=message.variance) if topic == "/depth" else
-                GaitState(header=message.header, gait_name=message.gait_name,
-                          phase=message.phase, cycle_index=message.cycle_index,
-                          period=message.period))
-            time.sleep(0.001)
+        for topic, data in inputs:
+            publishers[topic].publish(data)
+            time.sleep(0.002)
             probe.executor.spin_once(timeout_sec=0)
-        probe.spin_until(lambda: len(received) >= len(recorded), 10.0)
+        probe.spin_until(lambda: len(received) >= len(recorded), 60.0)
     live = [(_ns(m.header), tuple(m.angle), tuple(m.mask)) for m in received]
-    assert live[:len(recorded)] == recorded[:len(live)]
-    assert len(live) >= len(recorded) - 1
+    assert live == recorded
     assert all(mask == (False, False, True, True) for _, _, mask in live)
 
 

@@ -284,3 +284,32 @@ def test_a_sample_problem_reads_as_fish_run_reports_it(tmp_path, capsys):
     (key, reason), = info.value.problems
     line, = [line for line in sweep_err.splitlines() if ": parameters.a: " in line]
     assert line.endswith(f"sample 1 (a=2): {key}: {reason}"), line
+
+
+def test_a_sample_that_raises_is_reported_in_the_csv_and_the_exit_status(tmp_path, capsys,
+                                                                          monkeypatch):
+    from fish_bringup.sweep import runner
+    from fish_sim.core.batch import BLAS_THREAD_VARIABLES
+
+    for name in BLAS_THREAD_VARIABLES:  # the chunks run in this process
+        monkeypatch.setenv(name, "1")
+    run_chunk = runner.run_chunk
+
+    def failing(job):
+        # Sample 4 (amplitude 0.4, frequency 8) cannot be simulated.
+        if any(s.joints["peduncle"].terms[0][:2] == (0.4, 8.0) for s in job[1]):
+            raise FloatingPointError("the model blew up")
+        return run_chunk(job)
+
+    monkeypatch.setattr(runner, "run_chunk", failing)
+    path = _write(tmp_path, FORWARD_SWEEP.replace("duration: 2.0", "duration: 0.2"))
+    assert _fish_sweep(path, "-o", tmp_path, "--workers", 1, "--no-progress") == 1
+    err = capsys.readouterr().err
+    assert "1 samples raised" in err and "sample 4: FloatingPointError" in err
+    with open(tmp_path / "sweep.csv", newline="") as stream:
+        rows = list(csv.DictReader(stream))
+    assert [row["error"] for row in rows] == ["", "", "", "",
+                                              "FloatingPointError: the model blew up", ""]
+    assert rows[4]["finite"] == "0" and rows[4]["forward_speed"] == ""
+    assert all(row["finite"] == "1" and row["forward_speed"] for i, row in enumerate(rows)
+               if i != 4)

@@ -7,23 +7,6 @@ from fish_graph import stop_signals
 
 stop_signals.install()
 
-
-def gait_generator() -> int:
-    """``ros2 run fish_control gait_generator``."""
-    from fish_control.gait_generator_node import main
-
-    return main()
-
-
-def heading_controller() -> int:
-    """``ros2 run fish_control heading_controller``."""
-    from fish_control.heading_controller_node import main
-
-    return main()
-
-
-def depth_controller() -> int:
-    """``ros2 run fish_control depth_controller``."""
-    from fish_control.depth_controller_node import main
-
-    return main()
+gait_generator = stop_signals.entry_point("fish_control.gait_generator_node")
+heading_controller = stop_signals.entry_point("fish_control.heading_controller_node")
+depth_controller = stop_signals.entry_point("fish_control.depth_controller_node")

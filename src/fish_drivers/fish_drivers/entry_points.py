@@ -7,16 +7,5 @@ from fish_graph import stop_signals
 
 stop_signals.install()
 
-
-def hmr3300_driver() -> int:
-    """``ros2 run fish_drivers hmr3300_driver``."""
-    from fish_drivers.hmr3300_node import main
-
-    return main()
-
-
-def pdcr4010_driver() -> int:
-    """``ros2 run fish_drivers pdcr4010_driver``."""
-    from fish_drivers.pdcr4010_node import main
-
-    return main()
+hmr3300_driver = stop_signals.entry_point("fish_drivers.hmr3300_node")
+pdcr4010_driver = stop_signals.entry_point("fish_drivers.pdcr4010_node")

@@ -24,6 +24,7 @@ it with Python's ``KeyboardInterrupt``.
 from __future__ import annotations
 
 import contextlib
+import importlib
 import os
 import signal
 import socket
@@ -123,6 +124,19 @@ def install() -> StopSignals:
         _installed = StopSignals()
         signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
     return _installed
+
+
+def entry_point(module: str) -> Callable[[], int]:
+    """Return a console entry point that runs ``module.main()``, imported only when called.
+
+    Each package's ``entry_points`` module calls :func:`install` first and then names its
+    nodes this way, so nothing heavy is imported before the signals are caught.
+    """
+    def run() -> int:
+        return importlib.import_module(module).main()
+
+    run.__doc__ = f"Run ``{module}.main()``."
+    return run
 
 
 @contextlib.contextmanager

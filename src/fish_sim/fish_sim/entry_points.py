@@ -7,9 +7,4 @@ from fish_graph import stop_signals
 
 stop_signals.install()
 
-
-def simulator() -> int:
-    """``ros2 run fish_sim simulator``."""
-    from fish_sim.simulator_node import main
-
-    return main()
+simulator = stop_signals.entry_point("fish_sim.simulator_node")

@@ -92,3 +92,16 @@ def test_the_compiled_step_agrees_with_a_vectorised_input():
     numpy_run = simulate(model, state0, 3.0, VectorisedInput(gait))
     jax_run = simulate(model, state0, 3.0, VectorisedInput(gait), backend="jax")
     np.testing.assert_allclose(jax_run.states, numpy_run.states, rtol=0, atol=1e-12)
+
+
+@pytest.mark.slow  # imports JAX
+def test_the_compiled_path_samples_a_chunk_in_one_call_with_the_per_step_values():
+    from fish_sim.core import compiled
+
+    model = make_model("full", VEHICLE)
+    dt, lead = 0.01, (2,)
+    times = np.arange(256) * dt + 1.0
+    whole, _ = compiled._sample_inputs(model, times, dt, VectorisedInput(gait), None, False,
+                                       lead)
+    per_step, _ = compiled._sample_inputs(model, times, dt, gait, None, False, lead)
+    np.testing.assert_array_equal(whole, per_step)

@@ -29,6 +29,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .inputs import VectorisedInput, sample_stage_commands
 from .state_layout import SHAPE
 from .xla_cache import JAX_CACHE_DIR  # noqa: F401 (sets up the persistent compile cache)
 
@@ -140,13 +141,18 @@ def _compiled_chunk(model, dt: float):
 def _sample_inputs(model, times, dt, command_fn, thrust_fn, zero_order_hold, lead):
     """Commands (S, 2n+1, B, 4) and thrust forces (S, 3, B, 3) or None at the steps' stages."""
     commands, forces = [], []
+    # A command that takes arrays of times is sampled for the whole chunk in one call.
+    whole = isinstance(command_fn, VectorisedInput) and not zero_order_hold
     for t in times:
-        command = command_fn(t) if zero_order_hold else command_fn
-        commands.append(model.stage_commands(command, t, dt, lead))
+        if not whole:
+            command = command_fn(t) if zero_order_hold else command_fn
+            commands.append(model.stage_commands(command, t, dt, lead))
         if thrust_fn is not None:
             thrust = thrust_fn(t) if zero_order_hold else thrust_fn
             forces.append(model.stage_thrusts(thrust, t, dt, lead))
-    return np.stack(commands), (np.stack(forces) if thrust_fn is not None else None)
+    commands = (sample_stage_commands(model, command_fn, times, dt, lead) if whole
+                else np.stack(commands))
+    return commands, (np.stack(forces) if thrust_fn is not None else None)
 
 
 def compiled_trajectory(model, state0, times, dt: float, command_fn: Callable[[float], Any],

@@ -104,7 +104,7 @@ def _fit(recordings, keys, noise, dt, max_evaluations):
     from fish_sim.core.identification import fit_parameters
 
     return fit_parameters(recordings, keys.build_model, keys.initial, noise, dt,
-                          max_evaluations=max_evaluations)
+                          max_evaluations=max_evaluations, bounds=keys.bounds)
 
 
 def _held_out(recordings, keys, theta, noise, dt):

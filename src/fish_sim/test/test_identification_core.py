@@ -113,3 +113,14 @@ def test_traced_jacobian_equals_central_differences_of_the_prediction():
     exact[2:] = (np.array([1.0, 0.2, 0.05, 0.3, 0.0, 0.0]) - problem.initial0[0]) \
         / problem.initial_scale
     assert np.abs(problem.residuals(exact)).max() < 1e-9
+
+
+def test_the_fit_stays_in_the_ranges_the_vehicle_file_accepts():
+    from fish_sim.core.vehicle import parameter_range
+
+    assert parameter_range("caudal_fin.lift_slope_per_deg") == (0.0, 0.2)
+    assert parameter_range("body.drag_coefficients") == (0.0, np.inf)
+    assert parameter_range("body.buoyancy_excess") == (-0.5, 0.5)
+    for key in ("options.link_added_mass", "body.nope"):
+        with pytest.raises(ValueError, match="not a numeric key"):
+            parameter_range(key)

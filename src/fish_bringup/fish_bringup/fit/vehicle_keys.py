@@ -21,7 +21,7 @@ from fish_bringup.scenario import ScenarioError
 from fish_bringup.scenario.errors import format_key
 from fish_bringup.scenario.keys import parse_key, set_path
 from fish_sim.core import default_vehicle_path, make_model
-from fish_sim.core.vehicle import vehicle_from_mapping
+from fish_sim.core.vehicle import parameter_range, vehicle_from_mapping
 
 
 class VehicleKeys:
@@ -84,6 +84,10 @@ class VehicleKeys:
         self.keys = [format_key(path) for path in paths]
         self.model = model
         self.initial = [float(_get(tree, path)) for path in paths]
+        # The vehicle file's range of each key (a list element: its list's).
+        ranges = [parameter_range(format_key([p for p in path if isinstance(p, str)]))
+                  for path in paths]
+        self.bounds = ([low for low, _ in ranges], [high for _, high in ranges])
 
     def tree_at(self, theta: Sequence[float]) -> dict:
         """Return the vehicle tree with the fitted entries at ``theta``."""

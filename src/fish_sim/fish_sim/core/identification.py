@@ -605,7 +605,8 @@ def _rms(problem: _Problem, r: np.ndarray) -> dict[str, float]:
 
 def fit_parameters(recordings: Sequence[Recording], build_model: Callable[[np.ndarray], Any],
                    theta0, noise: SensorNoise, dt: float, scale=None,
-                   max_evaluations: int = 30, fit_global: bool = True) -> FitResult:
+                   max_evaluations: int = 30, fit_global: bool = True,
+                   bounds=None) -> FitResult:
     """Fit vehicle parameters and each recording's initial conditions to the recordings.
 
     Parameters
@@ -630,6 +631,10 @@ def fit_parameters(recordings: Sequence[Recording], build_model: Callable[[np.nd
         False: the parameters stay at ``theta0`` and only the recordings' initial
         conditions are fitted (a held-out prediction); the traced step is the same as for
         the fit of these parameters, so it is not traced again.
+    bounds : (array_like, array_like), optional
+        Lower and upper limits of the parameters (the vehicle file's ranges): the search
+        stays inside them (trust-region reflective, ``method="trf"``); without bounds
+        Levenberg-Marquardt (``method="lm"``).
 
     Returns
     -------
@@ -663,8 +668,16 @@ def fit_parameters(recordings: Sequence[Recording], build_model: Callable[[np.nd
     def jac(free_x):
         return problem.residuals(full(free_x), tangents=True)[1][:, free]
 
-    solution = least_squares(fun, x0[free], jac=jac, method="lm", max_nfev=max_evaluations,
-                             xtol=1e-8, ftol=1e-8)
+    if bounds is not None and fit_global:
+        limits = [np.full(n_x, -np.inf), np.full(n_x, np.inf)]
+        for side, values in enumerate(bounds):
+            limits[side][:problem.n_global] = (np.asarray(values, float) - theta0) \
+                / problem.scale
+        options = {"method": "trf", "bounds": tuple(limits)}
+    else:
+        options = {"method": "lm"}
+    solution = least_squares(fun, x0[free], jac=jac, max_nfev=max_evaluations, xtol=1e-8,
+                             ftol=1e-8, **options)
     x = full(solution.x)
     r, jacobian = problem.residuals(x, tangents=True)
     if not fit_global:

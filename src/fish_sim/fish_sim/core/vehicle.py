@@ -18,6 +18,7 @@ __all__ = [
     "Servo",
     "default_vehicle_path",
     "load_vehicle",
+    "parameter_range",
 ]
 
 _PACKAGE = "fish_sim"
@@ -257,6 +258,24 @@ def vehicle_from_mapping(tree: Mapping) -> Vehicle:
         raise ValueError("vehicle parameter 'pectoral_fins.shaft_position' must have y > 0 "
                          "(it is the left fin)")
     return vehicle
+
+
+def parameter_range(dotted: str) -> tuple[float, float]:
+    """Return the range ``(lower, upper)`` a numeric vehicle key accepts, in the YAML's units.
+
+    ``dotted`` is a key of the file (``"caudal_fin.lift_slope_per_deg"``); an element of a
+    vector key has the vector's range. Whether a bound itself is allowed is not told (the
+    fit stays strictly inside).
+
+    Raises
+    ------
+    ValueError
+        When the key is not a numeric key of the file.
+    """
+    for key, _attr, kind, lower, upper, _inclusive in _SCHEMA:
+        if key == dotted and (kind in ("f", "deg", "deg_s", "per_deg") or kind.startswith("v3")):
+            return float(lower), float(upper)
+    raise ValueError(f"vehicle parameter '{dotted}' is not a numeric key")
 
 
 def default_vehicle_path() -> Path:

@@ -42,7 +42,6 @@ __all__ = [
     "fit_parameters",
     "held_commands",
     "predict",
-    "residual_rms",
     "rpy_from_quaternion_xp",
 ]
 
@@ -554,22 +553,6 @@ class FitResult:
     unidentifiable: list
     evaluations: int
     residual_scale: float
-
-
-def residual_rms(recordings: Sequence[Recording], build_model, theta, noise: SensorNoise,
-                 dt: float, initial: np.ndarray | None = None) -> dict[str, float]:
-    """Residual RMS per channel of a prediction, rad or m (yaw residuals wrapped to +-pi).
-
-    ``initial`` (B, 6) fixes each recording's initial conditions; by default they come from
-    its first readings (:meth:`Recording.initial_guess`).
-    """
-    problem = _Problem(recordings, build_model, np.asarray(theta, float),
-                       np.ones(len(theta)), noise, dt)
-    x = np.zeros(problem.n_global + problem.n_local * len(recordings))
-    if initial is not None:
-        x[problem.n_global:] = ((np.asarray(initial) - problem.initial0)
-                                / problem.initial_scale).ravel()
-    return _rms(problem, problem.residuals(x))
 
 
 def predict(recording: Recording, build_model, theta, dt: float,

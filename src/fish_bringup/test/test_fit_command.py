@@ -215,3 +215,20 @@ def test_variants_fit_every_combination_and_rank_them_by_held_out_residual(monke
     assert rows[0]["held_out_score"] == pytest.approx(1.0)
     scores = [row["held_out_score"] for row in rows]
     assert scores == sorted(scores)
+
+
+def test_a_bag_with_pressure_but_no_depth_reads_depth_through_the_drivers_calibration(
+        short_bag, tmp_path):
+    from fish_bringup.bag import BagWriter, read_messages
+
+    pressure_only = tmp_path / "pressure.mcap"
+    writer = BagWriter(pressure_only)
+    for item in read_messages(short_bag, decode=False):
+        if item.topic != "/depth":
+            writer.add_topic(item.topic, item.type_name, [])
+            writer.write(item.topic, item.data, item.log_time_ns)
+    writer.close()
+    with_depth, _ = read_recording(short_bag)
+    from_pressure, _ = read_recording(pressure_only)
+    np.testing.assert_allclose(from_pressure.depth_t, with_depth.depth_t)
+    np.testing.assert_allclose(from_pressure.depth, with_depth.depth, atol=1e-9)

@@ -381,7 +381,7 @@ def test_lockstep_process_follows_a_fake_gait_generator(graph):
     from rosgraph_msgs.msg import Clock
     from std_srvs.srv import SetBool
 
-    from fish_graph.qos import COMMAND_QOS, STATE_QOS
+    from fish_graph.qos import OUTPUT_QOS, STATE_QOS
     from fish_msgs.msg import ServoCommand
 
     group, probe = graph
@@ -392,7 +392,8 @@ def test_lockstep_process_follows_a_fake_gait_generator(graph):
     probe.node.create_subscription(
         DiagnosticArray, "/diagnostics",
         lambda m: statuses.extend(s for s in m.status if s.name.startswith("simulator:")), 10)
-    command = probe.node.create_publisher(ServoCommand, "servo_command", COMMAND_QOS)
+    # As the gait generator offers it: a lockstep reader asks for transient-local history.
+    command = probe.node.create_publisher(ServoCommand, "servo_command", OUTPUT_QOS)
     clock = []
 
     def answer(message):

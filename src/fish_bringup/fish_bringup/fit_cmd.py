@@ -201,8 +201,13 @@ def _variants(args, keys, recordings, noise, dt):
     for values in itertools.product(*VARIANTS.values()):
         options = dict(zip(VARIANTS, values, strict=True))
         variant = VehicleKeys(args.vehicle, keys.keys, args.model, options=options)
-        fitted = _fit(recordings[:-1], variant, noise, dt, args.max_evaluations)
-        rms = _held_out(recordings[-1:], variant, fitted.value, noise, dt)
+        try:
+            fitted = _fit(recordings[:-1], variant, noise, dt, args.max_evaluations)
+            rms = _held_out(recordings[-1:], variant, fitted.value, noise, dt)
+        except (ValueError, FloatingPointError) as error:
+            # A variant the data cannot fit (its model diverges): ranked last, with the reason.
+            rows.append({"options": options, "error": str(error), "held_out_score": math.inf})
+            continue
         score = float(np.mean([(rms[name] / noise.of(name)) ** 2 for name in rms]))
         rows.append({"options": options, "params": dict(zip(keys.keys, map(float, fitted.value),
                                                              strict=True)),
@@ -230,5 +235,6 @@ def _print(summary, noise) -> None:
             f"{summary['validation']['after'][name]:.4g}"
             for name in summary["validation"]["after"]))
     for row in summary.get("variants", []):
-        print(f"variant {row['options']}: held-out score {row['held_out_score']:.3g}")
+        outcome = row.get("error") or f"held-out score {row['held_out_score']:.3g}"
+        print(f"variant {row['options']}: {outcome}")
     print(f"wrote {summary['output']} in {summary['wall_time']:.1f} s")

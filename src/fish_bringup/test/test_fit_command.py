@@ -232,3 +232,19 @@ def test_a_bag_with_pressure_but_no_depth_reads_depth_through_the_drivers_calibr
     from_pressure, _ = read_recording(pressure_only)
     np.testing.assert_allclose(from_pressure.depth_t, with_depth.depth_t)
     np.testing.assert_allclose(from_pressure.depth, with_depth.depth, atol=1e-9)
+
+
+@pytest.mark.slow
+def test_a_parameter_the_recordings_cannot_see_is_reported_unidentifiable(short_bag, tmp_path,
+                                                                           capsys):
+    # The full model never reads the simplified model's mass.
+    out = tmp_path / "fitted.yaml"
+    assert main(["fit", str(short_bag), "--params",
+                 "pectoral_fins.lift_slope_per_deg,simplified.mass", "-o", str(out),
+                 "--json", "--max-evaluations", "4"]) == 0
+    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert summary["unidentifiable"] == ["simplified.mass"]
+    assert summary["params"]["simplified.mass"]["std"] is None
+    assert summary["params"]["simplified.mass"]["value"] == pytest.approx(2.0)
+    assert "mass: 2.0  # fitted: std nan (base 2)" in out.read_text()
+    load_vehicle(out)

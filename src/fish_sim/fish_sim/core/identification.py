@@ -639,6 +639,10 @@ def fit_parameters(recordings: Sequence[Recording], build_model: Callable[[np.nd
     rms_before = _rms(problem, problem.residuals(x0))
 
     free = np.arange(n_x) if fit_global else np.arange(problem.n_global, n_x)
+    # A parameter that moves no prediction stays where it is (a bounded search would
+    # otherwise wander along its flat direction); it is reported unidentifiable below.
+    norms = np.linalg.norm(problem.residuals(x0, tangents=True)[1], axis=0)
+    free = free[norms[free] > 1e-10 * norms.max()]
 
     def full(free_x):
         x = np.zeros(n_x)
@@ -654,9 +658,12 @@ def fit_parameters(recordings: Sequence[Recording], build_model: Callable[[np.nd
     if bounds is not None and fit_global:
         limits = [np.full(n_x, -np.inf), np.full(n_x, np.inf)]
         for side, values in enumerate(bounds):
-            limits[side][:problem.n_global] = (np.asarray(values, float) - theta0) \
-                / problem.scale
-        options = {"method": "trf", "bounds": tuple(limits)}
+            values = np.asarray(values, float)
+            # Just inside: theta0 + x scale must not round past a bound the file refuses.
+            margin = np.where(np.isfinite(values), 1e-9 * np.maximum(1.0, np.abs(values)), 0)
+            inside = values + (margin if side == 0 else -margin)
+            limits[side][:problem.n_global] = (inside - theta0) / problem.scale
+        options = {"method": "trf", "bounds": (limits[0][free], limits[1][free])}
     else:
         options = {"method": "lm"}
     solution = least_squares(fun, x0[free], jac=jac, max_nfev=max_evaluations, xtol=1e-8,
@@ -684,7 +691,11 @@ def fit_parameters(recordings: Sequence[Recording], build_model: Callable[[np.nd
                   if abs(correlation[i, j]) > 0.95]
     weak = set()
     for k in np.flatnonzero(tiny):
-        weak.add(int(np.argmax(np.abs(vt[k, :p]))))
+        # A direction the data do not see, mostly along a parameter (not an initial condition).
+        if p and np.abs(vt[k, :p]).max() >= np.abs(vt[k, p:]).max(initial=0.0):
+            weak.add(int(np.argmax(np.abs(vt[k, :p]))))
+    # A parameter the data do not move at all has no finite standard deviation.
+    std = np.where(np.isin(np.arange(p), sorted(weak)), np.nan, std)
     size = np.where(theta != 0.0, np.abs(theta), problem.scale)
     unidentifiable = sorted(weak | {i for i in range(p)
                                     if not np.isfinite(std[i]) or std[i] > 0.5 * size[i]})

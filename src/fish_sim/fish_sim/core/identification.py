@@ -659,8 +659,9 @@ def fit_parameters(recordings: Sequence[Recording], build_model: Callable[[np.nd
         limits = [np.full(n_x, -np.inf), np.full(n_x, np.inf)]
         for side, values in enumerate(bounds):
             values = np.asarray(values, float)
-            # Just inside: theta0 + x scale must not round past a bound the file refuses.
-            margin = np.where(np.isfinite(values), 1e-9 * np.maximum(1.0, np.abs(values)), 0)
+            # Inside by ten times the constructors' difference step (1e-6 of the scale), so
+            # neither theta nor theta + h reaches a value the vehicle file refuses.
+            margin = np.where(np.isfinite(values), 1e-5 * problem.scale, 0.0)
             inside = values + (margin if side == 0 else -margin)
             limits[side][:problem.n_global] = (inside - theta0) / problem.scale
         options = {"method": "trf", "bounds": (limits[0][free], limits[1][free])}

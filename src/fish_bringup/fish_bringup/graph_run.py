@@ -94,9 +94,6 @@ class GraphInterrupted(Exception):
         self.signum = signum
 
 
-STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
-
-
 class _StopOnSignal:
     """While a run lasts, a stop signal makes the run's next check raise GraphInterrupted.
 
@@ -111,7 +108,7 @@ class _StopOnSignal:
         self._previous = {}
         if threading.current_thread() is threading.main_thread():  # only there, by Python
             self._previous = {number: signal.signal(number, self._on_signal)
-                              for number in STOP_SIGNALS}
+                              for number in stop_signals.STOP_SIGNALS}
         return self
 
     def _on_signal(self, number: int, frame: Any) -> None:

@@ -24,20 +24,9 @@ DASK = Path(sys.executable).parent / "dask"
 FISH = [str(executable("fish_bringup", "fish"))]
 
 
-def _cpu_seconds(pid):
-    """User + system CPU time of a process and its children (the nanny's worker), s."""
-    total = 0.0
-    tick = os.sysconf("SC_CLK_TCK")
-    for entry in Path("/proc").iterdir():
-        if not entry.name.isdigit():
-            continue
-        try:
-            fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
-        except OSError:
-            continue
-        if int(entry.name) == pid or int(fields[1]) == pid:  # the process or its child
-            total += (int(fields[11]) + int(fields[12])) / tick
-    return total
+def _parent(pid):
+    """Parent process id of ``pid`` (a Dask worker's is its nanny)."""
+    return int(Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[1])
 
 
 @pytest.fixture
@@ -78,16 +67,24 @@ def test_a_sweep_on_dask_survives_a_killed_worker_and_equals_the_local_pool(clus
     local = subprocess.run([*FISH, "sweep", *common, "-o", str(tmp_path / "local"),
                             "--workers", "2"], capture_output=True, text=True, timeout=900)
     assert local.returncode == 0, local.stderr
-    idle = _cpu_seconds(workers[0].pid)
     run = subprocess.Popen([*FISH, "sweep", *common, "-o", str(tmp_path / "dask"),
                             "--scheduler", address], stdout=subprocess.PIPE,
                            stderr=subprocess.PIPE, text=True)
-    # Kill the first worker once it is computing (its CPU time climbs): its chunk is lost.
-    deadline = time.monotonic() + 300
-    while _cpu_seconds(workers[0].pid) < idle + 1.0 and time.monotonic() < deadline:
-        assert run.poll() is None, run.communicate()
-        time.sleep(0.05)
-    os.killpg(workers[0].pid, signal.SIGKILL)
+    # Kill a worker while the scheduler says it runs a chunk: that chunk is lost with it.
+    from distributed import Client
+
+    with Client(address, timeout=60) as client:
+        pids = client.run(os.getpid)  # worker address -> its process id
+        deadline = time.monotonic() + 300
+        busy = None
+        while busy is None and time.monotonic() < deadline:
+            assert run.poll() is None, run.communicate()
+            busy = next((pids[w] for w, tasks in client.processing().items()
+                         if tasks and w in pids), None)
+            time.sleep(0.02)
+        assert busy is not None
+        nanny = next(w for w in workers if _parent(busy) == w.pid)
+        os.killpg(nanny.pid, signal.SIGKILL)
     out, err = run.communicate(timeout=900)
     assert run.returncode == 0, err
     assert f"of Dask scheduler {address}" in out

@@ -63,6 +63,17 @@ def header_stamps(messages):
     return np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in messages])
 
 
+def sample_period(stamps, window=8):
+    """Return the median over ``window``-sample spans of the mean stamp spacing, s.
+
+    A driver on the sim transport stamps each device sample with the first truth at or after
+    its instant; a stall of the test's own truth publisher makes a few samples late at once,
+    which moves a plain mean over a short run by the stall over the count, not the median.
+    """
+    stamps = np.asarray(stamps)
+    return float(np.median((stamps[window:] - stamps[:-window]) / window))
+
+
 def call_service(probe, srv_type, name, request):
     """Call the service ``name`` from the probe and return its response (10 s each wait)."""
     client = probe.node.create_client(srv_type, name)

@@ -10,6 +10,7 @@ from driver_helpers import (
     collect,
     collect_diagnostics,
     header_stamps,
+    sample_period,
     set_parameters,
     start_driver,
     status_values,
@@ -248,8 +249,9 @@ def test_sim_transport_follows_truth_at_the_device_rate(graph):
     assert probe.spin_until(lambda: len(imu) >= count + 16, 10.0), group.log_tail(NODE)
     # 8 Hz device rate: each sample leaves with the first 50 Hz truth at or after its
     # instant (spacing 120 or 140 ms, 125 ms on average).
-    spacing = np.diff(header_stamps(imu[count:]))
-    assert np.mean(spacing) == pytest.approx(0.125, abs=0.01)
+    stamps = header_stamps(imu[count:])
+    assert sample_period(stamps) == pytest.approx(0.125, abs=0.01)
+    spacing = np.diff(stamps)
     # Nearly all within one truth period (plus jitter) of the device period; a stall of
     # this test's own truth publisher can bunch a pair.
     assert np.mean(np.abs(spacing - 0.125) < 0.02 + 0.015) >= 0.8

@@ -7,6 +7,7 @@ from driver_helpers import (
     collect,
     collect_diagnostics,
     header_stamps,
+    sample_period,
     set_parameters,
     start_driver,
     status_values,
@@ -117,8 +118,9 @@ def test_sim_transport_gauge_calibration_rate_and_runtime_change(graph):
     assert probe.spin_until(lambda: len(depth) >= count + 30, 10.0), group.log_tail(NODE)
     # Event-driven by the 50 Hz truth: each 20 Hz sample leaves with the first truth at or
     # after its instant, so the spacing is 40 or 60 ms (20 ms quantum), 50 ms on average.
-    spacing = np.diff(header_stamps(depth[count:]))
-    assert np.mean(spacing) == pytest.approx(0.05, abs=0.005)
+    stamps = header_stamps(depth[count:])
+    assert sample_period(stamps) == pytest.approx(0.05, abs=0.005)
+    spacing = np.diff(stamps)
     # Nearly all within one truth period (plus jitter) of the device period; a stall of
     # this test's own truth publisher can bunch a pair.
     assert np.mean(np.abs(spacing - 0.05) < 0.02 + 0.015) >= 0.8

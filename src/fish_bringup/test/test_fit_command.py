@@ -1,4 +1,7 @@
-"""``fish fit``: keys, recordings, the fitted file, bad input; the synthetic-truth proof (slow)."""
+"""``fish fit``: keys, recordings, the fitted file, bad input.
+
+The synthetic-truth proof (recordings made through the ROS graph) is tests/test_fit_graph.py.
+"""
 
 import json
 
@@ -13,7 +16,7 @@ from fish_bringup.fit.vehicle_keys import VehicleKeys
 from fish_bringup.scenario import ScenarioError
 from fish_sim.core import load_vehicle, make_model
 
-# The true vehicle of the synthetic recordings: four parameters 20-40 % off the base file.
+# Four parameters 20-40 % off the base file (those tests/test_fit_graph.py recovers).
 TRUE = {"caudal_fin.lift_slope_per_deg": 0.065, "body.buoyancy_center_height": 0.026,
         "pectoral_fins.lift_slope_per_deg": 0.05, "body.drag_coefficients[0]": 0.65}
 
@@ -121,49 +124,6 @@ def test_fitted_file_is_a_complete_vehicle_with_each_fitted_value_commented(tmp_
     # Every entry of the base file is there, in its order.
     base = yaml.safe_load(open(keys.source, encoding="utf-8"))
     assert list(yaml.safe_load(text)) == list(base)
-
-
-@pytest.mark.slow
-def test_fit_recovers_a_changed_vehicle_from_emulated_recordings(tmp_path, capsys):
-    """Synthetic truth: 4 parameters changed by 20-40 %; recovered within 5 % and 3 std."""
-    truth = VehicleKeys("default", list(TRUE)).build_model(list(TRUE.values()))
-    bags = {
-        "steps": (forward_gait(_fin_steps), {}),
-        "heel": (forward_gait(lambda t: 0.0, 10.0), {"rpy": (0.3, 0.1, 0.0)}),
-        # Another gait: a turning tail, larger and faster fin steps.
-        "held_out": (forward_gait(lambda t: 4 / 3 * _fin_steps(0.75 * t), 12.0, bias=0.15), {}),
-    }
-    for seed, (name, (command, initial)) in enumerate(bags.items()):
-        record_synthetic(tmp_path / f"{name}.mcap", truth, command, 12.0, seed=seed, **initial)
-    out = tmp_path / "fitted.yaml"
-    status = main(["fit", str(tmp_path / "steps.mcap"), str(tmp_path / "heel.mcap"),
-                   "--params", ",".join(TRUE), "-o", str(out), "--json",
-                   "--validate", str(tmp_path / "held_out.mcap"),
-                   "--plot", str(tmp_path / "fit.png")])
-    assert status == 0
-    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
-    assert summary["unidentifiable"] == []
-    for key, true in TRUE.items():
-        entry = summary["params"][key]
-        error = entry["value"] - true
-        assert abs(error) < 0.05 * abs(true), (key, entry)
-        assert abs(error) < 3 * entry["std"], (key, entry)
-    from fish_bringup.fit.noise import sensor_noise
-
-    noise = sensor_noise()
-    held = summary["validation"]
-    for channel in ("roll", "pitch", "yaw", "depth"):
-        assert held["after"][channel] < 1.5 * noise.of(channel), (channel, held)
-        assert summary["residual_rms"]["after"][channel] < 1.5 * noise.of(channel)
-        assert summary["residual_rms"]["before"][channel] > 2 * noise.of(channel)
-    # The base vehicle predicts the held-out gait several times worse than the sensors' noise
-    # (measured: roll 4x, pitch 10x, yaw 7x, depth 2.8x).
-    for channel in ("roll", "pitch", "yaw", "depth"):
-        floor = 2.5 if channel == "depth" else 3.0
-        assert held["before"][channel] > floor * noise.of(channel), (channel, held)
-    assert load_vehicle(out).caudal_lift_slope == pytest.approx(
-        np.degrees(summary["params"]["caudal_fin.lift_slope_per_deg"]["value"]))
-    assert (tmp_path / "fit.png").stat().st_size > 10_000
 
 
 def test_variants_need_a_held_out_bag_and_outputs_are_not_overwritten(capsys, short_bag,

@@ -3,7 +3,8 @@
 Usage::
 
     fish fit BAG [BAG ...] --vehicle BASE.yaml --params KEY[,KEY...] -o FITTED.yaml
-             [--validate BAG ...] [--variants] [--json] [--plot FILE] [--overwrite]
+             [--validate BAG ...] [--variants] [--scheduler ADDRESS] [--json] [--plot FILE]
+             [--overwrite]
 
 Only ``/servo_command``, ``/imu`` (the HMR3300's attitude) and ``/depth`` (or
 ``/pressure``) are read (:mod:`fish_bringup.fit.recordings`); the method is
@@ -16,8 +17,16 @@ vehicle. ``--json`` prints one object as the last stdout line: ``params`` (KEY -
 ``wall_time`` (s); with ``--validate`` also ``validation`` (the held-out bags' residual RMS
 with the base and the fitted vehicle), with ``--variants`` also ``variants``.
 
+The fit, the base vehicle's held-out prediction and each variant's fit are independent
+(:mod:`fish_bringup.fit.tasks`): one after another here, or with ``--scheduler`` as Dask
+tasks on a running scheduler (``tcp://host:8786``) or on ``local:N`` worker processes, as
+``fish sweep`` runs its chunks. The results do not depend on where they ran. The
+recordings of one fit are a single simulation batch, and its Jacobian is exact (no
+finite-difference columns to spread).
+
 Exit status: 0; 1 when the fit fails (the model diverges or leaves the vehicle file's
-ranges); 2 for invalid input (unknown key, unreadable bag, a bag without the topics).
+ranges); 2 for invalid input (unknown key, unreadable bag, a bag without the topics, a
+malformed ``--scheduler``); 3 when the Dask scheduler cannot be reached.
 """
 
 from __future__ import annotations
@@ -33,6 +42,7 @@ from pathlib import Path
 import numpy as np
 
 from fish_bringup.scenario import ScenarioError
+from fish_bringup.sweep.cluster import EXIT_UNAVAILABLE, parse_scheduler
 
 #: The discrete model choices ``--variants`` compares (vehicle file keys and values).
 VARIANTS = {
@@ -63,6 +73,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--variants", action="store_true",
                         help="compare the discrete model choices by held-out residual: fit "
                         "on all bags but the last, predict the last")
+    parser.add_argument("--scheduler", metavar="ADDRESS",
+                        help="run the fit, the held-out predictions and the variants as Dask "
+                        "tasks: tcp://host:8786 (a running scheduler) or local:N (N local "
+                        "worker processes); default: one after another here")
     parser.add_argument("--max-evaluations", type=int, default=30,
                         help="most model evaluations of the optimiser (default 30)")
     parser.add_argument("--json", action="store_true",
@@ -84,6 +98,11 @@ def _check_outputs(args) -> None:
         problems.append(("--variants", "needs at least two bags (the last is held out)"))
     if args.max_evaluations < 1:
         problems.append(("--max-evaluations", "must be at least 1"))
+    if args.scheduler is not None:
+        try:
+            parse_scheduler(args.scheduler)
+        except ValueError as error:
+            problems.append(("--scheduler", str(error)))
     if problems:
         raise ScenarioError(problems, "fish fit")
 
@@ -100,21 +119,6 @@ def _read(paths):
     return recordings
 
 
-def _fit(recordings, keys, noise, dt, max_evaluations):
-    from fish_sim.core.identification import fit_parameters
-
-    return fit_parameters(recordings, keys.build_model, keys.initial, noise, dt,
-                          max_evaluations=max_evaluations, bounds=keys.bounds)
-
-
-def _held_out(recordings, keys, theta, noise, dt):
-    """Residual RMS of recordings predicted at ``theta``, their initial conditions fitted."""
-    from fish_sim.core.identification import fit_parameters
-
-    return fit_parameters(recordings, keys.build_model, theta, noise, dt,
-                          fit_global=False).rms_after
-
-
 def _rounded(rms):
     return {name: float(value) for name, value in rms.items()}
 
@@ -122,6 +126,7 @@ def _rounded(rms):
 def fit_command(args: argparse.Namespace) -> int:
     """Fit, write the fitted vehicle, report; see the module docstring for the status."""
     from fish_bringup.fit.noise import sensor_noise
+    from fish_bringup.fit.tasks import run_fit_jobs
     from fish_bringup.fit.vehicle_keys import VehicleKeys
 
     started = time.perf_counter()
@@ -132,18 +137,24 @@ def fit_command(args: argparse.Namespace) -> int:
     held_out = _read(args.validate)
     noise = sensor_noise()
     dt = keys.build_model(keys.initial).default_dt
+    jobs, variant_options = _jobs(args, keys, recordings, held_out, noise, dt)
     try:
-        result = _fit(recordings, keys, noise, dt, args.max_evaluations)
-        validation = None
-        if held_out:
-            validation = {"before": _rounded(_held_out(held_out, keys, keys.initial, noise,
-                                                       dt)),
-                          "after": _rounded(_held_out(held_out, keys, result.value, noise,
-                                                      dt))}
-        variants = _variants(args, keys, recordings, noise, dt) if args.variants else None
-    except (ValueError, FloatingPointError) as error:
-        print(f"fish fit: the fit failed: {error}", file=sys.stderr)
+        outcomes = run_fit_jobs(jobs, args.scheduler)
+    except OSError as error:  # an unreachable scheduler
+        print(f"fish fit: {error}", file=sys.stderr)
+        return EXIT_UNAVAILABLE
+    main_fit = outcomes[0]
+    failed = [outcome.error for outcome in outcomes[:2 if held_out else 1] if outcome.error]
+    if failed:
+        print(f"fish fit: the fit failed: {failed[0]}", file=sys.stderr)
         return 1
+    result = main_fit.fit
+    validation = None
+    if held_out:
+        validation = {"before": _rounded(outcomes[1].held_out_rms),
+                      "after": _rounded(main_fit.held_out_rms)}
+    variants = (_rank_variants(variant_options, outcomes[-len(variant_options):], keys, noise)
+                if args.variants else None)
     keys.write(args.output, result.value, result.std, header=[
         f"Vehicle fitted by fish fit to {', '.join(args.bags)}",
         f"from {keys.source}: {', '.join(keys.keys)} (std from the Jacobian's covariance).",
@@ -193,24 +204,44 @@ def _finite(value):
     return value
 
 
-def _variants(args, keys, recordings, noise, dt):
-    """Fit each combination of :data:`VARIANTS` on all bags but the last; score the last."""
+def _jobs(args, keys, recordings, held_out, noise, dt):
+    """Return the independent jobs of a fit, and the options of its variants (the last jobs).
+
+    The fit with its held-out prediction; the base vehicle's held-out prediction; each
+    variant fitted on all bags but the last and predicting the last.
+    """
+    from fish_bringup.fit.tasks import FitJob
     from fish_bringup.fit.vehicle_keys import VehicleKeys
 
+    jobs = [FitJob(keys, recordings, held_out, noise, dt, args.max_evaluations)]
+    if held_out:
+        jobs.append(FitJob(keys, [], held_out, noise, dt, args.max_evaluations))
+    variant_options = _variant_options() if args.variants else []
+    jobs += [FitJob(VehicleKeys(args.vehicle, keys.keys, args.model, options=options),
+                    recordings[:-1], recordings[-1:], noise, dt, args.max_evaluations)
+             for options in variant_options]
+    return jobs, variant_options
+
+
+def _variant_options() -> list[dict]:
+    """Every combination of :data:`VARIANTS`, as vehicle file options."""
+    return [dict(zip(VARIANTS, values, strict=True))
+            for values in itertools.product(*VARIANTS.values())]
+
+
+def _rank_variants(variant_options, outcomes, keys, noise) -> list[dict]:
+    """Rows of the variants (each fitted on all bags but the last), best held-out first."""
     rows = []
-    for values in itertools.product(*VARIANTS.values()):
-        options = dict(zip(VARIANTS, values, strict=True))
-        variant = VehicleKeys(args.vehicle, keys.keys, args.model, options=options)
-        try:
-            fitted = _fit(recordings[:-1], variant, noise, dt, args.max_evaluations)
-            rms = _held_out(recordings[-1:], variant, fitted.value, noise, dt)
-        except (ValueError, FloatingPointError) as error:
+    for options, outcome in zip(variant_options, outcomes, strict=True):
+        if outcome.error is not None:
             # A variant the data cannot fit (its model diverges): ranked last, with the reason.
-            rows.append({"options": options, "error": str(error), "held_out_score": math.inf})
+            rows.append({"options": options, "error": outcome.error,
+                         "held_out_score": math.inf})
             continue
+        rms = outcome.held_out_rms
         score = float(np.mean([(rms[name] / noise.of(name)) ** 2 for name in rms]))
-        rows.append({"options": options, "params": dict(zip(keys.keys, map(float, fitted.value),
-                                                             strict=True)),
+        rows.append({"options": options,
+                     "params": dict(zip(keys.keys, map(float, outcome.fit.value), strict=True)),
                      "held_out_rms": _rounded(rms), "held_out_score": score})
     rows.sort(key=lambda row: row["held_out_score"])
     return rows

@@ -139,34 +139,62 @@ def test_variants_need_a_held_out_bag_and_outputs_are_not_overwritten(capsys, sh
     assert existing.read_text() == "keep me"
 
 
-def test_variants_fit_every_combination_and_rank_them_by_held_out_residual(monkeypatch):
+@pytest.fixture(scope="module")
+def dask_in_process():
+    """Return the address of a Dask cluster of one worker thread in this process.
+
+    On TCP, so every job and result is serialised as for a remote worker; in this process,
+    so a monkeypatched function reaches the worker and the traced step is shared.
+    """
+    from distributed import LocalCluster
+
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, protocol="tcp",
+                      dashboard_address=None) as cluster:
+        yield cluster.scheduler_address
+
+
+@pytest.fixture(params=["here", "dask"])
+def where(request):
+    """Where the fit's jobs run: here, or as Dask tasks."""
+    yield request.getfixturevalue("dask_in_process") if request.param == "dask" else None
+
+
+def test_variants_fit_every_combination_and_rank_them_by_held_out_residual(monkeypatch,
+                                                                           where):
+    import threading
     from types import SimpleNamespace
 
     from fish_bringup import fit_cmd
+    from fish_bringup.fit import tasks
     from fish_bringup.fit.noise import sensor_noise
 
     noise = sensor_noise()
-    seen = []
+    threads = set()
 
     def fake_fit(recordings, keys, noise_, dt, max_evaluations):
-        seen.append((len(recordings), dict(keys.tree["options"])))
+        assert list(recordings) == ["a", "b"]  # the last bag is held out of every fit
+        threads.add(threading.current_thread())
         return SimpleNamespace(value=np.array(keys.initial))
 
     def fake_held_out(recordings, keys, theta, noise_, dt):
+        assert list(recordings) == ["c"]
         options = keys.tree["options"]
         # A made-up truth: the quarter-chord, reversible, no-link-added-mass model.
         wrong = ((options["foil_velocity_chord_fraction"] != 0.25)
                  + (options["foil_lift"] != "reversible") + options["link_added_mass"])
+        if wrong == 3:
+            raise FloatingPointError("the model diverged")
         return {name: noise.of(name) * (1 + wrong) for name in ("roll", "pitch", "yaw",
                                                                   "depth")}
 
-    monkeypatch.setattr(fit_cmd, "_fit", fake_fit)
-    monkeypatch.setattr(fit_cmd, "_held_out", fake_held_out)
-    args = SimpleNamespace(vehicle="default", model="full", max_evaluations=3)
+    monkeypatch.setattr(tasks, "fit", fake_fit)
+    monkeypatch.setattr(tasks, "held_out", fake_held_out)
+    args = SimpleNamespace(vehicle="default", model="full", max_evaluations=3, variants=True)
     keys = VehicleKeys("default", ["peduncle.mass"])
-    rows = fit_cmd._variants(args, keys, ["a", "b", "c"], noise, 0.01)
-    assert len(rows) == 8
-    assert all(count == 2 for count, _ in seen)  # the last bag is held out of every fit
+    jobs, options = fit_cmd._jobs(args, keys, ["a", "b", "c"], [], noise, 0.01)
+    assert len(jobs) == 9 and len(options) == 8
+    outcomes = tasks.run_fit_jobs(jobs[1:], where)
+    rows = fit_cmd._rank_variants(options, outcomes, keys, noise)
     combos = {tuple(row["options"].values()) for row in rows}
     assert len(combos) == 8
     assert rows[0]["options"] == {"options.foil_velocity_chord_fraction": 0.25,
@@ -175,6 +203,10 @@ def test_variants_fit_every_combination_and_rank_them_by_held_out_residual(monke
     assert rows[0]["held_out_score"] == pytest.approx(1.0)
     scores = [row["held_out_score"] for row in rows]
     assert scores == sorted(scores)
+    # The variant whose model diverged is ranked last with its reason, and not retried.
+    assert rows[-1]["error"] == "the model diverged" and scores[-1] == float("inf")
+    # On Dask every fit ran in the worker's thread, not here.
+    assert (threading.main_thread() in threads) == (where is None)
 
 
 def test_a_bag_with_pressure_but_no_depth_reads_depth_through_the_drivers_calibration(
@@ -194,17 +226,74 @@ def test_a_bag_with_pressure_but_no_depth_reads_depth_through_the_drivers_calibr
     np.testing.assert_allclose(from_pressure.depth, with_depth.depth, atol=1e-9)
 
 
+# The full model never reads the simplified model's mass.
+UNSEEN_FIT = ["--params", "pectoral_fins.lift_slope_per_deg,simplified.mass", "--json",
+              "--max-evaluations", "4"]
+
+
+def _fit_json(arguments):
+    """Run ``fish fit ARGUMENTS``; return its status and the JSON summary (last line)."""
+    import contextlib
+    import io
+
+    stdout = io.StringIO()
+    with contextlib.redirect_stdout(stdout):
+        status = main(["fit", *arguments])
+    return status, json.loads(stdout.getvalue().strip().splitlines()[-1])
+
+
+@pytest.fixture(scope="module")
+def unseen_fit(short_bag, tmp_path_factory):
+    """Fit a parameter the bag cannot see, with a held-out bag, in this process."""
+    folder = tmp_path_factory.mktemp("unseen")
+    held = folder / "held.mcap"
+    record_synthetic(held, make_model("full", load_vehicle()),
+                     forward_gait(lambda t: -_fin_steps(t), 10.0), 2.0, seed=3)
+    out = folder / "fitted.yaml"
+    status, summary = _fit_json([str(short_bag), *UNSEEN_FIT, "-o", str(out),
+                                 "--validate", str(held)])
+    return status, summary, out, held
+
+
 @pytest.mark.slow
-def test_a_parameter_the_recordings_cannot_see_is_reported_unidentifiable(short_bag, tmp_path,
-                                                                           capsys):
-    # The full model never reads the simplified model's mass.
-    out = tmp_path / "fitted.yaml"
-    assert main(["fit", str(short_bag), "--params",
-                 "pectoral_fins.lift_slope_per_deg,simplified.mass", "-o", str(out),
-                 "--json", "--max-evaluations", "4"]) == 0
-    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+def test_a_parameter_the_recordings_cannot_see_is_reported_unidentifiable(unseen_fit):
+    status, summary, out, _ = unseen_fit
+    assert status == 0
     assert summary["unidentifiable"] == ["simplified.mass"]
     assert summary["params"]["simplified.mass"]["std"] is None
     assert summary["params"]["simplified.mass"]["value"] == pytest.approx(2.0)
     assert "mass: 2.0  # fitted: std nan (base 2)" in out.read_text()
     load_vehicle(out)
+
+
+@pytest.mark.slow
+def test_a_fit_run_as_dask_tasks_equals_the_fit_here(short_bag, unseen_fit, dask_in_process,
+                                                     tmp_path):
+    _, here, _, held = unseen_fit
+    status, there = _fit_json([str(short_bag), *UNSEEN_FIT, "-o", str(tmp_path / "f.yaml"),
+                               "--validate", str(held), "--scheduler", dask_in_process])
+    assert status == 0
+    for key, entry in here["params"].items():
+        assert there["params"][key] == entry
+    for part in ("residual_rms", "validation"):
+        assert there[part] == here[part]
+    assert there["unidentifiable"] == here["unidentifiable"]
+
+
+def test_an_unreachable_or_malformed_scheduler_is_a_clear_error(short_bag, tmp_path,
+                                                                 capsys):
+    import dask
+
+    out = str(tmp_path / "f.yaml")
+    assert main(["fit", str(short_bag), "--params", "peduncle.mass", "-o", out,
+                 "--scheduler", "local:0"]) == 2
+    assert "--scheduler" in capsys.readouterr().err
+    import socket
+
+    with socket.socket() as probe:  # a port nobody listens on
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    with dask.config.set({"distributed.comm.timeouts.connect": "1s"}):
+        assert main(["fit", str(short_bag), "--params", "peduncle.mass", "-o", out,
+                     "--scheduler", f"tcp://127.0.0.1:{port}"]) == 3
+    assert "no Dask scheduler at" in capsys.readouterr().err

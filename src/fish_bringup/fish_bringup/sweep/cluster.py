@@ -20,6 +20,9 @@ import re
 from dataclasses import dataclass
 from typing import Any, Callable, Iterator, Sequence
 
+#: Exit status of ``fish sweep`` and ``fish fit`` when the Dask scheduler cannot be reached.
+EXIT_UNAVAILABLE = 3
+
 #: ``local:N`` starts N local worker processes.
 LOCAL_PREFIX = "local:"
 _ADDRESS = re.compile(r"^(tcp|tls|ws|wss|inproc|ucx)://\S+$")

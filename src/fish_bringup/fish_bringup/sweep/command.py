@@ -16,15 +16,13 @@ import numpy as np
 from fish_bringup.scenario import ScenarioError
 from fish_sim.core.simulate import BACKENDS
 
-from .cluster import parse_scheduler
+from .cluster import EXIT_UNAVAILABLE, parse_scheduler
 from .output import write_csv, write_heatmap
 from .runner import run_sweep
 from .spec import METRICS, load_sweep
 
 #: Exit status when some samples raised (the others are in the CSV).
 EXIT_SAMPLES_FAILED = 1
-#: Exit status when the Dask scheduler cannot be reached.
-EXIT_UNAVAILABLE = 3
 
 
 def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:

@@ -9,8 +9,10 @@ written -> vector in the order Pi_1..3, P_1..3, r_1..4, r_dot_1..4.
 
 Exit status: 0, or 1 when a structural check fails, 2 for invalid input.
 
-Compiling the nested derivatives takes most of the run (about 30 s for the default set).
-Set ``FISH_JAX_CACHE_DIR`` to a directory to keep JAX's compilation cache there between runs.
+Compiling the nested derivatives takes most of the first run (about 30 s for the default
+set); later runs load them from JAX's persistent compilation cache
+(:mod:`fish_sim.core.xla_cache`: ``$FISH_JAX_CACHE``, else ``$XDG_CACHE_HOME/fish/jax``;
+``fish cache clear`` empties it).
 """
 
 from __future__ import annotations

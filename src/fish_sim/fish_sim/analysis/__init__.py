@@ -13,6 +13,9 @@ import jax
 
 jax.config.update("jax_enable_x64", True)
 
+# The persistent compilation cache of the compiled step (``$FISH_JAX_CACHE``): the nested
+# derivatives compile for tens of seconds, once per machine with it.
+from ..core.xla_cache import JAX_CACHE_DIR  # noqa: E402, F401
 from .brackets import (  # noqa: E402
     Bracket,
     bracket_field,

@@ -7,7 +7,9 @@ identification experiments of ``scenarios/identification/`` for the fit, and a g
 never sees for the held-out prediction. ``fish fit`` from the base vehicle file, reading
 only the robot's own topics, recovers every parameter within 5 % and 3 standard deviations,
 and the fitted vehicle predicts the held-out recording to within 1.5x the sensors' noise in
-every channel, where the base vehicle is several times worse.
+every channel, where the base vehicle is several times worse. A fifth parameter the full
+model never reads (the simplified model's mass) is reported unidentifiable and left at its
+base value.
 """
 
 import json
@@ -24,6 +26,8 @@ SCENARIOS = WORKSPACE / "src" / "fish_bringup" / "scenarios" / "identification"
 # The true vehicle: base 0.05, 0.02, 0.07 and 0.5.
 TRUE = {"caudal_fin.lift_slope_per_deg": 0.065, "body.buoyancy_center_height": 0.026,
         "pectoral_fins.lift_slope_per_deg": 0.05, "body.drag_coefficients[0]": 0.65}
+# Fitted too, though no recording can see it: the full model never reads it.
+UNSEEN = "simplified.mass"
 MISSIONS = {
     # Fit: the fins swept slowly at cruise (14 rad/s): dive rate and pitch per fin angle.
     "fin_sweep": ("fin_sweep_cruise.yaml", ["duration=12.0"]),
@@ -55,12 +59,15 @@ def test_fit_of_graph_recordings_recovers_the_vehicle_and_predicts_a_held_out_ga
         scenario = load_scenario(SCENARIOS / file, overrides=[*overrides, f"vehicle={truth}"])
         bags[name] = str(run_through_graph(scenario, tmp_path / name).bag)
     out = tmp_path / "fitted.yaml"
-    status = main(["fit", bags["fin_sweep"], bags["heel"], "--params", ",".join(TRUE),
+    status = main(["fit", bags["fin_sweep"], bags["heel"], "--params", ",".join([*TRUE, UNSEEN]),
                    "-o", str(out), "--json", "--validate", bags["held_out"],
                    "--plot", str(tmp_path / "fit.png")])
     assert status == 0
     summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
-    assert summary["unidentifiable"] == []
+    assert summary["unidentifiable"] == [UNSEEN]
+    assert summary["params"][UNSEEN]["std"] is None
+    assert summary["params"][UNSEEN]["value"] == pytest.approx(2.0)
+    assert "mass: 2.0  # fitted: std nan (base 2)" in out.read_text()
     for key, true in TRUE.items():
         entry = summary["params"][key]
         error = entry["value"] - true

@@ -226,8 +226,9 @@ def test_a_bag_with_pressure_but_no_depth_reads_depth_through_the_drivers_calibr
     np.testing.assert_allclose(from_pressure.depth, with_depth.depth, atol=1e-9)
 
 
-# The full model never reads the simplified model's mass.
-UNSEEN_FIT = ["--params", "pectoral_fins.lift_slope_per_deg,simplified.mass", "--json",
+# The full model never reads the simplified model's mass; with TRUE's keys these are the
+# keys of tests/test_fit_graph.py and the Jacobian test (one compiled step a session).
+UNSEEN_FIT = ["--params", ",".join([*TRUE, "simplified.mass"]), "--json",
               "--max-evaluations", "4"]
 
 
@@ -259,7 +260,7 @@ def unseen_fit(short_bag, tmp_path_factory):
 def test_a_parameter_the_recordings_cannot_see_is_reported_unidentifiable(unseen_fit):
     status, summary, out, _ = unseen_fit
     assert status == 0
-    assert summary["unidentifiable"] == ["simplified.mass"]
+    assert "simplified.mass" in summary["unidentifiable"]
     assert summary["params"]["simplified.mass"]["std"] is None
     assert summary["params"]["simplified.mass"]["value"] == pytest.approx(2.0)
     assert "mass: 2.0  # fitted: std nan (base 2)" in out.read_text()

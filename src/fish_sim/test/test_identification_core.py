@@ -77,18 +77,20 @@ def test_traced_jacobian_equals_central_differences_of_the_prediction():
     from fish_sim.core.identification import _Problem
 
     # The keys of tests/test_fit_graph.py: the same traced step, compiled once a session.
-    # (body.drag_coefficients[0]: the surge entry of the base file's [0.5, 1.0, 1.0].)
+    # (body.drag_coefficients[0]: the surge entry of the base file's [0.5, 1.0, 1.0];
+    # simplified.mass: a parameter the full model never reads.)
     keys = ["caudal_fin.lift_slope_per_deg", "body.buoyancy_center_height",
             "pectoral_fins.lift_slope_per_deg"]
 
     def build(theta):
         overrides = dict(zip(keys, map(float, theta[:3]), strict=True))
         overrides["body.drag_coefficients"] = [float(theta[3]), 1.0, 1.0]
+        overrides["simplified.mass"] = float(theta[4])
         return make_model("full", load_vehicle(overrides=overrides))
 
     ticks = np.arange(100) * 0.02
     commands = np.array([_gait(t) for t in ticks])
-    truth = build([0.06, 0.025, 0.06, 0.6])
+    truth = build([0.06, 0.025, 0.06, 0.6, 2.0])
     state = truth.initial_state(position=(0, 0, -1), rpy=(0.2, 0.05, 0.3), joints=commands[0])
     states = [state]
     for j in range(200):
@@ -98,23 +100,27 @@ def test_traced_jacobian_equals_central_differences_of_the_prediction():
     t = np.arange(201) * 0.01
     recording = Recording("r", ticks, commands, t[::12], rpy_from_quaternion(states[::12, 3:7]),
                           t[::5], -states[::5, 2])
-    base = np.array([0.05, 0.02, 0.07, 0.5])
+    base = np.array([0.05, 0.02, 0.07, 0.5, 2.0])
     problem = _Problem([recording], build, base, base, SensorNoise(0.007, 0.017, 0.007), 0.01)
-    x = np.array([0.1, 0.1, -0.1, 0.1, 0.2, -0.3, 0.1, 0.2, 0.5, -0.4])
+    x = np.array([0.1, 0.1, -0.1, 0.1, 0.3, 0.2, -0.3, 0.1, 0.2, 0.5, -0.4])
     r, jacobian = problem.residuals(x, tangents=True)
+    unread = 4
     for i in range(len(x)):
         h = 1e-4
         plus, minus = x.copy(), x.copy()
         plus[i] += h
         minus[i] -= h
         column = (problem.residuals(plus) - problem.residuals(minus)) / (2 * h)
+        if i == unread:  # the prediction does not depend on it, exactly
+            assert not np.any(column) and not np.any(jacobian[:, i])
+            continue
         assert np.abs(column).max() > 1e-2, f"x[{i}] moves the prediction"
         assert_allclose(jacobian[:, i], column, rtol=0, atol=1e-5 * np.abs(column).max())
     # At the true parameters (x for theta = truth, initial conditions exact) the
     # residuals vanish: the replay is the simulator's stepping.
     exact = np.zeros(len(x))
-    exact[:4] = (np.array([0.06, 0.025, 0.06, 0.6]) - base) / base
-    exact[4:] = (np.array([1.0, 0.2, 0.05, 0.3, 0.0, 0.0]) - problem.initial0[0]) \
+    exact[:5] = (np.array([0.06, 0.025, 0.06, 0.6, 2.0]) - base) / base
+    exact[5:] = (np.array([1.0, 0.2, 0.05, 0.3, 0.0, 0.0]) - problem.initial0[0]) \
         / problem.initial_scale
     assert np.abs(problem.residuals(exact)).max() < 1e-9
 

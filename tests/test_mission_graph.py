@@ -14,7 +14,8 @@ import pytest
 
 from graph_helpers import WORKSPACE, executable
 
-# A 30 s mission through six node processes, and a second graph that fails on purpose.
+# A 30 s mission through six node processes (paced at 2x), and a second graph that fails
+# on purpose.
 pytestmark = pytest.mark.slow
 
 SCENARIO = WORKSPACE / "src" / "fish_bringup" / "scenarios" / "depth_hold.yaml"
@@ -29,7 +30,9 @@ def mission(ros, tmp_path_factory):
 
     run_dir = tmp_path_factory.mktemp("mission")
     scenario = load_scenario(SCENARIO, overrides=["duration=30.0"])
-    run = run_through_graph(scenario, run_dir, real_time_factor=1.0)
+    # Paced (the one graph test of --rate), at 2x: the lockstep loop keeps every tick
+    # whatever the pace, so a slower machine only takes longer.
+    run = run_through_graph(scenario, run_dir, real_time_factor=2.0)
     return scenario, run
 
 

@@ -7,7 +7,10 @@ positive roll lowers the right (starboard, -y) side, positive pitch lowers the n
 positive yaw turns the nose to the left (counter-clockwise seen from above, from east
 towards north). Quaternions are ``(x, y, z, w)``, as in ROS messages.
 
-The conversions are scipy's :class:`~scipy.spatial.transform.Rotation`; only the
+The conversions are closed forms, checked against scipy's
+:class:`~scipy.spatial.transform.Rotation` by ``test_rotations``; scipy itself decomposes
+only gimbal-locked quaternions, and is imported only then: importing ``scipy.spatial``
+takes 0.6 s, and every node and every headless run imports this module. Only the
 integrator's own quaternion algebra, which JAX must trace, stays in ``fish_sim.core.lie``.
 Every function but :func:`yaw_from_quaternion` takes one rotation or a stack of them
 (leading axes), and returns arrays of the matching shape.
@@ -23,7 +26,6 @@ import warnings
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.spatial.transform import Rotation
 
 __all__ = [
     "quaternion_from_rpy",
@@ -70,9 +72,16 @@ def quaternion_from_rpy(rpy: ArrayLike) -> np.ndarray:
     numpy.ndarray, shape (..., 4)
         Unit quaternion with ``w >= 0`` (the one of the pair nearer the identity).
     """
-    rpy = np.asarray(rpy, dtype=float)
-    q = Rotation.from_euler("ZYX", rpy[..., ::-1].reshape(-1, 3)).as_quat(canonical=True)
-    return q.reshape(rpy.shape[:-1] + (4,))
+    half = 0.5 * np.asarray(rpy, dtype=float)
+    (cr, cp, cy), (sr, sp, sy) = np.moveaxis(np.cos(half), -1, 0), np.moveaxis(np.sin(half), -1, 0)
+    q = np.stack([sr * cp * cy - cr * sp * sy,
+                  cr * sp * cy + sr * cp * sy,
+                  cr * cp * sy - sr * sp * cy,
+                  cr * cp * cy + sr * sp * sy], axis=-1)
+    # scipy's canonical sign: w > 0, and where w = 0 the first non-zero of x, y, z.
+    x, y, z, w = np.moveaxis(q, -1, 0)
+    lead = np.where(w != 0.0, w, np.where(x != 0.0, x, np.where(y != 0.0, y, z)))
+    return np.where(lead[..., None] < 0.0, -q, q)
 
 
 def rpy_from_quaternion(q: ArrayLike) -> np.ndarray:
@@ -110,6 +119,8 @@ def rpy_from_quaternion(q: ArrayLike) -> np.ndarray:
     if np.any(locked):
         # Both atan2 there divide rounding by rounding; scipy decomposes such rows exactly
         # (roll 0, yaw carrying the turn) and warns about it, which is documented above.
+        from scipy.spatial.transform import Rotation  # lazy: 0.6 s, and only needed here
+
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)
             unit = np.stack([x[locked], y[locked], z[locked], w[locked]], axis=-1)
@@ -136,5 +147,8 @@ def rotation_from_rpy(rpy: ArrayLike) -> np.ndarray:
         Proper orthogonal matrices.
     """
     rpy = np.asarray(rpy, dtype=float)
-    matrix = Rotation.from_euler("ZYX", rpy[..., ::-1].reshape(-1, 3)).as_matrix()
-    return matrix.reshape(rpy.shape[:-1] + (3, 3))
+    (cr, cp, cy), (sr, sp, sy) = np.moveaxis(np.cos(rpy), -1, 0), np.moveaxis(np.sin(rpy), -1, 0)
+    rows = [[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr]]
+    return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)

@@ -59,6 +59,7 @@ PYPI_ONLY = {
     "foxglove": "foxglove-sdk",
     "websockets": "websockets",
     "distributed": "distributed",
+    "dask": "dask",
 }
 # ROS packages the workspace imports (the import name is the package name).
 ROS_PACKAGES = {

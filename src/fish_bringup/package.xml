@@ -46,8 +46,9 @@
   <!-- PyPI only (no rosdep key): protobuf -->
   <!-- The compiled backend of fish run and fish sweep, and fish brackets (through fish_sim). -->
   <!-- PyPI only (no rosdep key): jax -->
-  <!-- Sweeps on a Dask cluster (the scheduler option of fish sweep). -->
+  <!-- Sweeps and fits on a Dask cluster (the scheduler option of fish sweep and fish fit). -->
   <!-- PyPI only (no rosdep key): distributed -->
+  <!-- PyPI only (no rosdep key): dask -->
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>

@@ -174,3 +174,16 @@ def test_euler_angles_agree_with_scipy():
     q = np.random.default_rng(7).normal(size=(500, 4))
     ypr = Rotation.from_quat(q).as_euler("ZYX")
     assert_allclose(rpy_from_quaternion(q), ypr[:, ::-1], atol=1e-12)
+
+
+def test_quaternions_and_matrices_agree_with_scipy_sign_included():
+    from scipy.spatial.transform import Rotation
+
+    rpy = np.random.default_rng(11).uniform(-4.0, 4.0, size=(500, 3))
+    # Half turns about each axis and their compositions: w = 0, where the sign is decided
+    # by the first non-zero of x, y, z.
+    rpy[:6] = [[np.pi, 0, 0], [0, 0, np.pi], [0, 0, -np.pi], [-np.pi, 0, 0],
+               [np.pi, 0, np.pi], [0, np.pi, 0]]
+    expected = Rotation.from_euler("ZYX", rpy[:, ::-1])
+    assert_allclose(quaternion_from_rpy(rpy), expected.as_quat(canonical=True), atol=1e-15)
+    assert_allclose(rotation_from_rpy(rpy), expected.as_matrix(), atol=1e-15)

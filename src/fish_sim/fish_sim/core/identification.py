@@ -371,11 +371,9 @@ class _Problem:
     cache: dict = field(default_factory=dict)
 
     def __post_init__(self):
-        # Each recording is replayed on its own (a batch of one): the traced step is then
-        # the same whatever the number of recordings, so a fit and its held-out predictions
-        # compile it once, and no recording is padded to the longest.
-        self.commands = [held_commands(r, self.dt, int(math.ceil(r.duration / self.dt)) + 1)
-                         [:, None] for r in self.recordings]
+        self.steps = int(math.ceil(max(r.duration for r in self.recordings) / self.dt)) + 1
+        self.commands = np.stack([held_commands(r, self.dt, self.steps)
+                                  for r in self.recordings], axis=1)
         self.n_global = len(self.theta0)
         self.n_local = len(INITIAL_NAMES)
         self.initial0 = np.stack([r.initial_guess() for r in self.recordings])
@@ -402,11 +400,7 @@ class _Problem:
         return model, ModelConstants.collect(model), self.initial_states(model, local)
 
     def evaluate(self, x, tangents: bool):
-        """Each recording's observables at t = k dt and, when ``tangents``, their d/dx.
-
-        Returns two lists over the recordings: arrays (S+1, 4) (S the recording's steps)
-        and arrays (T, S+1, 4) for the T tangents of :meth:`_tangent_directions`, or None.
-        """
+        """Observables (S+1, B, 4) at t = k dt, and d/dx (n, S+1, B, 4) when ``tangents``."""
         key = x.tobytes()
         cached = self.cache.get(key)
         if cached is not None and (cached[1] is not None or not tangents):
@@ -416,20 +410,15 @@ class _Problem:
         if self.traced is None:
             self.traced = _traced_model(model, self._varying_paths(theta, constants), self.dt)
         values = [np.asarray(constants[p], dtype=float) for p in self.traced.paths]
-        start = _observables(state0, np)
-        if tangents:
+        if not tangents:
+            seen, _ = self.traced.run(values, state0, self.commands)
+            d_full = None
+        else:
             d_values, d_state = self._tangent_directions(theta, local, model)
-            d_start = self._d_observables0(theta, local, d_state)
-        full, d_full = [], [] if tangents else None
-        for b, commands in enumerate(self.commands):
-            one = slice(b, b + 1)
-            if not tangents:
-                seen, _ = self.traced.run(values, state0[one], commands)
-            else:
-                seen, d_seen = self.traced.run(values, state0[one], commands, d_values,
-                                               d_state[:, one])
-                d_full.append(np.concatenate([d_start[:, None, b], d_seen[:, :, 0]], axis=1))
-            full.append(np.concatenate([start[None, b], seen[:, 0]]))
+            seen, d_seen = self.traced.run(values, state0, self.commands, d_values, d_state)
+            d0 = self._d_observables0(theta, local, d_state)
+            d_full = np.concatenate([d0[:, None], d_seen], axis=1)
+        full = np.concatenate([_observables(state0, np)[None], seen])
         self.cache = {key: (full, d_full)}
         return full, d_full
 
@@ -488,12 +477,12 @@ class _Problem:
                          / (2 * h) for d in d_state])
 
     # ------------------------------------------------------------------ residuals
-    def sample(self, series, t):
-        """Interpolate a series (..., S+1) on t = k dt linearly at ``t`` (exact on the grid)."""
-        last = series.shape[-1] - 1
-        position = np.clip(np.asarray(t) / self.dt, 0, last)
-        low = np.minimum(np.floor(position + 1e-9).astype(int), last - 1)
+    def sample(self, full, recording_index, channel_index, t):
+        """Linear interpolation of observable series at stamps ``t`` (exact on the grid)."""
+        position = np.clip(np.asarray(t) / self.dt, 0, full.shape[-3] - 1)
+        low = np.minimum(np.floor(position + 1e-9).astype(int), full.shape[-3] - 2)
         weight = np.clip(position - low, 0.0, 1.0)
+        series = full[..., recording_index, channel_index]
         return series[..., low] * (1 - weight) + series[..., low + 1] * weight
 
     def residuals(self, x, tangents=False):
@@ -504,14 +493,14 @@ class _Problem:
         for b, recording in enumerate(self.recordings):
             for c, channel in enumerate(CHANNELS):
                 t, measured = _channel(recording, channel)
-                predicted = self.sample(full[b][:, c], t)
+                predicted = self.sample(full, b, c, t)
                 error = measured - predicted
                 if channel == "yaw":
                     error = (error + np.pi) % (2 * np.pi) - np.pi
                 sigma = self.noise.of(channel)
                 parts.append(error / sigma)
                 if tangents:
-                    d_pred = self.sample(d_full[b][:, :, c], t)  # (tangents, m)
+                    d_pred = self.sample(d_full, b, c, t)  # (tangents, m)
                     block = np.zeros((len(t), n_x))
                     block[:, :self.n_global] = -d_pred[:self.n_global].T / sigma
                     start = self.n_global + b * self.n_local
@@ -582,7 +571,7 @@ def predict(recording: Recording, build_model, theta, dt: float,
     out = {}
     for c, channel in enumerate(CHANNELS):
         t, _ = _channel(recording, channel)
-        out[channel] = (t, problem.sample(full[0][:, c], t))
+        out[channel] = (t, problem.sample(full, 0, c, t))
     return out
 
 

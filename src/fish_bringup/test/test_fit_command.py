@@ -227,7 +227,8 @@ def test_a_bag_with_pressure_but_no_depth_reads_depth_through_the_drivers_calibr
 
 
 # The full model never reads the simplified model's mass; with TRUE's keys these are the
-# keys of tests/test_fit_graph.py and the Jacobian test (one compiled step a session).
+# keys of tests/test_fit_graph.py and the Jacobian test (one compiled step of one recording
+# a session).
 UNSEEN_FIT = ["--params", ",".join([*TRUE, "simplified.mass"]), "--json",
               "--max-evaluations", "4"]
 

@@ -76,7 +76,8 @@ def test_initial_guess_averages_the_first_readings():
 def test_traced_jacobian_equals_central_differences_of_the_prediction():
     from fish_sim.core.identification import _Problem
 
-    # The keys of tests/test_fit_graph.py: the same traced step, compiled once a session.
+    # The keys of tests/test_fit_graph.py: the traced step of one recording, compiled once a
+    # session for the tests that fit or predict one recording with them.
     # (body.drag_coefficients[0]: the surge entry of the base file's [0.5, 1.0, 1.0];
     # simplified.mass: a parameter the full model never reads.)
     keys = ["caudal_fin.lift_slope_per_deg", "body.buoyancy_center_height",

@@ -20,7 +20,8 @@ with the base and the fitted vehicle), with ``--variants`` also ``variants``.
 The fit, the base vehicle's held-out prediction and each variant's fit are independent
 (:mod:`fish_bringup.fit.tasks`): one after another here, or with ``--scheduler`` as Dask
 tasks on a running scheduler (``tcp://host:8786``) or on ``local:N`` worker processes, as
-``fish sweep`` runs its chunks. The results do not depend on where they ran. The
+``fish sweep`` runs its chunks. A job computes the same there as here, except that
+numpy's BLAS thread count (one in Dask's workers) can change the last bits. The
 recordings of one fit are a single simulation batch, and its Jacobian is exact (no
 finite-difference columns to spread).
 
@@ -144,7 +145,9 @@ def fit_command(args: argparse.Namespace) -> int:
         print(f"fish fit: {error}", file=sys.stderr)
         return EXIT_UNAVAILABLE
     main_fit = outcomes[0]
-    failed = [outcome.error for outcome in outcomes[:2 if held_out else 1] if outcome.error]
+    # The fit, and the base vehicle's held-out prediction if any: a variant may fail alone.
+    failed = [outcome.error for outcome in outcomes[:len(jobs) - len(variant_options)]
+              if outcome.error]
     if failed:
         print(f"fish fit: the fit failed: {failed[0]}", file=sys.stderr)
         return 1

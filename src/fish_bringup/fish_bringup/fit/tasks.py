@@ -6,9 +6,8 @@ itself with its held-out prediction, the base vehicle's held-out prediction, and
 Each is a :class:`FitJob`, run by :func:`run_fit_job` in this process or as a Dask task
 on the workers of ``--scheduler`` (:func:`fish_bringup.sweep.cluster.run_tasks`). A job
 carries everything it needs (the parsed recordings and the vehicle tree, not paths), so a
-worker on another machine needs neither the bags nor the base vehicle file. Within a job,
-a worker reuses what it compiled for an earlier one (the traced step of the same model
-and keys) and JAX's persistent cache.
+worker on another machine needs neither the bags nor the base vehicle file. A worker
+keeps what it traced for one job (the step of the same model and keys) for the next.
 
 No ROS, no wall clock.
 """

@@ -274,11 +274,8 @@ class PrescribedShapeIntegrator(ABC):
         """
         from jax import lax, tree_util  # a traced namespace implies JAX
 
-        def stacked(*per_stage):
-            return xp.stack(per_stage)
-
         inputs = (xp.asarray([0.0, 0.5 * dt, 0.5 * dt, dt]), xp.asarray([1.0, 2.0, 2.0, 1.0]),
-                  xp.stack(shapes), tree_util.tree_map(stacked, *terms),
+                  xp.stack(shapes), tree_util.tree_map(lambda *stage: xp.stack(stage), *terms),
                   None if forces is None else xp.stack(forces))
 
         def one_stage(carry, stage_input):

@@ -99,9 +99,12 @@ def run_node(node_factory: Callable[[], Node], args: Sequence[str] | None = None
         else:
             raise
     finally:
+        # The context first: a stop signal's shutdown runs in the signal thread, and this
+        # waits for it to finish (both hold the context's lock), so the executor and the
+        # node are never torn down while the context's shutdown is still running.
+        rclpy.try_shutdown()
         executor.shutdown()
         if node is not None:
             node.destroy_node()
-        rclpy.try_shutdown()
         stop.ignore_from_now()
     return status

@@ -15,7 +15,6 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from fish_bringup.bag import NotMcapError
 from fish_bringup.mission_bag import trajectory_from_bag
@@ -112,6 +111,9 @@ class FishDrawing:
         ``body_side``, ``body_top``, ``peduncle`` (joint to caudal joint), ``caudal``,
         ``fin_right``, ``fin_left``.
         """
+        # Imported here, not with the module: every ``fish`` command imports this one.
+        from scipy.spatial.transform import Rotation
+
         base, *links = robot_transforms(self._links, position, quaternion, joints)
         body = Rotation.from_quat(base.rotation)
 

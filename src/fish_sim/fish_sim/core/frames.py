@@ -13,7 +13,6 @@ from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.spatial.transform import Rotation
 
 from .links import Links
 
@@ -60,6 +59,9 @@ def link_transforms(links: Links, joints: ArrayLike) -> tuple[np.ndarray, np.nda
     rotations : numpy.ndarray, shape (4, 4)
         Quaternions (x, y, z, w), base_link <- link.
     """
+    # Imported here: scipy.spatial costs 0.15 s, paid only by the processes that draw frames.
+    from scipy.spatial.transform import Rotation
+
     pose = links.poses(np.asarray(joints, dtype=float).reshape(1, 4))[0]
     return pose[:, :3, 3].copy(), Rotation.from_matrix(pose[:, :3, :3]).as_quat()
 

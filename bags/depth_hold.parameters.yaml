@@ -2,6 +2,7 @@ recorder:
   ros__parameters:
     output: depth_hold.mcap
     use_sim_time: true
+    overwrite: false
 simulator:
   ros__parameters:
     model: full

@@ -42,15 +42,18 @@ def _stamp_ns(message):
 def _publish_times(bag):
     """``{series: {stamp_ns: publish_ns}}`` of the messages on the tick's critical path."""
     from fish_bringup.bag import read_messages
+    from fish_graph import topics
 
     series = defaultdict(dict)
-    wanted = ["/sim/pressure", "/clock", "/servo_command", "/lockstep/progress"]
+    reporters = ("pdcr4010_driver", "depth_controller")
+    wanted = ["/sim/pressure", "/clock", "/servo_command",
+              *(f"/{topics.lockstep_progress(name)}" for name in reporters)]
     for item in read_messages(bag, topics=wanted):
         m = item.message
         if item.topic == "/clock":
             stamp = m.clock.sec * 1_000_000_000 + m.clock.nanosec
             series["clock"][stamp] = item.publish_time_ns
-        elif item.topic == "/lockstep/progress":
+        elif item.topic.endswith("/lockstep_progress"):
             series[m.node].setdefault(_stamp_ns(m), item.publish_time_ns)
         else:
             series[item.topic].setdefault(_stamp_ns(m), item.publish_time_ns)

@@ -80,14 +80,13 @@ def test_control_core_reproduces_the_recorded_commands(ros):
 def test_running_controller_node_reproduces_the_recorded_commands(ros, env, domain_id,
                                                                   tmp_path):
     from fish_graph.qos import COMMAND_QOS, LOCKSTEP_QOS
-    from fish_graph.topics import LOCKSTEP_PROGRESS
+    from fish_graph.topics import lockstep_progress
     from fish_msgs.msg import Depth, GaitState, LockstepProgress, ServoCommand
 
     recorded = _recorded_commands()
-    progress = f"/{LOCKSTEP_PROGRESS}"
+    progress = f"/{lockstep_progress('pdcr4010_driver')}"
     # The recorded bytes themselves, in recording order.
-    inputs = [(m.topic, m.data) for m in read_messages(BAG, topics=[*INPUTS, progress])
-              if m.topic != progress or m.message.node == "pdcr4010_driver"]
+    inputs = [(m.topic, m.data) for m in read_messages(BAG, topics=[*INPUTS, progress])]
     received = []
     with process_group(env, tmp_path / "logs") as group, graph_probe(domain_id) as probe:
         # The recording's parameters, lockstep included: the node takes every stream
@@ -100,7 +99,7 @@ def test_running_controller_node_reproduces_the_recorded_commands(ros, env, doma
         publishers = {
             "/depth": probe.node.create_publisher(Depth, "depth", LOCKSTEP_QOS),
             "/gait_state": probe.node.create_publisher(GaitState, "gait_state", LOCKSTEP_QOS),
-            progress: probe.node.create_publisher(LockstepProgress, LOCKSTEP_PROGRESS,
+            progress: probe.node.create_publisher(LockstepProgress, progress.lstrip("/"),
                                                   LOCKSTEP_QOS),
         }
         assert probe.spin_until(lambda: all(p.get_subscription_count() > 0

@@ -87,6 +87,22 @@ def test_sim_time_puts_the_whole_loop_in_lockstep():
     assert not any("lockstep" in values for name, values in free.items() if name != "simulator")
 
 
+def test_each_loop_node_waits_for_the_progress_of_the_nodes_of_the_run_it_depends_on():
+    from fish_bringup.graph_description import loop_inputs
+
+    run = ["recorder", "simulator", "pdcr4010_driver", "gait_generator", "depth_controller"]
+    inputs = loop_inputs(run)
+    assert set(inputs) == {"simulator", "pdcr4010_driver", "gait_generator",
+                           "depth_controller"}  # the recorder is not in the loop
+    progress = {name: [t for t in topics if t.endswith("/lockstep_progress")]
+                for name, topics in inputs.items()}
+    # The gait generator waits for the controller that runs, not for an absent one.
+    assert progress == {"simulator": [], "pdcr4010_driver": [],
+                        "gait_generator": ["/depth_controller/lockstep_progress"],
+                        "depth_controller": ["/pdcr4010_driver/lockstep_progress"]}
+    assert "/clock" in inputs["gait_generator"] and "/depth" in inputs["depth_controller"]
+
+
 @pytest.mark.slow
 def test_the_launch_graph_in_lockstep_is_released_once_the_loop_is_up(ros, env, domain_id,
                                                                       tmp_path):

@@ -63,10 +63,7 @@ def test_lockstep_runs_record_identical_data(runs, other):
     assert {"/servo_command", "/depth", "/sim/odom", "/depth_controller/command"} <= set(first)
     for topic in first:
         assert len(first[topic]) == len(second[topic]), topic
-        if topic == "/lockstep/progress":  # several senders, interleaved as they came
-            assert sorted(first[topic]) == sorted(second[topic])
-        else:
-            assert first[topic] == second[topic], f"{topic} differs between the runs"
+        assert first[topic] == second[topic], f"{topic} differs between the runs"
 
 
 def test_no_command_is_lost_and_the_summary_says_so(runs):

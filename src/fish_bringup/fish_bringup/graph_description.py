@@ -34,16 +34,32 @@ DRIVERS = ("hmr3300_driver", "pdcr4010_driver")
 LOCKSTEP_SOURCES = {"depth_controller": "pdcr4010_driver",
                     "heading_controller": "hmr3300_driver"}
 # In lockstep, what each node of the loop must hear before the first tick (a message sent
-# before its subscription is matched is lost to it, and the loop would wait for it).
+# before its subscription is matched is lost to it, and the loop would wait for it), beside
+# the progress of the nodes it waits for (loop_inputs).
 LOOP_INPUTS = {
     "simulator": ("/servo_command",),
     "pdcr4010_driver": ("/sim/pressure",),
     "hmr3300_driver": ("/sim/imu",),
-    "gait_generator": ("/clock", "/lockstep/progress", "/depth_controller/command",
-                       "/heading_controller/command"),
-    "depth_controller": ("/depth", "/gait_state", "/lockstep/progress"),
-    "heading_controller": ("/imu", "/gait_state", "/lockstep/progress"),
+    "gait_generator": ("/clock", "/depth_controller/command", "/heading_controller/command"),
+    "depth_controller": ("/depth", "/gait_state"),
+    "heading_controller": ("/imu", "/gait_state"),
 }
+
+
+def loop_inputs(nodes: list[str]) -> dict[str, tuple[str, ...]]:
+    """Return what each loop node of a run must hear before the first tick, by node.
+
+    :data:`LOOP_INPUTS`, and the ``<node>/lockstep_progress`` of each node it waits for in
+    this run: a controller its driver, the gait generator the controllers that run.
+    """
+    controllers = [name for name in LOCKSTEP_SOURCES if name in nodes]
+    waits_for = {name: [LOCKSTEP_SOURCES[name]] for name in controllers}
+    waits_for["gait_generator"] = controllers
+    return {name: LOOP_INPUTS[name] + tuple(f"/{source}/lockstep_progress"
+                                            for source in waits_for.get(name, ()))
+            for name in nodes if name in LOOP_INPUTS}
+
+
 # The packages' parameter files, by node (the launch files start from these).
 CONFIG_FILES = {
     "recorder": ("fish_bringup", "recorder.yaml"),

@@ -454,7 +454,7 @@ class _LastTick:
     subscriptions exist from the start (a report sent before one is matched is lost to it),
     but the executor never wakes for them: on 2 cores this process would otherwise spend
     as much CPU per tick as a node of the loop. :meth:`take` empties their queues, whose
-    depth keeps the latest reports of every reporter.
+    depth keeps the latest reports.
     """
 
     def __init__(self, node: Any, params: dict[str, Any]) -> None:
@@ -466,8 +466,10 @@ class _LastTick:
         reporters = (*DRIVERS, *LOCKSTEP_SOURCES, "gait_generator")
         self.waiting = [n for n in reporters if n in params]
         self.done: dict[str, int] = {}
-        self._progress = create_taken_subscription(
-            node, LockstepProgress, f"/{topics.LOCKSTEP_PROGRESS}", PROGRESS_QOS)
+        self._progress = {
+            name: create_taken_subscription(
+                node, LockstepProgress, f"/{topics.lockstep_progress(name)}", PROGRESS_QOS)
+            for name in self.waiting if name != "gait_generator"}
         self._commands = create_taken_subscription(
             node, ServoCommand, f"/{topics.SERVO_COMMAND}", COMMAND_QOS)
 
@@ -475,8 +477,9 @@ class _LastTick:
         """Take the reports queued since the last call."""
         from fish_graph.events import take_queued
 
-        for message, _ in take_queued(self._progress):
-            self._report(message.node, message)
+        for name, subscription in self._progress.items():
+            for message, _ in take_queued(subscription):
+                self._report(name, message)
         for message, _ in take_queued(self._commands):
             self._report("gait_generator", message)
 
@@ -654,7 +657,8 @@ def _run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
         pids = {name: p.pid for name, p in graph.processes.items()}
         wanted_topics = list(REQUIRED_TOPICS) + (["/clock"] if sim_time else [])
         if lockstep:
-            wanted_topics.append(f"/{topics.LOCKSTEP_PROGRESS}")
+            wanted_topics += [f"/{topics.lockstep_progress(name)}" for name in params
+                              if name in DRIVERS or name in LOCKSTEP_SOURCES]
         for name, names in CONTROLLER_TOPICS.items():
             if name in params:
                 wanted_topics += names

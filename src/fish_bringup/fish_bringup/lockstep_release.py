@@ -4,7 +4,7 @@ In lockstep the simulator publishes tick 0 once and waits for its servo command;
 sent before a subscriber is matched is lost to it, and the loop would then wait for ever.
 So the simulator starts paused (the sim-time rule of
 :mod:`fish_bringup.graph_description`) and is released by ``~/pause(false)`` only once
-every input of :data:`~fish_bringup.graph_description.LOOP_INPUTS` is subscribed by the
+every input of :func:`~fish_bringup.graph_description.loop_inputs` is subscribed by the
 node that needs it, plus :data:`DISCOVERY_SETTLE` for the nodes' own discovery of each
 other (this process sees the endpoints; another pair of participants matches a little
 later). ``fish run --ros`` does this itself (:mod:`fish_bringup.graph_run`);
@@ -21,7 +21,7 @@ from typing import Any
 from rclpy.node import Node
 from std_srvs.srv import SetBool
 
-from fish_bringup.graph_description import LOOP_INPUTS
+from fish_bringup.graph_description import LOOP_INPUTS, loop_inputs
 from fish_graph.node_main import run_node
 from fish_graph.params import declare
 
@@ -39,7 +39,8 @@ def unheard_loop_inputs(node: Any, names: Iterable[str]) -> list[str]:
     names : iterable of str
         The nodes of the run (those without loop inputs are skipped).
     """
-    return [f"{name} on {topic}" for name in names for topic in LOOP_INPUTS.get(name, ())
+    return [f"{name} on {topic}" for name, inputs in loop_inputs(list(names)).items()
+            for topic in inputs
             if not any(info.node_name == name
                        for info in node.get_subscriptions_info_by_topic(topic))]
 

@@ -8,9 +8,10 @@ exactly. Parameters are in the paper's (user) units and converted at this edge w
 topic, becomes a configuration event stamped with the latest header stamp received.
 
 Lockstep simulated time (``lockstep: true``): the ``fish_msgs/LockstepProgress`` of the
-driver named by ``lockstep_source`` is the measurement stream's watermark (pushed as a
-``"watermark"`` event; progress of other nodes is ignored), and after publishing what a
-message produced the node publishes its own progress,
+driver named by ``lockstep_source`` (on ``<driver>/lockstep_progress``, the only progress
+the node subscribes to) is the measurement stream's watermark (pushed as a
+``"watermark"`` event), and after publishing what a message produced the node publishes
+its own progress on ``~/lockstep_progress``,
 :attr:`~fish_control.core.replay.ControllerReplay.progress_ns`, whenever it changed, so the
 gait generator sees a command before the progress that covers its stamp.
 """
@@ -105,7 +106,7 @@ class CycleControllerNode(StackEvents, Node):
         self._lockstep = declare(
             self, "lockstep", False,
             "Lockstep simulated time: take lockstep_source's progress as the measurement "
-            "watermark and publish this node's progress on lockstep/progress",
+            "watermark and publish this node's progress on ~/lockstep_progress",
             read_only=True)
         self._lockstep_source = declare(
             self, "lockstep_source", "",
@@ -138,8 +139,9 @@ class CycleControllerNode(StackEvents, Node):
         self._reported_ns = None
         if self._lockstep:
             self._progress_pub = self.create_publisher(
-                LockstepProgress, topics.LOCKSTEP_PROGRESS, PROGRESS_QOS)
-            self.create_subscription(LockstepProgress, topics.LOCKSTEP_PROGRESS,
+                LockstepProgress, topics.lockstep_progress(self.get_name()), PROGRESS_QOS)
+            self.create_subscription(LockstepProgress,
+                                     topics.lockstep_progress(self._lockstep_source),
                                      self._on_progress, PROGRESS_QOS)
 
     # ------------------------------------------------------------- to override
@@ -157,8 +159,7 @@ class CycleControllerNode(StackEvents, Node):
                                                   self.measurement_of(msg)))
 
     def _on_progress(self, msg):
-        if msg.node == self._lockstep_source:
-            self._publish(self.controller_replay.push("watermark", header_stamp_ns(msg)))
+        self._publish(self.controller_replay.push("watermark", header_stamp_ns(msg)))
 
     def _on_gait_state(self, msg):
         if not (math.isfinite(msg.period) and msg.period > 0.0):

@@ -26,10 +26,11 @@ Lockstep simulated time (``lockstep: true``): the ticks come from the simulator'
 grid), not from a timer, which would first fire a period after it was made and so never
 publish the command for t = 0 that the simulator waits for. The tick at ``t_k`` is
 published only once every controller in ``lockstep_controllers`` has reported
-``fish_msgs/LockstepProgress`` at or after the previous tick's stamp (``t_k - T``; the first
-tick waits for nothing): then every contribution stamped before ``t_k`` is in. A tick
-whose progress is missing when its clock arrives is deferred and published, with its own
-stamp, from the progress callback that completes it; one publication per tick.
+``fish_msgs/LockstepProgress`` (on ``<controller>/lockstep_progress``) at or after the
+previous tick's stamp (``t_k - T``; the first tick waits for nothing): then every
+contribution stamped before ``t_k`` is in. A tick whose progress is missing when its clock
+arrives is deferred and published, with its own stamp, from the progress callback that
+completes it; one publication per tick.
 
 Joint program (``joint_bias``, ``joint_terms_<joint>``; read-only): a scenario's open-loop
 ``joints:`` inputs, ``b_i + sum_k a_ik sin(w_ik t + phi_ik)`` (:mod:`fish_control.core.
@@ -152,8 +153,10 @@ class GaitGenerator(StackEvents, Node):
         self._timer = None
         self._next_tick_ns = None
         if self._lockstep:
-            self.create_subscription(LockstepProgress, topics.LOCKSTEP_PROGRESS,
-                                     self._on_progress, PROGRESS_QOS)
+            for name in self._lockstep_controllers:
+                self.create_subscription(
+                    LockstepProgress, topics.lockstep_progress(name),
+                    lambda msg, name=name: self._on_progress(name, msg), PROGRESS_QOS)
             # Ticks come from the simulator's /clock itself, not from a timer on it: a
             # timer first fires one period after it is made, so it would never publish
             # the command for t = 0 that the simulator waits for.
@@ -250,10 +253,9 @@ class GaitGenerator(StackEvents, Node):
             return
         self._incoming.append((header_stamp_ns(msg), source, offsets))
 
-    def _on_progress(self, msg):
-        if msg.node in self._lockstep_controllers:
-            self._progress[msg.node] = header_stamp_ns(msg)
-            self._publish_ready_ticks()
+    def _on_progress(self, controller, msg):
+        self._progress[controller] = header_stamp_ns(msg)
+        self._publish_ready_ticks()
 
     def _tick(self):
         self._step(self.get_clock().now().nanoseconds)

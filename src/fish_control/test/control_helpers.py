@@ -207,7 +207,7 @@ class ControllerFeed:
             elif kind == "watermark":
                 sender = value or self.node.get_parameter("lockstep_source").value
                 msg = LockstepProgress(node=sender)
-                topic = topics.LOCKSTEP_PROGRESS
+                topic = topics.lockstep_progress(sender)
             else:
                 msg = self.measurement_message(ns, value, **options)
                 topic = self.measurement_topic

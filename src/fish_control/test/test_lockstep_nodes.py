@@ -30,6 +30,12 @@ def progress(node_name, ns):
     return msg
 
 
+def progress_topics(node):
+    """Return the progress topics ``node`` subscribes to, sorted."""
+    return sorted(s.topic_name for s in node.subscriptions
+                  if s.topic_name.endswith("/lockstep_progress"))
+
+
 def contribute(node, ns, fin):
     """Deliver a depth controller command (fins at ``fin`` rad) stamped ``ns``."""
     from fish_control.controller_node import time_msg
@@ -83,14 +89,15 @@ class LockstepGenerator:
     def report(self, ns, sender="depth_controller"):
         from fish_graph import topics
 
-        deliver(self.node, topics.LOCKSTEP_PROGRESS, progress(sender, ns))
+        deliver(self.node, topics.lockstep_progress(sender), progress(sender, ns))
 
 def test_generator_defers_each_tick_until_the_controller_has_reported_the_previous_one(
         harness):
     gen = LockstepGenerator(harness)
     t1 = gen.tick()
     assert t1 - gen.ticks[0] == TICK
-    gen.report(gen.ticks[0], sender="pdcr4010_driver")  # not a listed controller
+    # It hears only the listed controller's progress.
+    assert progress_topics(gen.node) == ["/depth_controller/lockstep_progress"]
     gen.report(gen.ticks[0] - 1)  # not yet up to the previous tick
     assert len(gen.servo) == 1
     gen.report(gen.ticks[0])
@@ -178,7 +185,7 @@ class DepthFeed:
         self.feed = Feed(node, topics.DEPTH, topics.DEPTH_SETPOINT, topics.DEPTH_COMMAND,
                          topics.DEPTH_STATE)
         self.log = []
-        for topic in (topics.DEPTH_COMMAND, topics.LOCKSTEP_PROGRESS):
+        for topic in (topics.DEPTH_COMMAND, topics.lockstep_progress("depth_controller")):
             publisher = next(p for p in node.publishers if p.topic_name == "/" + topic)
             send = publisher.publish
             publisher.publish = (lambda msg, topic=topic, send=send:
@@ -204,12 +211,13 @@ def test_controller_reports_progress_after_its_commands_whatever_the_arrival_ord
     assert sum(o.output.updated for o in expected) >= 3
     assert any(o.kind == "measurement" for o in expected)  # the invalid readings
     depth = DepthFeed(harness)
-    foreign = ("watermark", ticks[-1][0][1] + 10 * TICK, "hmr3300_driver")  # ignored
-    depth.feed.send(events[:5] + [foreign] + events[5:])
+    # It hears only its driver's progress.
+    assert progress_topics(depth.feed.node) == ["/pdcr4010_driver/lockstep_progress"]
+    depth.feed.send(events)
     assert depth.outputs() == [(o.stamp_ns, list(o.output.offsets)) for o in expected]
     reported = []
     for i, (topic, msg) in enumerate(depth.log):
-        if topic == topics.LOCKSTEP_PROGRESS:
+        if topic == topics.lockstep_progress("depth_controller"):
             assert msg.node == "depth_controller"
             p = replay.header_stamp_ns(msg)
             reported.append(p)

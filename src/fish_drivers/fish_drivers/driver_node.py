@@ -41,7 +41,8 @@ reports are measured on the node clock (a sim sample counts at its truth's arriv
 Lockstep simulated time (``lockstep: true``, sim transport only): the whole path from the
 truth callback to the publish of the data messages is synchronous, so once the callback has
 published what a truth produced, the driver publishes ``fish_msgs/LockstepProgress`` on
-:data:`fish_graph.topics.LOCKSTEP_PROGRESS` stamped with that truth's stamp: a watermark,
+``~/lockstep_progress`` (:func:`fish_graph.topics.lockstep_progress`) stamped with that
+truth's stamp: a watermark,
 no message stamped at or before it is still to come. It is sent in every configured state
 (an inactive driver publishes nothing for those stamps: the watermark still holds).
 ``delay`` (wall s) makes the truth callback wait before each truth, a deliberately slow
@@ -140,7 +141,7 @@ class SensorDriver(StackEvents, LifecycleNode):
                       "sample, s (> stale_warn)", (0.01, 3600.0))
         self._declare("lockstep", False, "Lockstep simulated time (transport sim): after "
                       "publishing what each truth message produced, publish "
-                      f"fish_msgs/LockstepProgress on {topics.LOCKSTEP_PROGRESS} stamped "
+                      "fish_msgs/LockstepProgress on ~/lockstep_progress stamped "
                       "with the truth's stamp")
         self._declare("delay", 0.0, "For tests: wall-clock wait before handling each truth "
                       "message, s (transport sim; a deliberately slow node)", (0.0, 1.0))
@@ -312,7 +313,7 @@ class SensorDriver(StackEvents, LifecycleNode):
         self._outputs = self.create_outputs()
         if self._value("lockstep"):
             self._progress = self.create_publisher(
-                LockstepProgress, topics.LOCKSTEP_PROGRESS, PROGRESS_QOS)
+                LockstepProgress, topics.lockstep_progress(self.get_name()), PROGRESS_QOS)
         self._configured = True
         self.get_logger().info(f"configured: {self.DEVICE} on {self._transport.description}")
         return super().on_configure(state)

@@ -150,6 +150,8 @@ def test_lockstep_progress_follows_each_truths_samples_with_its_stamp(context, d
     progress = [m for kind, m in events if kind == "progress"]
     assert [_stamp_ns(m) for m in progress] == stamps  # one per truth, its stamp
     assert {m.node for m in progress} == {driver.get_name()}
+    # On the driver's own topic, which only the nodes waiting for it subscribe to.
+    assert driver._progress.topic_name == f"/{driver.get_name()}/lockstep_progress"
     samples = [m for kind, m in events if kind == "sample"]
     assert len(samples) == expected_messages
     # Each sample is stamped with the truth that rendered it and published before its

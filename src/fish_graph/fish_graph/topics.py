@@ -36,5 +36,12 @@ DEPTH_COMMAND = "depth_controller/command"
 DEPTH_STATE = "depth_controller/state"
 
 # Lockstep simulated time: fish_msgs/LockstepProgress from every node in the loop (the tick
-# each has finished), read by the nodes downstream of it.
-LOCKSTEP_PROGRESS = "lockstep/progress"
+# each has finished), each on its own topic, so that a node wakes only for the progress of
+# the nodes it waits for (every executor wake costs rclpy a few tenths of a millisecond).
+
+def lockstep_progress(node: str) -> str:
+    """Return the topic on which the loop node named ``node`` reports its progress.
+
+    Relative, so it resolves in the graph's namespace for the sender and its readers alike.
+    """
+    return f"{node}/lockstep_progress"

@@ -174,7 +174,8 @@ class BackendCosts:
         One step of the numpy closed loop (:class:`fish_bringup.closed_loop.ClosedLoop`:
         the step, the loop's sensors and the records).
     jax_start : float
-        Importing JAX and tracing the step, paid by every compiled run.
+        Importing JAX and tracing the step, paid by every compiled run (measured: 0.7-0.8
+        s and 0.6-0.7 s).
     jax_compile : float
         XLA's compile of the step when it is not in the persistent cache.
     jax_step : float
@@ -190,7 +191,7 @@ class BackendCosts:
 
     numpy_step: float = 0.8e-3
     numpy_closed_step: float = 1.5e-3
-    jax_start: float = 2.2
+    jax_start: float = 1.5
     jax_compile: float = 5.0
     jax_step: float = 0.1e-3
     jax_closed_step: float = 0.15e-3
@@ -287,10 +288,11 @@ def run_scenario(scenario: Scenario, model_factory: Callable[[Scenario], Any] | 
     duration : float, optional
         Overrides the scenario's duration, s.
     backend : {"auto", "numpy", "jax"}
-        Integrator of an open-loop run (:func:`fish_sim.core.simulate`): "jax" compiles
-        the step first (seconds, once per machine with the persistent cache), then runs it
-        several times faster; "auto" lets :func:`choose_backend` pick. A closed loop steps
-        with numpy: its command depends on the state at every step.
+        Integrator: "jax" compiles the step first (seconds, once per machine with the
+        persistent cache), then runs it several times faster (open loop
+        :func:`fish_sim.core.simulate`; closed loop a gait cycle per compiled call,
+        :func:`fish_bringup.closed_loop_batch.run_closed_loop`); "auto" lets
+        :func:`choose_backend` pick.
 
     Returns
     -------

@@ -17,7 +17,9 @@ lockstep, unpaced, as ``fish run --ros`` does, and prints
 - ``cpu``: CPU time of each node process during the mission (from ``/proc``, sampled every
   0.2 s), per tick: on 2 cores the graph cannot tick faster than half their sum.
 
-Usage: ``python bench/bench_lockstep.py [--duration S]``.
+Usage: ``python bench/bench_lockstep.py [--duration S] [--backend auto|numpy|jax]`` (the
+simulator's integrator, as ``fish run --ros --backend``; auto compiles the tick of this
+mission).
 """
 
 import argparse
@@ -124,6 +126,8 @@ def main(argv=None):
     """Run the mission and print its figures, one per line."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=40.0)
+    parser.add_argument("--backend", choices=("auto", "numpy", "jax"), default="auto",
+                        help="the simulator's integrator (fish run --ros --backend)")
     args = parser.parse_args(argv)
 
     from fish_bringup.graph_run import run_through_graph
@@ -134,13 +138,14 @@ def main(argv=None):
         sampler = _CpuSampler(run_dir)
         sampler.start()
         try:
-            run = run_through_graph(scenario, run_dir)
+            run = run_through_graph(scenario, run_dir, backend=args.backend)
         finally:
             sampler.done.set()
             sampler.join()
         summary = run.summary
         print(f"start-up: {summary['startup_time']:.2f} s (processes started -> simulator "
               f"released)")
+        print(f"simulator backend: {summary['backend']} ({summary['backend_reason']})")
         print(f"mission: {args.duration:g} s simulated in {summary['wall_time']:.2f} s of wall "
               f"time, {summary['real_time_factor']:.2f}x real time (target >= 3x), "
               f"{summary['commands_lost']} servo commands lost (target 0)")

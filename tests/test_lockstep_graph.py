@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 from mcap.reader import make_reader
 
 from graph_helpers import WORKSPACE
@@ -74,6 +75,11 @@ def test_no_command_is_lost_and_the_summary_says_so(runs):
         assert summary["longest_command_gap"] == pytest.approx(0.02, abs=1e-9)
         assert summary["lockstep_stalls"] == 0
         assert summary["startup_time"] > 0.0 and summary["real_time_factor"] > 0.0
+        # A 6 s mission is too short for the compiled tick to pay for JAX's start-up.
+        assert summary["backend"] == "numpy"
+        assert summary["backend_reason"].startswith("600 steps: about")
+        parameters = yaml.safe_load((Path(run.bag).parent / "parameters.yaml").read_text())
+        assert parameters["simulator"]["ros__parameters"]["backend"] == "numpy"
     # One command per 20 ms tick, from t = 0 to the end of the mission.
     assert len(_data_by_topic(runs["first"].bag)["/servo_command"]) == round(DURATION / 0.02) + 1
 

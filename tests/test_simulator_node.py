@@ -237,10 +237,37 @@ def test_reset_restarts_the_ticks_at_zero(harness):
     assert rig.clock_ns[-5:] == [k * TICK_NS for k in range(5)]
 
 
+def test_the_compiled_tick_publishes_the_truth_of_numpy_s_steps(harness):
+    """``backend: jax`` integrates each tick in one compiled call, to rounding numpy's steps."""
+    from fish_graph import topics
+
+    rigs = {backend: LockstepRig(harness, backend=backend) for backend in ("numpy", "jax")}
+    for rig in rigs.values():
+        rig.unpause()
+        assert rig.answer(40, peduncle=0.4) == [1] * 40
+    odom = {b: np.array([[m.pose.pose.position.x, m.pose.pose.position.y,
+                          m.pose.pose.position.z, m.pose.pose.orientation.x,
+                          m.pose.pose.orientation.y, m.pose.pose.orientation.z,
+                          m.pose.pose.orientation.w, m.twist.twist.linear.x,
+                          m.twist.twist.angular.z] for m in rig.truth[topics.SIM_ODOM]])
+            for b, rig in rigs.items()}
+    joints = {b: np.array([m.position for m in rig.truth[topics.JOINT_STATES]])
+              for b, rig in rigs.items()}
+    assert odom["jax"].shape == (41, 9)
+    assert np.abs(odom["jax"][-1, :3] - odom["numpy"][0, :3]).max() > 1e-3  # it swam
+    assert np.abs(odom["jax"] - odom["numpy"]).max() < 1e-12
+    assert np.abs(joints["jax"] - joints["numpy"]).max() < 1e-12
+    assert rigs["jax"].clock_ns == rigs["numpy"].clock_ns
+    assert rigs["jax"].status()["steps"] == rigs["numpy"].status()["steps"] == "80"
+
+
 @pytest.mark.parametrize(("parameters", "reason"), [
     (dict(step=0.003), "whole number of integration steps"),
     (dict(publish_clock=False, lockstep=True), "needs publish_clock"),
     (dict(lockstep=False), "needs lockstep"),
+    (dict(backend="jax", lockstep=False, real_time_factor=1.0), "full model's lockstep ticks"),
+    (dict(backend="jax", model="simplified"), "full model's lockstep ticks"),
+    (dict(backend="gpu"), "backend must be one of numpy, jax"),
 ])
 def test_an_inconsistent_time_base_is_refused(harness, parameters, reason):
     with pytest.raises(ValueError, match=reason):

@@ -17,6 +17,7 @@ the graph, so that ``fish run`` without ``--ros`` never loads them.
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
 import random
@@ -43,6 +44,14 @@ from fish_bringup.graph_description import (
 )
 from fish_bringup.metrics import summarize
 from fish_bringup.mission_bag import command_delivery, trajectory_from_bag
+from fish_bringup.runner import (
+    BACKEND_CHOICES,
+    BackendCosts,
+    BackendFacts,
+    choose_backend,
+    compiled_key,
+    default_model_factory,
+)
 from fish_bringup.scenario import Scenario, ScenarioError
 from fish_bringup.scenario.model import COMPASS_NOISE
 from fish_bringup.trajectory import RunResult, Trajectory
@@ -51,7 +60,7 @@ from fish_control.core.joint_program import JointProgram
 from fish_graph import stop_signals, topics
 from fish_graph.joints import JOINT_NAMES
 from fish_graph.node_main import SUPERVISOR_ENV
-from fish_sim.core import load_vehicle
+from fish_sim.core import load_vehicle, xla_cache
 
 # Topics the recorder must be subscribed to before the simulator is released (the graph's
 # relative names in the run's root namespace).
@@ -502,6 +511,68 @@ class _LastTick:
             say(f"the last tick was not finished by {waiting} within {STALL_TIMEOUT:.0f} s")
 
 
+# The simulator's integrator in lockstep, on runner.choose_backend's time model: a compiled
+# tick (one call for its two 10 ms steps) costs 0.34 ms of CPU against 2.9 ms for numpy's
+# steps (measured here, on the same loaded cores), and JAX's import and trace add about
+# 1.5 s to the simulator's start-up. The graph's own start-up (about 6 s) is paid either
+# way, so a cold compile (5-8 s, once per machine) is accepted up to 3x numpy's time.
+SIMULATOR_COSTS = BackendCosts(jax_step=0.17e-3, cold_slack=3.0)
+
+
+def simulator_backend(backend: str, scenario: Scenario, lockstep: bool,
+                      real_time_factor: float) -> tuple[str, str]:
+    """Return ``(backend, reason)`` of the simulator node's integrator in a graph run.
+
+    Parameters
+    ----------
+    backend : {"auto", "numpy", "jax"}
+        As asked (``fish run --ros --backend``); "auto" compiles the tick of an unpaced
+        lockstep run of the full model when the estimate says it pays
+        (:func:`fish_bringup.runner.choose_backend` with :data:`SIMULATOR_COSTS`).
+    scenario : fish_bringup.scenario.Scenario
+    lockstep : bool
+    real_time_factor : float
+        0 for an unpaced run.
+
+    Raises
+    ------
+    fish_bringup.scenario.ScenarioError
+        ``jax`` asked for a run that has no compiled tick (real time, or not the full
+        model).
+    """
+    if backend not in BACKEND_CHOICES:
+        raise ValueError(f"backend must be one of {BACKEND_CHOICES}, got {backend!r}")
+    if backend == "numpy":
+        return "numpy", "chosen with --backend"
+    unfit = ("real time: the simulator keeps pace with the wall clock" if not lockstep
+             else f"the {scenario.model} model has no compiled tick"
+             if scenario.model != "full" else None)
+    if backend == "jax":
+        if unfit:
+            raise ScenarioError([("--backend", f"jax compiles the full model's lockstep "
+                                               f"tick; this run is {unfit}")],
+                                scenario.source)
+        return "jax", "chosen with --backend"
+    if unfit:
+        return "numpy", unfit
+    if real_time_factor:
+        return "numpy", f"paced at {real_time_factor:g}x: the pace sets the wall time"
+    available = importlib.util.find_spec("jax") is not None
+    steps, key = _compiled_tick(scenario)
+    facts = BackendFacts(steps=steps, closed_loop=False, jax_available=available,
+                         jax_warm=available and xla_cache.is_warm(key))
+    return choose_backend(facts, SIMULATOR_COSTS)
+
+
+def _compiled_tick(scenario: Scenario) -> tuple[int, str]:
+    """Return the mission's integration steps and the warm key of the simulator's tick."""
+    model = default_model_factory(scenario)
+    dt = float(scenario.dt) if scenario.dt is not None else float(model.default_dt)
+    tick_steps = round(1.0 / (float(scenario.sensors.command_rate) * dt))
+    return (round(scenario.duration / dt),
+            compiled_key(scenario, model, dt, tick_steps=tick_steps))
+
+
 def run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
                       real_time_factor: float | None = None, domain_id: int | None = None,
                       progress: Callable[[str], None] | None = None,
@@ -511,7 +582,8 @@ def run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
                       bag: str | PathLike[str] | None = None,
                       lockstep: bool | None = None,
                       extra_parameters: dict[str, dict[str, Any]] | None = None,
-                      overwrite: bool = False, live_port: int | None = None) -> GraphRun:
+                      overwrite: bool = False, live_port: int | None = None,
+                      backend: str = "auto") -> GraphRun:
     """Run a scenario through the multi-process ROS graph.
 
     Parameters
@@ -543,6 +615,9 @@ def run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
         Replace an existing recording at ``bag``; by default it is refused.
     live_port : int, optional
         Also run the live view node, serving Foxglove's WebSocket protocol on this port.
+    backend : {"auto", "numpy", "jax"}
+        The simulator's integrator (:func:`simulator_backend`); the summary says which ran
+        and why.
 
     Returns
     -------
@@ -560,7 +635,7 @@ def run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
     with _StopOnSignal() as stop:
         run = _run_through_graph(
             scenario, run_dir, real_time_factor, domain_id, progress, on_release, before_stop,
-            sim_time, bag, lockstep, extra_parameters, overwrite, stop, live_port)
+            sim_time, bag, lockstep, extra_parameters, overwrite, stop, live_port, backend)
         stop.check()  # a signal during the clean-up: the run is complete, but say so
         return run
 
@@ -574,7 +649,7 @@ def _run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
                        lockstep: bool | None,
                        extra_parameters: dict[str, dict[str, Any]] | None,
                        overwrite: bool, stop: _StopOnSignal,
-                       live_port: int | None = None) -> GraphRun:
+                       live_port: int | None, backend: str) -> GraphRun:
     # rclpy and the messages only on this path (see the module docstring).
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -601,6 +676,8 @@ def _run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
         real_time_factor = 0.0 if lockstep else 1.0
     params = node_parameters(scenario, bag, real_time_factor, sim_time, lockstep)
     params["recorder"]["overwrite"] = bool(overwrite)
+    backend, backend_reason = simulator_backend(backend, scenario, lockstep, real_time_factor)
+    params["simulator"]["backend"] = backend
     if live_port is not None:
         params["live_view"] = {"port": int(live_port), "vehicle": str(scenario.vehicle)}
         if sim_time:
@@ -755,8 +832,11 @@ def _run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
         steps=int(round(scenario.duration / step)), wall_time=float(mission_wall),
         loop=SimpleNamespace(period=period) if period else None)
     summary = summarize(result)
+    if backend == "jax":
+        xla_cache.mark_warm(_compiled_tick(scenario)[1])
     summary.update(
-        bag=str(bag), ros_domain_id=domain_id, lockstep=lockstep,
+        bag=str(bag), ros_domain_id=domain_id, lockstep=lockstep, backend=backend,
+        backend_reason=backend_reason,
         startup_time=startup_time,
         real_time_factor=scenario.duration / mission_wall if mission_wall else None,
         lockstep_stalls=simulator_status["stalls"],

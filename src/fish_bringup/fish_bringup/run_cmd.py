@@ -64,10 +64,11 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     parser.add_argument("--plot", metavar="FILE",
                         help="write the mission figure (depth, heading, joints) as PNG")
     parser.add_argument("--backend", choices=BACKEND_CHOICES, default="auto",
-                        help="integrator of a headless run: auto (default: the faster one "
-                             "for this run, said in the summary), numpy, or jax (compiled, "
-                             "open loop only: seconds to compile once per machine, kept in "
-                             "the cache of 'fish cache', then several times faster)")
+                        help="integrator: auto (default: the faster one for this run, said "
+                             "in the summary), numpy, or jax (compiled: seconds to compile "
+                             "once per machine, kept in the cache of 'fish cache', then "
+                             "several times faster); with --ros, the simulator's (jax: "
+                             "lockstep and the full model only)")
     parser.add_argument("--rate", type=float, default=None, metavar="X",
                         help="with --ros: pace the run at X simulated seconds per wall "
                              "second (default: lockstep runs as fast as the graph can, a "
@@ -110,15 +111,14 @@ def run_command(args: argparse.Namespace) -> int:
         problems = recording_problems(args.bag, args.run_dir, args.overwrite)
         if problems:
             raise ScenarioError(problems, "fish run")
-        from fish_bringup.graph_run import node_parameters  # what only the graph refuses
+        # What only the graph refuses.
+        from fish_bringup.graph_run import node_parameters, simulator_backend
 
         node_parameters(scenario, Path("run.mcap"), 0.0)
+        simulator_backend(args.backend, scenario, args.lockstep, args.rate or 0.0)
     if args.check:
         print(f"{scenario.source}: ok")
         return 0
-    if args.backend == "jax" and args.ros:
-        raise ScenarioError([("--backend", "the compiled backend runs in-process only")],
-                            "fish run")
     if args.ros:
         status, summary, trajectory = _run_through_graph(scenario, args)
         if status:
@@ -225,7 +225,8 @@ def _run_through_graph(scenario: Scenario, args: argparse.Namespace
     try:
         run = run_through_graph(scenario, run_dir, real_time_factor=args.rate, progress=say,
                                 bag=args.bag, lockstep=args.lockstep, domain_id=args.domain,
-                                overwrite=args.overwrite, live_port=args.live)
+                                overwrite=args.overwrite, live_port=args.live,
+                                backend=args.backend)
     except GraphRunError as error:
         print(f"fish run --ros: {error}", file=sys.stderr)
         return 1, None, None

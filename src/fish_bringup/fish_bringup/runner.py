@@ -239,22 +239,27 @@ def choose_backend(facts: BackendFacts, costs: BackendCosts = BackendCosts()
     return "numpy", estimate
 
 
-def compiled_key(scenario: Scenario, model: Any, dt: float) -> str:
+def compiled_key(scenario: Scenario, model: Any, dt: float, tick_steps: int | None = None
+                 ) -> str:
     """Return the :func:`fish_sim.core.xla_cache.warm_key` of a run's compiled step.
 
     The compiled program depends on the model and its constants (the vehicle and force
     switches are compiled in), the step, the JAX version and, closed loop, the gait (its
     cycle is the length of a compiled call); a wrong hint (e.g. after the fish_sim source
-    changed) costs one compile, nothing else.
+    changed) costs one compile, nothing else. ``tick_steps``: the simulator node's compiled
+    lockstep tick of that many steps (``fish run --ros``), not the headless run's program.
     """
     try:
         jax_version = importlib.metadata.version("jax")
     except importlib.metadata.PackageNotFoundError:
         jax_version = None
-    return xla_cache.warm_key({
+    facts = {
         "model": scenario.model, "vehicle": repr(getattr(model, "vehicle", model)),
         "forces": repr(getattr(model, "forces", None)), "dt": dt, "jax": jax_version,
-        "gait": repr(scenario.gait) if scenario.closed_loop else None})
+        "gait": repr(scenario.gait) if scenario.closed_loop and tick_steps is None else None}
+    if tick_steps is not None:
+        facts["tick_steps"] = tick_steps
+    return xla_cache.warm_key(facts)
 
 
 def resolve_backend(backend: str, scenario: Scenario, model: Any, steps: int, dt: float

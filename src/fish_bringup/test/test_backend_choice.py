@@ -153,3 +153,38 @@ def test_a_forced_jax_run_marks_its_compile_warm_and_agrees_with_numpy(capsys, m
     # JAX's own entries go where the process's first compile pointed it (checked in a
     # process of its own by test_xla_cache); the marker follows FISH_JAX_CACHE.
     assert "compile cached" in run_json(capsys, path, "--duration", "3")["backend_reason"]
+
+
+def test_the_graph_compiles_the_simulator_s_tick_of_long_unpaced_lockstep_missions(
+        monkeypatch, tmp_path):
+    from fish_bringup.graph_run import SIMULATOR_COSTS, simulator_backend
+
+    monkeypatch.setenv("FISH_JAX_CACHE", str(tmp_path))
+    depth_hold = load_scenario(SCENARIOS / "depth_hold.yaml")  # 40 s, 4,000 steps
+    backend, reason = simulator_backend("auto", depth_hold, lockstep=True,
+                                        real_time_factor=0.0)
+    assert backend == "jax" and "4000 steps" in reason and "compile not cached" in reason
+    # Short missions (the tests' graphs) keep numpy: JAX's start-up would not pay.
+    short = depth_hold.with_duration(10.0)
+    assert simulator_backend("auto", short, True, 0.0)[0] == "numpy"
+    warm = SIMULATOR_COSTS.jax_start + 1_000 * SIMULATOR_COSTS.jax_step
+    assert warm > 1_000 * SIMULATOR_COSTS.numpy_step
+    # Paced or real-time runs, and other models, integrate with numpy.
+    assert simulator_backend("auto", depth_hold, True, 1.0) == (
+        "numpy", "paced at 1x: the pace sets the wall time")
+    assert simulator_backend("auto", depth_hold, False, 1.0)[1].startswith("real time")
+    planar = load_scenario(SCENARIOS / "tail_yaw.yaml", overrides=["duration=60"])
+    assert simulator_backend("auto", planar, True, 0.0) == (
+        "numpy", "the planar model has no compiled tick")
+    assert simulator_backend("numpy", depth_hold, True, 0.0) == ("numpy",
+                                                                 "chosen with --backend")
+    assert simulator_backend("jax", short, True, 0.0) == ("jax", "chosen with --backend")
+
+
+@pytest.mark.parametrize(("scenario", "options"), [("depth_hold.yaml", ["--no-lockstep"]),
+                                                  ("tail_yaw.yaml", [])])
+def test_a_graph_run_without_a_compiled_tick_refuses_backend_jax(capsys, scenario, options):
+    status = cli.main(["run", str(SCENARIOS / scenario), "--ros", "--backend", "jax",
+                       "--check", *options])
+    assert status == 2
+    assert "jax compiles the full model's lockstep tick" in capsys.readouterr().err

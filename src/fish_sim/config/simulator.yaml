@@ -11,6 +11,9 @@ simulator:
     real_time_factor: 1.0  # simulated s per wall s; 0: unpaced (lockstep only)
     lockstep_timeout: 10.0  # wall s before a lockstep wait is reported
     end_time: 0.0  # lockstep: stop after the tick at this time, s; 0: never
+    # Integrator of a lockstep tick: numpy, or jax (the full model's compiled tick, a tenth
+    # of numpy's CPU once JAX is imported and the step compiled at start-up).
+    backend: numpy
     imu_rate: 50.0
     pressure_rate: 50.0
     odom_rate: 50.0

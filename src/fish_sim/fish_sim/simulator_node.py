@@ -60,6 +60,8 @@ from fish_sim.core.links import Links
 from fish_sim.core.lockstep import NS_PER_S, Lockstep, stamp_text, steps_per_tick
 from fish_sim.tf_frames import transform_stamped
 
+BACKENDS = ("numpy", "jax")
+
 
 class Simulator(StackEvents, Node):
     """Integrate the dynamics model under the latest servo command and publish its truth."""
@@ -137,12 +139,21 @@ class Simulator(StackEvents, Node):
         self._frame_body = declare(self, "body_frame", "base_link", "Body frame id")
         self._paused = declare(self, "start_paused", False,
                                "Wait for ~/pause(false) before integrating", read_only=True)
+        backend = declare(self, "backend", "numpy",
+                          "Integrator of a lockstep tick: numpy, or jax (the full model's "
+                          "compiled step: a tenth of numpy's CPU per tick, after JAX's "
+                          "import and compile at start-up)", read_only=True)
 
         if self._lockstep_on and not self._publish_clock:
             raise ValueError("lockstep needs publish_clock: true (the simulator owns /clock)")
         if self._publish_clock and not self._lockstep_on and self._rate_factor == 0:
             raise ValueError("real_time_factor 0 (unpaced) needs lockstep: a free-running "
                              "clock has no pace of its own")
+        if backend not in BACKENDS:
+            raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
+        if backend == "jax" and not (self._lockstep_on and kind == "full"):
+            raise ValueError("backend jax integrates the full model's lockstep ticks: it needs "
+                             "model: full and lockstep: true")
         if self._lockstep_on:
             # Refuses a tick that is not a whole number of steps: the stamps would drift.
             self._steps_per_tick = steps_per_tick(self._tick, self._dt)
@@ -161,6 +172,7 @@ class Simulator(StackEvents, Node):
         self._overruns = 0
         self._steps = 0
         self._reset_state()
+        self._compiled_steps = self._compile_tick() if backend == "jax" else None
 
         self._pub = {
             "imu": self.create_publisher(Imu, topics.SIM_IMU, SENSOR_PUBLISH_QOS),
@@ -213,7 +225,7 @@ class Simulator(StackEvents, Node):
         else:
             time_base = "ROS time"
         self.get_logger().info(
-            f"{kind} model, step {self._dt * 1e3:.2f} ms, {time_base}"
+            f"{kind} model ({backend}), step {self._dt * 1e3:.2f} ms, {time_base}"
             f"{', paused' if self._paused else ''}")
 
     # ------------------------------------------------------------------ state
@@ -361,22 +373,52 @@ class Simulator(StackEvents, Node):
             self.get_logger().info(f"end_time reached: tick {stamp_text(stamp_ns)} s published; "
                                    "the simulator no longer advances")
 
+    def _compile_tick(self):
+        """Return the compiled tick (JAX imported, the step traced and compiled now).
+
+        Done at start-up, so that the first tick does not wait seconds for the compile and
+        pass for a stalled loop.
+        """
+        from fish_sim.core.compiled import compiled_held_steps
+
+        self.get_logger().info("backend jax: compiling the step (seconds the first time on "
+                               "this machine, then from JAX's persistent cache)")
+        compiled_held_steps(self._model, self._state[None], self._held_commands(), self._dt)
+        return compiled_held_steps
+
+    def _held_commands(self):
+        """Return the servo command held over each step of a tick, shape (steps, 1, 4)."""
+        return np.broadcast_to(self._command, (self._steps_per_tick, 1, 4))
+
     def _integrate_tick(self):
         """Integrate from the tick published last to the next one under the held command.
 
         Time is counted in steps (``t = n step``, stamps ``n step_ns``), so neither drifts.
         Truth due between two ticks is published as it falls due; the truth at the next
-        tick is published with that tick.
+        tick is published with that tick. With ``backend: jax`` the tick's steps are one
+        compiled call, which agrees with numpy's steps to rounding (1e-15 relative).
         """
-        model = self._model
-        for i in range(self._steps_per_tick):
-            self._state = model.step(self._state, self._t, self._dt, self._command,
-                                     thrust=self._thrust)
+        if self._compiled_steps is not None:
+            states = self._compiled_steps(self._model, self._state[None],
+                                          self._held_commands(), self._dt)[:, 0]
+        else:
+            states = self._numpy_tick()
+        for i, state in enumerate(states):
+            self._state = state
             self._step_index += 1
             self._t = self._step_index * self._dt
             self._steps += 1
             if i < self._steps_per_tick - 1:
                 self._publish(Time(nanoseconds=self._step_index * self._step_ns).to_msg())
+
+    def _numpy_tick(self):
+        """Return the states at the ends of the tick's steps, integrated with numpy."""
+        states, state = [], self._state
+        for i in range(self._steps_per_tick):
+            state = self._model.step(state, (self._step_index + i) * self._dt, self._dt,
+                                     self._command, thrust=self._thrust)
+            states.append(state)
+        return states
 
     def _advance(self, duration, stamp_of):
         steps = int(duration / self._dt + 1e-9)

@@ -408,6 +408,7 @@ def _domain_is_empty(domain_id: int) -> bool:
         return True
     finally:
         rclpy.try_shutdown(context=context)
+        context.destroy()  # the participant goes now, not when garbage collected
 
 
 def choose_domain(requested: int | None, say: Callable[[str], None]) -> tuple[int, str]:
@@ -704,6 +705,18 @@ def _run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
     node = rclpy.create_node("mission_runner", context=context)
     executor = rclpy.executors.SingleThreadedExecutor(context=context)
     executor.add_node(node)
+
+    left = []
+
+    def leave_graph() -> None:
+        """Destroy this process's node and its DDS participant (once)."""
+        if not left:
+            left.append(True)
+            executor.shutdown()
+            node.destroy_node()
+            rclpy.try_shutdown(context=context)
+            context.destroy()
+
     clock = {"t": 0.0}
     # Taken by the run's own loop: the executor would wake for every tick otherwise.
     clock_subscription = create_taken_subscription(node, Clock, "/clock", CLOCK_QOS)
@@ -811,15 +824,17 @@ def _run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
         mission_wall = time.monotonic() - released
         if before_stop is not None:
             before_stop(dict(pids))
+        # This process leaves the graph before the nodes stop: Fast DDS 2.14 can deadlock
+        # deleting a writer while a peer's lease expires (eProsima/Fast-DDS#6502), and
+        # stopped or killed peers are the ones whose leases run out.
+        leave_graph()
         say("mission complete; stopping the nodes")
         others = [n for n in graph.processes if n != "recorder"]
         exit_codes.update(graph.stop(others))
         exit_codes.update(graph.stop(["recorder"]))
     finally:
+        leave_graph()
         exit_codes.update({n: c for n, c in graph.reap_all().items() if n not in exit_codes})
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown(context=context)
     failed = {n: c for n, c in exit_codes.items() if c != 0}
     if failed:
         name = next(iter(failed))

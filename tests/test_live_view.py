@@ -58,6 +58,9 @@ def live_graph(ros, tmp_path_factory):
                                   "-p", "port:=0", "-p", "client_queue:=50",
                                   "-p", "send_buffer:=16"])
         publisher = probe.node.create_publisher(ServoCommand, "/servo_command", COMMAND_QOS)
+        # The fins must move while the scene is watched: the simulator hears the commands.
+        assert probe.spin_until(lambda: publisher.get_subscription_count() > 0, 60.0), \
+            group.log_tail("simulator")
 
         def command():
             start = time.monotonic()

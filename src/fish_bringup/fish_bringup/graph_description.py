@@ -33,6 +33,8 @@ DRIVERS = ("hmr3300_driver", "pdcr4010_driver")
 # In lockstep each controller waits for the progress of the driver that measures for it.
 LOCKSTEP_SOURCES = {"depth_controller": "pdcr4010_driver",
                     "heading_controller": "hmr3300_driver"}
+# The loop's nodes that report lockstep progress, each on ``<node>/lockstep_progress``.
+PROGRESS_REPORTERS = (*DRIVERS, *LOCKSTEP_SOURCES)
 # In lockstep, what each node of the loop must hear before the first tick (a message sent
 # before its subscription is matched is lost to it, and the loop would wait for it), beside
 # the progress of the nodes it waits for (loop_inputs).

@@ -36,10 +36,9 @@ import yaml
 
 from fish_bringup.closed_loop import initial_command
 from fish_bringup.graph_description import (
-    DRIVERS,
-    LOCKSTEP_SOURCES,
     NODES,
     OPTIONAL_NODES,
+    PROGRESS_REPORTERS,
     sim_time_parameters,
 )
 from fish_bringup.metrics import summarize
@@ -61,6 +60,8 @@ from fish_graph import stop_signals, topics
 from fish_graph.joints import JOINT_NAMES
 from fish_graph.node_main import SUPERVISOR_ENV
 from fish_sim.core import load_vehicle, xla_cache
+from fish_sim.core.batch import step_count
+from fish_sim.core.lockstep import compiled_tick_refusal, steps_per_tick
 
 # Topics the recorder must be subscribed to before the simulator is released (the graph's
 # relative names in the run's root namespace).
@@ -472,14 +473,14 @@ class _LastTick:
         from fish_graph.qos import COMMAND_QOS, PROGRESS_QOS
         from fish_msgs.msg import LockstepProgress, ServoCommand
 
-        # Whoever reports progress in the loop (graph_description), and the gait generator.
-        reporters = (*DRIVERS, *LOCKSTEP_SOURCES, "gait_generator")
-        self.waiting = [n for n in reporters if n in params]
-        self.done: dict[str, int] = {}
+        # Whoever reports progress in the loop, and the gait generator (by its commands).
         self._progress = {
             name: create_taken_subscription(
                 node, LockstepProgress, f"/{topics.lockstep_progress(name)}", PROGRESS_QOS)
-            for name in self.waiting if name != "gait_generator"}
+            for name in PROGRESS_REPORTERS if name in params}
+        self.waiting = [*self._progress, *(["gait_generator"] if "gait_generator" in params
+                                          else [])]
+        self.done: dict[str, int] = {}
         self._commands = create_taken_subscription(
             node, ServoCommand, f"/{topics.SERVO_COMMAND}", COMMAND_QOS)
 
@@ -545,9 +546,7 @@ def simulator_backend(backend: str, scenario: Scenario, lockstep: bool,
         raise ValueError(f"backend must be one of {BACKEND_CHOICES}, got {backend!r}")
     if backend == "numpy":
         return "numpy", "chosen with --backend"
-    unfit = ("real time: the simulator keeps pace with the wall clock" if not lockstep
-             else f"the {scenario.model} model has no compiled tick"
-             if scenario.model != "full" else None)
+    unfit = compiled_tick_refusal(scenario.model, lockstep)
     if backend == "jax":
         if unfit:
             raise ScenarioError([("--backend", f"jax compiles the full model's lockstep "
@@ -569,8 +568,8 @@ def _compiled_tick(scenario: Scenario) -> tuple[int, str]:
     """Return the mission's integration steps and the warm key of the simulator's tick."""
     model = default_model_factory(scenario)
     dt = float(scenario.dt) if scenario.dt is not None else float(model.default_dt)
-    tick_steps = round(1.0 / (float(scenario.sensors.command_rate) * dt))
-    return (round(scenario.duration / dt),
+    tick_steps = steps_per_tick(1.0 / float(scenario.sensors.command_rate), dt)
+    return (step_count(scenario.duration, dt)[0],
             compiled_key(scenario, model, dt, tick_steps=tick_steps))
 
 
@@ -747,8 +746,8 @@ def _run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
         pids = {name: p.pid for name, p in graph.processes.items()}
         wanted_topics = list(REQUIRED_TOPICS) + (["/clock"] if sim_time else [])
         if lockstep:
-            wanted_topics += [f"/{topics.lockstep_progress(name)}" for name in params
-                              if name in DRIVERS or name in LOCKSTEP_SOURCES]
+            wanted_topics += [f"/{topics.lockstep_progress(name)}"
+                              for name in PROGRESS_REPORTERS if name in params]
         for name, names in CONTROLLER_TOPICS.items():
             if name in params:
                 wanted_topics += names

@@ -57,7 +57,13 @@ from fish_msgs.msg import ServoCommand
 from fish_sim.core import ForceSwitches, load_vehicle, make_model
 from fish_sim.core.frames import robot_transforms
 from fish_sim.core.links import Links
-from fish_sim.core.lockstep import NS_PER_S, Lockstep, stamp_text, steps_per_tick
+from fish_sim.core.lockstep import (
+    NS_PER_S,
+    Lockstep,
+    compiled_tick_refusal,
+    stamp_text,
+    steps_per_tick,
+)
 from fish_sim.tf_frames import transform_stamped
 
 BACKENDS = ("numpy", "jax")
@@ -151,9 +157,10 @@ class Simulator(StackEvents, Node):
                              "clock has no pace of its own")
         if backend not in BACKENDS:
             raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
-        if backend == "jax" and not (self._lockstep_on and kind == "full"):
-            raise ValueError("backend jax integrates the full model's lockstep ticks: it needs "
-                             "model: full and lockstep: true")
+        refusal = compiled_tick_refusal(kind, self._lockstep_on)
+        if backend == "jax" and refusal:
+            raise ValueError(f"backend jax integrates the full model's lockstep ticks; this "
+                             f"simulator runs {refusal}")
         if self._lockstep_on:
             # Refuses a tick that is not a whole number of steps: the stamps would drift.
             self._steps_per_tick = steps_per_tick(self._tick, self._dt)

@@ -30,6 +30,24 @@ def stamp_text(ns: int) -> str:
     return f"{whole}.{fraction:09d}".rstrip("0").rstrip(".")
 
 
+def compiled_tick_refusal(model: str, lockstep: bool) -> str | None:
+    """Say why the simulator cannot compile its tick (``backend: jax``), or return None.
+
+    Parameters
+    ----------
+    model : str
+        The simulator's model kind ("full", "simplified", "planar").
+    lockstep : bool
+        Whether the simulator runs in lockstep: only then is a tick a fixed number of steps
+        under one held command.
+    """
+    if not lockstep:
+        return "real time: the simulator keeps pace with the wall clock"
+    if model != "full":
+        return f"the {model} model has no compiled tick"
+    return None
+
+
 def steps_per_tick(tick: float, step: float) -> int:
     """Return how many integration steps make one tick; refuse a tick that is no whole number.
 

@@ -8,7 +8,7 @@ import ast
 import importlib.util
 
 import pytest
-from test_workspace import console_scripts
+from test_workspace import node_scripts
 
 from graph_helpers import WORKSPACE
 
@@ -37,7 +37,7 @@ def test_launch_file_names_installed_executables_and_configs(path):
         package = keywords.get("package")
         executable = keywords.get("executable")
         if isinstance(package, ast.Constant) and isinstance(executable, ast.Constant):
-            assert executable.value in console_scripts(package.value)
+            assert executable.value in node_scripts(package.value)
     text = path.read_text()
     for name in ("simulator.yaml", "drivers.yaml", "control.yaml", "recorder.yaml"):
         if name in text:
@@ -59,7 +59,7 @@ def test_the_graph_description_names_installed_executables_and_config_files():
 
     assert set(CONFIG_FILES) == set(NODES)
     for name, (package, executable) in NODES.items():
-        assert executable in console_scripts(package), (name, package, executable)
+        assert executable in node_scripts(package), (name, package, executable)
         config_package, file_name = CONFIG_FILES[name]
         config = WORKSPACE / "src" / config_package / "config" / file_name
         assert config.is_file(), config

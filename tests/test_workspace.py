@@ -1,6 +1,6 @@
 """The workspace foundation: packages, executables, messages and node processes."""
 
-import ast
+import os
 import signal
 import subprocess
 import sys
@@ -29,17 +29,9 @@ NODES = {
 LIFECYCLE = {("fish_drivers", "hmr3300_driver"), ("fish_drivers", "pdcr4010_driver")}
 
 
-def console_scripts(package):
-    """Return ``{script name: "module:function"}`` as declared in a package's setup.py."""
-    tree = ast.parse((WORKSPACE / "src" / package / "setup.py").read_text())
-    for call in ast.walk(tree):
-        if isinstance(call, ast.Call) and getattr(call.func, "id", "") == "setup":
-            for keyword in call.keywords:
-                if keyword.arg == "entry_points":
-                    entry_points = ast.literal_eval(keyword.value)
-                    pairs = (s.split("=") for s in entry_points["console_scripts"])
-                    return {name.strip(): target.strip() for name, target in pairs}
-    raise AssertionError(f"{package}/setup.py declares no console_scripts")
+def node_scripts(package):
+    """Return the node executables a package installs in ``lib/<package>`` (``scripts/``)."""
+    return {path.name for path in (WORKSPACE / "src" / package / "scripts").iterdir()}
 
 
 @pytest.mark.parametrize("package", PACKAGES)
@@ -60,16 +52,12 @@ def test_config_and_launch_are_installed(ros, package):
 
 
 def test_every_node_executable_is_declared_and_installed(ros):
-    declared = {(p, s) for p in PYTHON_PACKAGES for s in console_scripts(p)}
+    declared = {(p, s) for p in PYTHON_PACKAGES for s in node_scripts(p)}
     assert set(NODES) <= declared
-    for package, script in declared:
-        assert executable(package, script).is_file(), f"{package}/{script} not installed"
-
-
-@pytest.mark.parametrize("package,script", sorted(NODES))
-def test_node_entry_points_catch_stop_signals_before_importing_the_node(package, script):
-    # fish_graph.stop_signals is installed at the top of each package's entry_points module.
-    assert console_scripts(package)[script] == f"{package}.entry_points:{script}"
+    for package, script in declared | {("fish_bringup", "fish")}:
+        path = executable(package, script)
+        assert path.is_file(), f"{package}/{script} not installed"
+        assert os.access(path, os.X_OK), f"{package}/{script} is not executable"
 
 
 @pytest.mark.slow
@@ -79,6 +67,19 @@ def test_fish_cli_starts(ros, env):
     )
     assert result.returncode == 0, result.stderr.decode()
     assert b"run" in result.stdout
+
+
+@pytest.mark.slow
+def test_a_ctrl_c_while_fish_loads_ends_it_quietly(ros, env):
+    # The kernel runs Python: no code of the command has run yet, its imports are to come.
+    scenario = WORKSPACE / "src/fish_bringup/scenarios/depth_hold.yaml"
+    process = subprocess.Popen([executable("fish_bringup", "fish"), "run", scenario, "--check"],
+                               env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    assert _wait_for(process, _runs_python)
+    process.send_signal(signal.SIGINT)
+    output = process.communicate(timeout=60)[0].decode()
+    assert process.returncode == 128 + signal.SIGINT, output
+    assert output.strip() == "fish: interrupted"
 
 
 def test_messages_serialise_round_trip(ros):
@@ -176,28 +177,42 @@ def test_node_stops_on_sigterm(ros, env, domain_id, tmp_path):
         assert "Traceback" not in group.log(script), group.log_tail(script)
 
 
-def _catches_sigterm(pid):
-    """Whether the process has a SIGTERM handler (``SigCgt`` in /proc).
-
-    Python installs none of its own, so this is the node's entry point having caught the
-    stop signals.
-    """
+def _signal_set(pid, field):
+    """Return the signals of ``field`` (``SigBlk``, ``SigCgt``) of ``/proc/<pid>/status``."""
     status = Path(f"/proc/{pid}/status").read_text()
-    caught = int(next(line.split()[1] for line in status.splitlines()
-                      if line.startswith("SigCgt:")), 16)
-    return bool(caught & (1 << (signal.SIGTERM - 1)))
+    bits = int(next(line.split()[1] for line in status.splitlines()
+                    if line.startswith(f"{field}:")), 16)
+    return {number for number in signal.Signals if bits & (1 << (number - 1))}
+
+
+def _wait_for(process, condition, timeout=60.0):
+    """Poll ``condition(pid)`` every 0.5 ms until it holds; False if it never did."""
+    deadline = time.monotonic() + timeout
+    while process.poll() is None and time.monotonic() < deadline:
+        try:
+            if condition(process.pid):
+                return True
+        except OSError:  # the process is exiting
+            return False
+        time.sleep(0.0005)
+    return False
+
+
+def _runs_python(pid):
+    return Path(os.readlink(f"/proc/{pid}/exe")).name.startswith("python")
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("package,script", sorted(NODES))
 def test_a_stop_signal_during_start_up_is_a_clean_stop(ros, env, domain_id, tmp_path, package,
                                                        script):
-    """A stop signal while a node starts is a clean stop, before its imports and during them.
+    """A stop signal while a node starts is a clean stop, at every stage of its start.
 
-    Started as ``fish run --ros`` starts its nodes (stop signals blocked until the entry
-    point catches them), a SIGINT before the interpreter has even started; started as ``ros2
-    launch`` does, two SIGINTs as soon as the entry point has caught the signals, while the
-    node module is still importing.
+    Started as ``fish run --ros`` starts its nodes (stop signals blocked until the node
+    catches them), a SIGINT before the interpreter has even started. Started as ``ros2
+    launch`` does, two SIGINTs as soon as the kernel runs the node's Python interpreter
+    (Python is still starting: no code of the node has run), and two as soon as the node
+    has caught the signals, while its module is still importing.
     """
     with process_group(env, tmp_path) as group:
         with stop_signals.blocked_in_children():
@@ -205,14 +220,21 @@ def test_a_stop_signal_during_start_up_is_a_clean_stop(ros, env, domain_id, tmp_
         early.send_signal(signal.SIGINT)
         assert early.wait(timeout=60.0) == 0, group.log_tail("early")
 
+        starting = group.start("starting", [executable(package, script)])
+        assert _wait_for(starting, _runs_python), group.log_tail("starting")
+        blocked = _signal_set(starting.pid, "SigBlk")
+        starting.send_signal(signal.SIGINT)
+        starting.send_signal(signal.SIGINT)
+        assert set(stop_signals.STOP_SIGNALS) <= blocked, f"Python starts with {blocked} blocked"
+        assert starting.wait(timeout=60.0) == 0, group.log_tail("starting")
+
         importing = group.start("importing", [executable(package, script)])
-        deadline = time.monotonic() + 60.0
-        while not _catches_sigterm(importing.pid) and time.monotonic() < deadline:
-            time.sleep(0.002)
+        assert _wait_for(importing,
+                         lambda pid: signal.SIGTERM in _signal_set(pid, "SigCgt"))
         importing.send_signal(signal.SIGINT)
         importing.send_signal(signal.SIGINT)
         assert importing.wait(timeout=60.0) == 0, group.log_tail("importing")
-        for label in ("early", "importing"):
+        for label in ("early", "starting", "importing"):
             assert "Traceback" not in group.log(label), group.log_tail(label)
 
 

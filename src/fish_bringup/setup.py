@@ -13,6 +13,9 @@ setup(
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/config", glob("config/*.yaml")),
         ("share/" + package_name + "/launch", glob("launch/*.launch.py")),
+        # The node executables and the fish command: scripts, not console entry points, so
+        # that Python starts with the stop signals blocked (see fish_graph.stop_signals).
+        ("lib/" + package_name, glob("scripts/*")),
         ("share/" + package_name + "/scenarios", glob("scenarios/*.yaml")),
         ("share/" + package_name + "/scenarios/identification",
          glob("scenarios/identification/*.yaml")),
@@ -29,12 +32,4 @@ setup(
     ),
     license="Apache-2.0",
     tests_require=["pytest"],
-    entry_points={
-        "console_scripts": [
-            "recorder = fish_bringup.entry_points:recorder",
-            "live_view = fish_bringup.entry_points:live_view",
-            "lockstep_release = fish_bringup.entry_points:lockstep_release",
-            "fish = fish_bringup.cli:main",
-        ],
-    },
 )

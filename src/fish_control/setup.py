@@ -13,6 +13,9 @@ setup(
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/config", glob("config/*.yaml")),
         ("share/" + package_name + "/launch", glob("launch/*.launch.py")),
+        # The node executables: scripts, not console entry points, so that Python starts
+        # with the stop signals blocked (see fish_graph.stop_signals).
+        ("lib/" + package_name, glob("scripts/*")),
     ],
     install_requires=["setuptools"],
     zip_safe=True,
@@ -24,11 +27,4 @@ setup(
     ),
     license="Apache-2.0",
     tests_require=["pytest"],
-    entry_points={
-        "console_scripts": [
-            "gait_generator = fish_control.entry_points:gait_generator",
-            "heading_controller = fish_control.entry_points:heading_controller",
-            "depth_controller = fish_control.entry_points:depth_controller",
-        ],
-    },
 )

@@ -13,6 +13,9 @@ setup(
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/config", glob("config/*.yaml")),
         ("share/" + package_name + "/launch", glob("launch/*.launch.py")),
+        # The node executables: scripts, not console entry points, so that Python starts
+        # with the stop signals blocked (see fish_graph.stop_signals).
+        ("lib/" + package_name, glob("scripts/*")),
     ],
     install_requires=["setuptools"],
     zip_safe=True,
@@ -23,10 +26,4 @@ setup(
     ),
     license="Apache-2.0",
     tests_require=["pytest"],
-    entry_points={
-        "console_scripts": [
-            "hmr3300_driver = fish_drivers.entry_points:hmr3300_driver",
-            "pdcr4010_driver = fish_drivers.entry_points:pdcr4010_driver",
-        ],
-    },
 )

@@ -13,6 +13,9 @@ setup(
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/config", glob("config/*.yaml")),
         ("share/" + package_name + "/launch", glob("launch/*.launch.py")),
+        # The node executables: scripts, not console entry points, so that Python starts
+        # with the stop signals blocked (see fish_graph.stop_signals).
+        ("lib/" + package_name, glob("scripts/*")),
     ],
     install_requires=["setuptools"],
     zip_safe=True,
@@ -21,9 +24,4 @@ setup(
     description="Free-swimming fish robot dynamics (paper section 3) and its simulator node.",
     license="Apache-2.0",
     tests_require=["pytest"],
-    entry_points={
-        "console_scripts": [
-            "simulator = fish_sim.entry_points:simulator",
-        ],
-    },
 )

@@ -38,6 +38,7 @@ import sys
 from collections.abc import Sequence
 
 from fish_bringup.scenario import ScenarioError
+from fish_graph.stop_signals import STOP_SIGNALS
 
 #: Modules that each contribute one subcommand through ``register(subparsers)``, in the
 #: order of ``fish --help``.
@@ -69,23 +70,29 @@ def build_parser(modules: Sequence[str] = COMMAND_MODULES) -> argparse.ArgumentP
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the ``fish`` command; return the exit status.
 
+    The ``fish`` executable starts Python with the stop signals blocked (as the nodes' do,
+    see :mod:`fish_graph.stop_signals`), so a Ctrl-C while Python and this module load waits
+    until here, and ends the command like one that comes later: status 130, no traceback.
+
     Parameters
     ----------
     argv : list of str, optional
         Arguments without the program name; default ``sys.argv[1:]``.
     """
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    command = "fish"
     try:
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
+        args = build_parser().parse_args(argv)
+        command = f"fish {args.command}"
         return int(args.handler(args) or 0)
     except ScenarioError as error:
-        print(f"fish {args.command}: error:\n{error.format()}", file=sys.stderr)
+        print(f"{command}: error:\n{error.format()}", file=sys.stderr)
         return EXIT_USAGE
     except BrokenPipeError:
         return 1
     except KeyboardInterrupt:
         # Ctrl-C in a terminal: the command stops, without a traceback.
-        print(f"fish {args.command}: interrupted", file=sys.stderr)
+        print(f"{command}: interrupted", file=sys.stderr)
         return 128 + signal.SIGINT
 
 

@@ -2,23 +2,25 @@
 
 A node must stop with status 0 and no traceback on one or two stop signals at any moment
 of its life, the half second of imports (rclpy, numpy, the models) included. Python's own
-SIGINT handler raises ``KeyboardInterrupt`` wherever the main thread happens to be, so the
-nodes' console entry points (the ``entry_points`` module of each package) call
-:func:`install` before importing anything heavy. From then on Python's handlers do nothing;
-the C-level part of Python's handling still writes the signal's number to a wake-up pipe
-(``signal.set_wakeup_fd``) from whichever thread the kernel chose, and a thread of ours reads
-it and acts: until :func:`fish_graph.node_main.run_node` has a ROS context to shut down, a
-stop ends the process at once (status 0, nothing to tear down); from then on it shuts the
-context down, and a running node stops through it. After the teardown the signals are
-ignored, so a second one during Python's finalisation cannot kill the stopped process.
+SIGINT handler raises ``KeyboardInterrupt`` wherever the main thread happens to be, so each
+node's executable (``scripts/<node>`` of its package, installed in ``lib/<package>``) calls
+:func:`run`, which calls :func:`install` before importing anything heavy. From then on
+Python's handlers do nothing; the C-level part of Python's handling still writes the
+signal's number to a wake-up pipe (``signal.set_wakeup_fd``) from whichever thread the
+kernel chose, and a thread of ours reads it and acts: until
+:func:`fish_graph.node_main.run_node` has a ROS context to shut down, a stop ends the
+process at once (status 0, nothing to tear down); from then on it shuts the context down,
+and a running node stops through it. After the teardown the signals are ignored, so a
+second one during Python's finalisation cannot kill the stopped process.
 
-Before :func:`install` runs (the interpreter's start and the console script's own imports:
-0.3 s idle, over a second with seven nodes starting on two cores) a signal still meets
-Python's default handling. A supervisor closes that window by starting its nodes with the
-stop signals blocked (:func:`blocked_in_children`), as ``fish run --ros`` does: blocked
-signals stay pending across ``exec`` and reach the handler when :func:`install` unblocks
-them. ``ros2 launch`` cannot; a Ctrl-C in that first moment of a node's life may still end
-it with Python's ``KeyboardInterrupt``.
+Before :func:`install` runs (the interpreter's start: 0.1 s idle, over a second with seven
+nodes starting on two cores) the signals are blocked, so they wait: the executables start
+Python through ``env --block-signal`` (GNU coreutils), blocked signals stay pending across
+``exec``, and :func:`install` unblocks them once it handles them. What remains is the first
+milliseconds of ``env`` itself, before it blocks them, where a signal has its default action
+(the process ends with status -2, and prints nothing). A supervisor closes that too by
+starting its nodes with the signals already blocked (:func:`blocked_in_children`), as
+``fish run --ros`` does; ``ros2 launch`` cannot.
 """
 
 from __future__ import annotations
@@ -126,17 +128,14 @@ def install() -> StopSignals:
     return _installed
 
 
-def entry_point(module: str) -> Callable[[], int]:
-    """Return a console entry point that runs ``module.main()``, imported only when called.
+def run(module: str) -> int:
+    """Catch the stop signals, then import ``module`` and return its ``main()``'s status.
 
-    Each package's ``entry_points`` module calls :func:`install` first and then names its
-    nodes this way, so nothing heavy is imported before the signals are caught.
+    A node's executable calls this and nothing else, so nothing heavy is imported before
+    the signals are caught.
     """
-    def run() -> int:
-        return importlib.import_module(module).main()
-
-    run.__doc__ = f"Run ``{module}.main()``."
-    return run
+    install()
+    return importlib.import_module(module).main()
 
 
 @contextlib.contextmanager

@@ -32,6 +32,15 @@ source "$venv/bin/activate"
 export AMENT_PREFIX_PATH="$VIRTUAL_ENV${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}"
 export ROS_AUTOMATIC_DISCOVERY_RANGE=${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}
 export ROS_HOME=${ROS_HOME:-$root/log/ros_home}
+# A node executable that an older build installed as a console script is a regular file,
+# which a symlink install leaves in place of the package's script: remove it first.
+for script in "$root"/src/*/scripts/*; do
+    package=$(basename "$(dirname "$(dirname "$script")")")
+    installed="$root/install/$package/lib/$package/$(basename "$script")"
+    if [ -f "$installed" ] && [ ! -L "$installed" ]; then
+        rm -f "$installed"
+    fi
+done
 colcon --log-base "$root/log" build --base-paths "$root/src" --build-base "$root/build" \
     --install-base "$root/install" --symlink-install \
     --event-handlers console_direct- console_stderr- summary+ \

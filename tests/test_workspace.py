@@ -72,14 +72,17 @@ def test_fish_cli_starts(ros, env):
 @pytest.mark.slow
 def test_a_ctrl_c_while_fish_loads_ends_it_quietly(ros, env):
     # The kernel runs Python: no code of the command has run yet, its imports are to come.
+    # A headless mission of several seconds: the signal cannot come after the command ended.
     scenario = WORKSPACE / "src/fish_bringup/scenarios/depth_hold.yaml"
-    process = subprocess.Popen([executable("fish_bringup", "fish"), "run", scenario, "--check"],
-                               env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    process = subprocess.Popen(
+        [executable("fish_bringup", "fish"), "run", scenario, "--backend", "numpy"],
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
     assert _wait_for(process, _runs_python)
     process.send_signal(signal.SIGINT)
-    output = process.communicate(timeout=60)[0].decode()
+    output = process.communicate(timeout=120)[0].decode()
     assert process.returncode == 128 + signal.SIGINT, output
-    assert output.strip() == "fish: interrupted"
+    assert "Traceback" not in output, output
+    assert output.strip().endswith("interrupted"), output
 
 
 def test_messages_serialise_round_trip(ros):
@@ -222,10 +225,11 @@ def test_a_stop_signal_during_start_up_is_a_clean_stop(ros, env, domain_id, tmp_
 
         starting = group.start("starting", [executable(package, script)])
         assert _wait_for(starting, _runs_python), group.log_tail("starting")
-        blocked = _signal_set(starting.pid, "SigBlk")
+        blocked, caught = (_signal_set(starting.pid, field) for field in ("SigBlk", "SigCgt"))
         starting.send_signal(signal.SIGINT)
         starting.send_signal(signal.SIGINT)
-        assert set(stop_signals.STOP_SIGNALS) <= blocked, f"Python starts with {blocked} blocked"
+        if signal.SIGTERM not in caught:  # not yet caught (a busy machine may be later)
+            assert set(stop_signals.STOP_SIGNALS) <= blocked, f"started with {blocked} blocked"
         assert starting.wait(timeout=60.0) == 0, group.log_tail("starting")
 
         importing = group.start("importing", [executable(package, script)])

@@ -38,6 +38,10 @@ def test_launch_file_names_installed_executables_and_configs(path):
         executable = keywords.get("executable")
         if isinstance(package, ast.Constant) and isinstance(executable, ast.Constant):
             assert executable.value in node_scripts(package.value)
+        # Each node stops with the launch process, even one killed or one that exits
+        # without stopping it (fish_graph.node_main.supervised_by_this_process).
+        env = keywords.get("additional_env")
+        assert isinstance(env, ast.Call) and env.func.id == "supervised_by_this_process"
     text = path.read_text()
     for name in ("simulator.yaml", "drivers.yaml", "control.yaml", "recorder.yaml"):
         if name in text:

@@ -4,6 +4,7 @@ Each test starts the real command on a domain of its own and reaps what it start
 process is found by the run folder in its command line (its parameter file lives there).
 """
 
+import contextlib
 import os
 import signal
 import subprocess
@@ -108,6 +109,49 @@ def test_nodes_stop_when_fish_run_is_killed(ros, env, tmp_path):
         assert _gone(run_dir), f"orphans: {_nodes_of(run_dir)}"
     finally:
         _reap(process, run_dir)
+
+
+def _children(pid):
+    """Process ids whose parent is ``pid``."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        try:
+            if entry.name.isdigit() and int((entry / "stat").read_text().split()[3]) == pid:
+                found.append(int(entry.name))
+        except OSError:
+            continue
+    return found
+
+
+def test_a_node_started_through_a_wrapper_stops_with_its_parent(ros, env, domain_id):
+    """A launcher's node behind a wrapper (a launch prefix) runs, and stops when it dies.
+
+    The supervisor named in the environment (this process, as the ``ros2 launch`` process
+    for the launch files' nodes) is alive but is not the node's parent; the wrapper is.
+    """
+    from fish_graph.node_main import supervised_by_this_process
+
+    wrapper = subprocess.Popen(
+        ["sh", "-c", '"$@"; exit $?', "sh", str(executable("fish_control", "depth_controller"))],
+        env={**env, **supervised_by_this_process()}, stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        with graph_probe(domain_id) as probe:
+            assert probe.wait_for_node("/depth_controller", timeout=60.0), "the node stopped"
+        nodes = _children(wrapper.pid)
+        assert len(nodes) == 1, nodes
+        wrapper.kill()  # SIGKILL: the kernel tells the node its parent died
+        wrapper.wait(timeout=10)
+        end = time.monotonic() + 30.0
+        while Path(f"/proc/{nodes[0]}").exists() and time.monotonic() < end:
+            time.sleep(0.1)
+        assert not Path(f"/proc/{nodes[0]}").exists(), "the node outlived its parent"
+    finally:
+        if wrapper.poll() is None:
+            os.killpg(wrapper.pid, signal.SIGKILL)
+            wrapper.wait()
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(wrapper.pid, signal.SIGKILL)
 
 
 def test_a_foreign_publisher_fails_the_run_naming_it(ros, env, domain_id, tmp_path):

@@ -58,7 +58,7 @@ from fish_control.core.gaits import DEFAULT_CYCLE_FREQUENCY
 from fish_control.core.joint_program import JointProgram
 from fish_graph import stop_signals, topics
 from fish_graph.joints import JOINT_NAMES
-from fish_graph.node_main import SUPERVISOR_ENV
+from fish_graph.node_main import supervised_by_this_process
 from fish_sim.core import load_vehicle, xla_cache
 from fish_sim.core.batch import step_count
 from fish_sim.core.lockstep import compiled_tick_refusal, steps_per_tick
@@ -694,7 +694,7 @@ def _run_through_graph(scenario: Scenario, run_dir: str | PathLike[str],
     env.update(ROS_DOMAIN_ID=str(domain_id), ROS_HOME=str(run_dir / "ros_home"),
                PYTHONUNBUFFERED="1")
     # Each node stops when this process dies, even by SIGKILL (fish_graph.node_main).
-    env[SUPERVISOR_ENV] = str(os.getpid())
+    env.update(supervised_by_this_process())
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     (run_dir / "ros_home").mkdir(exist_ok=True)
 

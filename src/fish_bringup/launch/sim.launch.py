@@ -28,6 +28,7 @@ from fish_bringup.graph_description import (
     RELEASE,
     sim_time_parameters,
 )
+from fish_graph.node_main import supervised_by_this_process
 
 _TRUE, _FALSE = ("true", "1", "yes", "on"), ("false", "0", "no", "off")
 
@@ -87,6 +88,7 @@ def _nodes(context: LaunchContext) -> list[Node]:
             executable=executable,
             parameters=[_config(name), overrides[name]],
             output="screen",
+            additional_env=supervised_by_this_process(),
         )
         for name, (package, executable) in NODES.items()
     ]
@@ -95,11 +97,13 @@ def _nodes(context: LaunchContext) -> list[Node]:
         # hears its inputs, then exits.
         package, executable = RELEASE
         nodes.append(Node(package=package, executable=executable, output="screen",
-                          parameters=[{"nodes": [n for n in names if n in LOOP_INPUTS]}]))
+                          parameters=[{"nodes": [n for n in names if n in LOOP_INPUTS]}],
+                          additional_env=supervised_by_this_process()))
     if live:
         package, executable = OPTIONAL_NODES["live_view"]
         nodes.append(Node(package=package, executable=executable,
-                          parameters=[overrides["live_view"]], output="screen"))
+                          parameters=[overrides["live_view"]], output="screen",
+                          additional_env=supervised_by_this_process()))
     return nodes
 
 

@@ -18,6 +18,8 @@ from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 from launch_ros.parameter_descriptions import ParameterValue
 
+from fish_graph.node_main import supervised_by_this_process
+
 
 def generate_launch_description():
     """Return the HMR3300 and PDCR4010 driver nodes."""
@@ -44,6 +46,7 @@ def generate_launch_description():
                      "use_sim_time": use_sim_time},
                 ],
                 output="screen",
+                additional_env=supervised_by_this_process(),
             ),
             Node(
                 package="fish_drivers",
@@ -54,6 +57,7 @@ def generate_launch_description():
                      "use_sim_time": use_sim_time},
                 ],
                 output="screen",
+                additional_env=supervised_by_this_process(),
             ),
         ]
     )

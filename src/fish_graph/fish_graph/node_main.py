@@ -33,19 +33,44 @@ from rclpy.signals import SignalHandlerOptions
 
 from fish_graph import stop_signals
 
-# Set by a supervisor (``fish run --ros``) to its process id: the node then stops when that
-# process dies, however it dies, so no node outlives it.
+# Set by a supervisor (``fish run --ros``, or ``ros2 launch`` through the project's launch
+# files) to its process id: the node then stops when its parent dies, however it dies, so no
+# node outlives the process that started it.
 SUPERVISOR_ENV = "FISH_SUPERVISOR_PID"
 PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
 
 
+def supervised_by_this_process() -> dict[str, str]:
+    """Return the environment that makes a node started by this process stop with it.
+
+    For ``fish run --ros`` and for the launch files' nodes (a launch file runs in the
+    ``ros2 launch`` process): a launcher killed by SIGKILL, or one that exits without
+    stopping what it started, leaves no node running.
+    """
+    return {SUPERVISOR_ENV: str(os.getpid())}
+
+
+def _is_running(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process: alive
+        return True
+    return True
+
+
 def _stop_with_supervisor() -> None:
-    """Ask the kernel for SIGTERM when the supervisor named in the environment dies."""
-    supervisor = os.environ.get(SUPERVISOR_ENV)
-    if not supervisor or not sys.platform.startswith("linux"):
+    """Ask the kernel for SIGTERM when the parent dies, if a supervisor is named.
+
+    The parent is the supervisor itself, or a wrapper it started the node through (a launch
+    prefix such as ``xterm -e``), which ends with it.
+    """
+    supervisor = os.environ.get(SUPERVISOR_ENV, "")
+    if not supervisor.isdigit() or not sys.platform.startswith("linux"):
         return
     ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
-    if os.getppid() != int(supervisor):
+    if os.getppid() != int(supervisor) and not _is_running(int(supervisor)):
         # The supervisor died before the request was made: stop as if signalled.
         os.kill(os.getpid(), signal.SIGTERM)
 

@@ -10,7 +10,7 @@ rclpy's own handlers cannot promise that: they chain to Python's, which raises
 ``KeyboardInterrupt`` wherever the main thread happens to be (inside ``destroy_node``, say),
 and a signal that lands after rclpy has uninstalled its handler at shutdown kills the
 process (exit status -2). So :func:`run_node` installs no rclpy handler; the signals are
-caught by :mod:`fish_graph.stop_signals` (installed by the console entry point before the
+caught by :mod:`fish_graph.stop_signals` (installed by the node's executable before the
 heavy imports, or here at the latest). A signal before rclpy is initialised ends the
 process at once; the first signal after that shuts the ROS context down, which wakes the executor
 and ends the spin; a signal during construction makes the next rclpy call fail on the

@@ -118,8 +118,9 @@ _installed: StopSignals | None = None
 def install() -> StopSignals:
     """Catch the stop signals in this process (once; later calls return the same object).
 
-    Call it from the main thread. Signals blocked by a supervisor are unblocked afterwards,
-    so one that arrived while the process was starting is handled now.
+    Call it from the main thread. The signals blocked since the process started (by its
+    executable's ``env --block-signal``, or by a supervisor) are unblocked afterwards, so
+    one that arrived while the process was starting is handled now.
     """
     global _installed
     if _installed is None:

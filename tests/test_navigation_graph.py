@@ -25,7 +25,7 @@ WALL_CLOCK_TOPICS = {"/diagnostics", "/rosout", "/parameter_events"}
 # depend on which is heard first (9.30 -> 9.34 s, or 9.30 -> 9.32 -> 9.34 s): a
 # synchronisation signal whose timing is not data; every estimate it covers is the same.
 ARRIVAL_ORDER_TOPICS = {"/estimator/lockstep_progress"}
-# Two senders (the simulator's links, the estimator's odom -> base_link) share /tf: the
+# Two senders (the simulator's links, the estimator's map -> odom -> base_link) share /tf: the
 # recording interleaves them as they arrive, so each run's messages are compared as a set.
 SHARED_TOPICS = {"/tf"}
 
@@ -116,3 +116,41 @@ def test_two_runs_record_the_same_data(runs):
             assert sorted(first[topic]) == sorted(second[topic]), topic
         else:
             assert first[topic] == second[topic], f"{topic} differs between the runs"
+
+
+def test_the_estimator_owns_map_to_odom_to_base_link_and_they_compose_to_its_estimate(runs):
+    from fish_bringup.bag import read_messages
+
+    bag = runs[0].bag
+    static = [
+        (t.header.frame_id, t.child_frame_id)
+        for m in read_messages(bag, topics=["/tf_static"], strict=True)
+        for t in m.message.transforms
+    ]
+    assert ("map", "odom") not in static and ("base_link", "imu_link") in static
+    estimates = {
+        (m.message.header.stamp.sec, m.message.header.stamp.nanosec): m.message.pose.pose.position
+        for m in read_messages(bag, topics=["/odometry/filtered"], strict=True)
+    }
+    parents = defaultdict(set)
+    chains = defaultdict(dict)
+    for m in read_messages(bag, topics=["/tf"], strict=True):
+        for t in m.message.transforms:
+            parents[t.child_frame_id].add(t.header.frame_id)
+            stamp = (t.header.stamp.sec, t.header.stamp.nanosec)
+            chains[stamp][t.child_frame_id] = t.transform.translation
+    # One tree: every frame has one parent (REP-105: map -> odom -> base_link -> links).
+    assert parents["odom"] == {"map"} and parents["base_link"] == {"odom"}
+    assert all(len(p) == 1 for p in parents.values()), parents
+    composed = 0
+    for stamp, estimate in estimates.items():
+        offset, body = chains[stamp]["odom"], chains[stamp]["base_link"]
+        for axis in "xyz":
+            assert getattr(offset, axis) + getattr(body, axis) == pytest.approx(
+                getattr(estimate, axis), abs=1e-9
+            )
+        composed += 1
+    assert composed > 0.9 * DURATION * 8  # every compass reading's estimate
+    # The fixes moved map -> odom away from the identity it starts at.
+    final = chains[max(estimates)]["odom"]
+    assert abs(final.x) + abs(final.y) > 0.01

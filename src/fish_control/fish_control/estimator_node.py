@@ -20,6 +20,11 @@ the depth's variance, the rotations from the compass's), and the twist in ``base
 (forward speed ``cruise_speed`` plus the correction, with its variance). A fix refused by
 the filter (an outlier beyond the gate, one older than the history) is counted on
 ``/diagnostics``, as are those taken.
+
+With ``publish_tf`` it owns the REP-105 chain on ``/tf`` (robot_localization's two-filter
+pattern, :mod:`fish_control.core.estimator`): ``odom -> base_link`` is its dead-reckoned
+odometry, continuous, and ``map -> odom`` the fixes' correction, so that the two compose to
+the estimate. The simulator then publishes neither (``publish_odom_tf: false``).
 """
 
 from __future__ import annotations
@@ -82,8 +87,9 @@ class Estimator(Node):
             d(
                 "publish_tf",
                 False,
-                "Publish odom_frame -> body_frame on /tf from the estimate (map -> odom is "
-                "the identity the simulator gives; set its publish_odom_tf false)",
+                "Publish map_frame -> odom_frame (the fixes' correction) and odom_frame -> "
+                "body_frame (the dead-reckoned odometry) on /tf; set the simulator's "
+                "publish_odom_tf false",
             )
         )
         self._depth_variance = 1e6  # m^2, until a depth reading
@@ -224,20 +230,26 @@ class Estimator(Node):
         return TFMessage, self.create_publisher(TFMessage, topics.TF, STATE_QOS)
 
     def _publish_tf(self, message: Odometry) -> None:
-        """Publish ``odom -> base_link`` at the estimate's pose (REP-105: map -> odom is 1)."""
+        """Publish ``map -> odom`` and ``odom -> base_link``, composing to the estimate."""
         from geometry_msgs.msg import TransformStamped
 
         tf_message, publisher = self._tf
-        transform = TransformStamped()
-        transform.header.stamp = message.header.stamp
-        transform.header.frame_id = self._odom_frame
-        transform.child_frame_id = self._body_frame
-        p, q = message.pose.pose.position, message.pose.pose.orientation
-        transform.transform.translation.x = p.x
-        transform.transform.translation.y = p.y
-        transform.transform.translation.z = p.z
-        transform.transform.rotation = q
-        publisher.publish(tf_message(transforms=[transform]))
+        offset, odometry = self._estimator.map_to_odom(), self._estimator.odometry()
+        assert offset is not None and odometry is not None  # as the estimate published
+        transforms = []
+        for parent, child, translation in (
+            (self._map_frame, self._odom_frame, offset),
+            (self._odom_frame, self._body_frame, odometry),
+        ):
+            transform = TransformStamped()
+            transform.header.stamp = message.header.stamp
+            transform.header.frame_id, transform.child_frame_id = parent, child
+            t = transform.transform.translation
+            t.x, t.y, t.z = (float(v) for v in translation)
+            transforms.append(transform)
+        transforms[0].transform.rotation.w = 1.0  # both frames take the compass's yaw
+        transforms[1].transform.rotation = message.pose.pose.orientation
+        publisher.publish(tf_message(transforms=transforms))
 
     # ------------------------------------------------------------------ lockstep
     def _declare_lockstep(self) -> StampMerge | None:

@@ -91,7 +91,7 @@ def test_an_outlier_fix_is_refused_and_counted(harness):
     assert status["fixes_rejected_outliers"] == "1" and status["fixes_taken"] == "0"
 
 
-def test_the_estimate_is_odom_to_base_link_on_tf_where_tf2_msgs_is(harness):
+def test_on_tf_map_to_odom_and_odom_to_base_link_compose_to_the_estimate(harness):
     from fish_control.estimator_node import ODOMETRY_TOPIC, Estimator
     from fish_msgs.msg import Depth
 
@@ -106,13 +106,40 @@ def test_the_estimate_is_odom_to_base_link_on_tf_where_tf2_msgs_is(harness):
         deliver(node, topics.IMU, _imu(0.0, yaw=0.3))
         assert len(published) == 1
         return
-    node = harness.add_node(Estimator, publish_tf=True, initial_position=[2.0, 3.0])
+    node = harness.add_node(
+        Estimator, publish_tf=True, cruise_speed=0.2, initial_position=[2.0, 3.0]
+    )
     transforms = record(node, "/tf")
+    estimates = record(node, ODOMETRY_TOPIC)
     deliver(node, topics.DEPTH, _stamp(Depth(depth=0.4), 0.0))
-    deliver(node, topics.IMU, _imu(0.5, yaw=0.3))
-    (message,) = transforms
-    (transform,) = message.transforms
-    assert (transform.header.frame_id, transform.child_frame_id) == ("odom", "base_link")
-    t = transform.transform.translation
+    for k in range(41):  # 5 s east at 8 Hz, then a fix 1 m ahead of the estimate
+        deliver(node, topics.IMU, _imu(k / 8.0, yaw=0.3))
+    deliver(node, "acoustic_fix", _fix(5.0, 2.0 + 1.0 * math.cos(0.3) + 1.0, 3.0 + 0.3))
+    deliver(node, topics.IMU, _imu(41 / 8.0, yaw=0.3))
+
+    def tree(message):
+        return {(t.header.frame_id, t.child_frame_id): t.transform for t in message.transforms}
+
+    for message, estimate in zip(transforms, estimates, strict=True):
+        frames = tree(message)
+        assert set(frames) == {("map", "odom"), ("odom", "base_link")}
+        offset, body = frames[("map", "odom")], frames[("odom", "base_link")]
+        assert (offset.rotation.x, offset.rotation.y, offset.rotation.z) == (0.0, 0.0, 0.0)
+        assert body.rotation.z == pytest.approx(math.sin(0.15))
+        p = estimate.pose.pose.position
+        composed = [getattr(offset.translation, a) + getattr(body.translation, a) for a in "xyz"]
+        assert composed == pytest.approx([p.x, p.y, p.z], abs=1e-12)
+    first, before, after = (tree(transforms[k]) for k in (0, -2, -1))
+    # At the start map -> odom is the identity and the body sits at the first estimate.
+    t = first[("odom", "base_link")].translation
     assert (t.x, t.y, t.z) == pytest.approx((2.0, 3.0, -0.4))
-    assert transform.transform.rotation.z == pytest.approx(math.sin(0.15))
+    assert first[("map", "odom")].translation.x == 0.0
+    # The fix moved the estimate: all of it went into map -> odom, none into the odometry.
+    assert estimates[-1].pose.pose.position.x - estimates[-2].pose.pose.position.x > 0.3
+
+    def xy(frames, key):
+        return np.array([frames[key].translation.x, frames[key].translation.y])
+
+    step = np.linalg.norm(xy(after, ("odom", "base_link")) - xy(before, ("odom", "base_link")))
+    assert step == pytest.approx(0.2 / 8.0, rel=0.2)
+    assert np.linalg.norm(xy(after, ("map", "odom")) - xy(before, ("map", "odom"))) > 0.3

@@ -27,8 +27,9 @@ truth in ``map`` (``world_frame``; the truth does not drift) with ``child_frame_
 ``base_link``. The simulator is a perfect odometry source: ``map -> odom`` is the identity on
 ``/tf_static`` (stamped at t = 0, as the sensors' frames ``imu_link`` and ``pressure_link``
 under ``base_link``), and the body pose is ``odom -> base_link`` on ``/tf`` with the links at
-the joint angles. ``publish_odom_tf: false`` leaves ``odom -> base_link`` to a state estimator
-(the joints' transforms stay on ``/tf``).
+the joint angles. ``publish_odom_tf: false`` leaves ``map -> odom`` and ``odom -> base_link``
+to a state estimator (the fish_control estimator's fixes and odometry); the joints' and the
+sensors' transforms stay.
 
 Run the other nodes with ``use_sim_time:=true`` when the simulator owns ``/clock``. Outside
 lockstep a tick that cannot keep up (more steps due than ``max_catch_up`` allows, or a late
@@ -232,7 +233,8 @@ class Simulator(StackEvents, Node):
             self,
             "odom_frame",
             ODOM_FRAME,
-            "REP-105 odometry frame id; world_frame -> odom_frame is the identity on /tf_static",
+            "REP-105 odometry frame id; world_frame -> odom_frame is the identity on "
+            "/tf_static (with publish_odom_tf)",
             read_only=True,
         )
         self._frame_body = declare(self, "body_frame", BASE_FRAME, "Body frame id", read_only=True)
@@ -240,9 +242,10 @@ class Simulator(StackEvents, Node):
             self,
             "publish_odom_tf",
             True,
-            "Publish the truth body pose as odom_frame -> body_frame on /tf (the simulator "
-            "as a perfect odometry source); false leaves that transform to a state "
-            "estimator, the joints' transforms stay",
+            "Publish the truth body pose as odom_frame -> body_frame on /tf and "
+            "world_frame -> odom_frame as the identity on /tf_static (the simulator as a "
+            "perfect odometry source); false leaves both to a state estimator, the joints' "
+            "and sensors' transforms stay",
             read_only=True,
         )
 
@@ -366,10 +369,9 @@ class Simulator(StackEvents, Node):
             self._tf_static = self.create_publisher(TFMessage, topics.TF_STATIC, TF_STATIC_QOS)
             # Stamped at simulated t = 0, the run's start (a static transform holds at any
             # time; a wall stamp would make two runs' recordings differ).
-            static = [
-                odom_transform(self._frame_world, self._frame_odom),
-                *sensor_transforms(self._frame_body),
-            ]
+            static = sensor_transforms(self._frame_body)
+            if self._publish_odom_tf:  # else the estimator's
+                static.insert(0, odom_transform(self._frame_world, self._frame_odom))
             self._tf_static.publish(
                 TFMessage(transforms=[transform_stamped(f, TimeMsg()) for f in static])
             )

@@ -2,10 +2,11 @@
 
 The frames are REP-105's (https://www.ros.org/reps/rep-0105.html, :mod:`fish_sim.core.frames`).
 On ``/tf``: ``odom -> base_link`` (the truth as perfect odometry, unless a state estimator
-takes it over) and the links at the joint angles, :func:`fish_sim.core.frames.robot_transforms`
-(the simulator's own kinematics), so that RViz draws the robot's frames. On ``/tf_static``:
-``map -> odom`` (:func:`fish_sim.core.frames.odom_transform`, the identity) and the sensors'
-fixed frames (:func:`fish_sim.core.frames.sensor_transforms`). A distribution has
+takes the chain from ``map`` over) and the links at the joint angles,
+:func:`fish_sim.core.frames.robot_transforms` (the simulator's own kinematics), so that RViz
+draws the robot's frames. On ``/tf_static``: ``map -> odom``
+(:func:`fish_sim.core.frames.odom_transform`, the identity, with the truth as odometry) and
+the sensors' fixed frames (:func:`fish_sim.core.frames.sensor_transforms`). A distribution has
 ``tf2_msgs``; where the PyPI wheels lack it, ``tools/setup.sh`` builds it from its
 definition (``tools/interfaces``).
 """

@@ -132,7 +132,7 @@ def test_map_to_odom_is_the_identity():
 
 
 @pytest.mark.slow
-def test_without_publish_odom_tf_the_simulator_leaves_odom_to_base_link_to_an_estimator(
+def test_without_publish_odom_tf_the_simulator_leaves_map_to_base_link_to_an_estimator(
     ros, domain_id, tmp_path
 ):
     from tf2_msgs.msg import TFMessage
@@ -151,9 +151,12 @@ def test_without_publish_odom_tf_the_simulator_leaves_odom_to_base_link_to_an_es
         assert probe.spin_until(lambda: static and len(dynamic) > 3, 30.0), group.log_tail(
             "simulator"
         )
-    # The joints' transforms stay, and map -> odom: only odom -> base_link is left out.
+    # The joints' and sensors' transforms stay; map -> odom -> base_link is the estimator's.
     for message in dynamic:
         assert [(t.header.frame_id, t.child_frame_id) for t in message.transforms] == [
             ("base_link", link) for link in LINK_FRAMES
         ]
-    assert ("map", "odom") in [(t.header.frame_id, t.child_frame_id) for t in static[0].transforms]
+    assert [(t.header.frame_id, t.child_frame_id) for t in static[0].transforms] == [
+        ("base_link", "imu_link"),
+        ("base_link", "pressure_link"),
+    ]

@@ -116,7 +116,7 @@ def node_parameters(
         params[HIL_NODE] = servo_limits(load_vehicle(vehicle))
     if scenario.navigation is not None:
         params.update(navigation_parameters(scenario))
-        # REP-105: the estimate, not the truth, is odom -> base_link on /tf.
+        # REP-105: the estimator, not the truth, owns map -> odom -> base_link on /tf.
         params["simulator"]["publish_odom_tf"] = False
     if sim_time:
         clocked = sim_time_parameters(list(params), sensors.command_rate, lockstep)

@@ -11,6 +11,15 @@ measurements into the same estimate:
   (:meth:`fish_control.core.position_filter.PositionFilter.fix`); one before the first
   compass reading is dropped (nothing to correct yet) and counted.
 
+Odometry (REP-105 ``odom``, robot_localization's two-filter pattern with the fixes in the
+map filter only): the estimator also dead-reckons a pose of its own that no fix moves, by
+the filter's process model at the filter's current speed correction and drift angle over
+each compass interval. It is continuous, as ``odom -> base_link`` must be; the fixes'
+corrections all go into ``map -> odom``, the estimate minus the odometry (a translation: both
+frames take the compass's yaw). The odometry starts at the first estimate, so ``map -> odom``
+is the identity until the first fix moves the estimate. Between fixes the odometry moves as
+the filter's mean does, so ``map -> odom`` changes only when a fix is taken.
+
 Pure: no ROS client library, no clock; times are s on one shared origin.
 """
 
@@ -67,6 +76,8 @@ class PositionEstimator:
         self.yaw: float | None = None
         self.depth: float | None = None
         self.fixes_before_start = 0
+        self._odom: NDArray[np.float64] | None = None  # x, y in odom, m
+        self._odom_t = 0.0  # s, time of the odometry
 
     def compass(self, t: float, yaw: float) -> bool:
         """Dead-reckon to ``t`` (s) and take ``yaw`` (rad, ENU) as the heading from now on.
@@ -80,10 +91,24 @@ class PositionEstimator:
             self.filter = PositionFilter(
                 t, s.initial_position, s.initial_position_std, s.initial_speed_std, s.filter
             )
+            self._odom, self._odom_t = self.filter.mean[:2], t
         elif t > self.filter.t and self.yaw is not None:
+            self._dead_reckon_odometry(t)
             self.filter.predict(t, s.cruise_speed, self.yaw)
         self.yaw = float(yaw)
         return True
+
+    def _dead_reckon_odometry(self, t: float) -> None:
+        """Move the odometry to ``t`` along the held yaw, as the filter's mean moves."""
+        assert self.filter is not None and self._odom is not None and self.yaw is not None
+        if t <= self._odom_t:
+            return
+        _, _, correction, drift = self.filter.mean
+        speed = self.settings.cruise_speed + correction
+        course = self.yaw + drift
+        step = speed * (t - self._odom_t)
+        self._odom = self._odom + step * np.array([math.cos(course), math.sin(course)])
+        self._odom_t = t
 
     def depth_reading(self, depth: float) -> None:
         """Take a depth reading, m positive down (a non-finite one is ignored)."""
@@ -107,6 +132,25 @@ class PositionEstimator:
             return None
         x, y = self.filter.mean[:2]
         return np.array([x, y, -(self.depth or 0.0)])
+
+    def odometry(self) -> NDArray[np.float64] | None:
+        """Return the dead-reckoned ``[x, y, z]`` in ``odom``, m (z = -depth), or None.
+
+        Continuous: no fix moves it (module docstring).
+        """
+        if self._odom is None:
+            return None
+        return np.array([*self._odom, -(self.depth or 0.0)])
+
+    def map_to_odom(self) -> NDArray[np.float64] | None:
+        """Return the translation of ``odom`` in ``map``, m: the estimate minus the odometry.
+
+        z is 0 (both frames measure depth alike); no rotation (both take the compass's yaw).
+        """
+        estimate, odometry = self.position(), self.odometry()
+        if estimate is None or odometry is None:
+            return None
+        return estimate - odometry
 
     def forward_speed(self) -> float:
         """Return the estimated forward speed, m/s: the cruise speed plus the correction."""

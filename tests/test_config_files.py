@@ -5,8 +5,8 @@ ROS silently ignores a key of a ``config/*.yaml`` section that its node does not
 after no node. So each ``node_name: {ros__parameters: {...}}`` section is loaded into its
 node, built in the test's process on a private context with the file's values as parameter
 overrides: every key must be a declared parameter and hold the file's value afterwards, and
-the section must name a node of the graph (:data:`fish_bringup.graph.description.NODES`) or
-the servo driver (the robot's own node, not in the simulated graph).
+the section must name a node of the graph (:data:`fish_bringup.graph.description.NODES`),
+the servo driver or a navigation node (started on request).
 A second check reads each launch file's ``DeclareLaunchArgument`` calls: each has a
 ``description``, which ``ros2 launch --show-args`` prints.
 """
@@ -35,11 +35,13 @@ NODE_CLASSES = {
     "depth_controller": "fish_control.depth_controller_node.DepthController",
     "recorder": "fish_bringup.nodes.recorder.Recorder",
 }
-# Nodes of the robot's graph that the simulated one does not run (yet: the USBL driver's
-# fixes wait for the estimator that fuses them).
+# Nodes started on request: the servo driver (the robot's graph, hardware in the loop) and
+# the navigation nodes (the robot's with navigation:=true, a navigation mission's).
 ROBOT_NODE_CLASSES = {
     "servo_driver": "fish_drivers.servo_driver_node.ServoDriver",
     "usbl_driver": "fish_drivers.usbl_node.UsblDriver",
+    "estimator": "fish_control.estimator_node.Estimator",
+    "path_follower": "fish_control.path_follower_node.PathFollower",
 }
 KNOWN_NODES = set(NODES) | set(ROBOT_NODE_CLASSES)
 

@@ -77,10 +77,11 @@ def test_launch_description_builds_where_launch_is_installed(ros, path):
 
 
 def test_the_graph_description_names_installed_executables_and_config_files():
-    from fish_bringup.graph.description import CONFIG_FILES, NODES, ROBOT_NODES
+    from fish_bringup.graph.description import CONFIG_FILES, NAVIGATION_NODES, NODES, ROBOT_NODES
 
-    assert set(CONFIG_FILES) == set(NODES) | set(ROBOT_NODES)
-    for name, (package, executable) in {**NODES, **ROBOT_NODES}.items():
+    every = {**NODES, **ROBOT_NODES, **NAVIGATION_NODES}
+    assert set(CONFIG_FILES) == set(every)
+    for name, (package, executable) in every.items():
         assert executable in node_scripts(package), (name, package, executable)
         config_package, file_name = CONFIG_FILES[name]
         config = WORKSPACE / "src" / config_package / "config" / file_name

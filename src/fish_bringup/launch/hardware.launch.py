@@ -8,6 +8,11 @@ does not wait for simulated time). Parameters come from the packages' ``config/*
 rate limits from the vehicle file (``vehicle:=``, the stack's by default), through
 :func:`fish_bringup.graph.description.servo_limits`, so the two never disagree.
 
+``navigation:=true`` adds the USBL driver on ``usbl_port``, the estimator and the path
+follower: the estimator owns ``map -> odom -> base_link`` on ``/tf`` (REP-105; its
+dead-reckoned odometry and the fixes' correction), so with ``robot_state_publisher`` the
+whole tree is there, and ``ros2 action send_goal /follow_waypoints`` sends the fish.
+
 ``dry_run:=true`` keeps the servos on the Maestro emulator while the sensors are real: the
 gait and the controllers run against the robot's own readings and nothing moves.
 ``params_file:=FILE`` lays a parameter file over every node; ``bag:=PATH`` is the recording
@@ -29,7 +34,12 @@ from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
-from fish_bringup.graph.description import CONFIG_FILES, ROBOT_NODES, servo_limits
+from fish_bringup.graph.description import (
+    CONFIG_FILES,
+    EXECUTABLES,
+    ROBOT_PORTS,
+    robot_parameters,
+)
 from fish_graph.node_main import supervised_by_this_process
 
 _TRUE, _FALSE = ("true", "1", "yes", "on"), ("false", "0", "no", "off")
@@ -37,6 +47,13 @@ _TRUE, _FALSE = ("true", "1", "yes", "on"), ("false", "0", "no", "off")
 
 def _argument(context: LaunchContext, name: str) -> str:
     return LaunchConfiguration(name).perform(context).strip()
+
+
+def _flag(context: LaunchContext, name: str) -> bool:
+    value = _argument(context, name).lower()
+    if value not in _TRUE + _FALSE:
+        raise ValueError(f"launch argument {name}:={value!r}: expected true or false")
+    return value in _TRUE
 
 
 def _robot_state_publisher(context: LaunchContext) -> bool:
@@ -64,35 +81,31 @@ def _nodes(context: LaunchContext) -> list[Node]:
     from fish_sim.core import load_vehicle
     from fish_sim.urdf import robot_urdf
 
-    dry_run = _argument(context, "dry_run").lower()
-    if dry_run not in _TRUE + _FALSE:
-        raise ValueError(f"launch argument dry_run:={dry_run!r}: expected true or false")
     vehicle = _argument(context, "vehicle") or "default"
     bag = os.path.abspath(
         _argument(context, "bag")
         or os.path.join("runs", time.strftime("%Y%m%dT%H%M%SZ", time.gmtime()), "robot")
     )
-    overrides = {name: {} for name in ROBOT_NODES}
-    overrides["recorder"]["output"] = bag
-    for name, port in (("hmr3300_driver", "compass_port"), ("pdcr4010_driver", "pressure_port")):
-        overrides[name].update(transport="serial", port=_argument(context, port))
     model = load_vehicle(vehicle)
-    overrides["servo_driver"].update(
-        servo_limits(model),
-        transport="sim" if dry_run in _TRUE else "serial",
-        port=_argument(context, "servo_port"),
+    overrides = robot_parameters(
+        model,
+        bag,
+        {port: _argument(context, port) for port in ROBOT_PORTS.values()},
+        dry_run=_flag(context, "dry_run"),
+        navigation=_flag(context, "navigation"),
     )
     params_file = _argument(context, "params_file")
     extra = [os.path.abspath(params_file)] if params_file else []
     nodes = []
-    for name, (package, executable) in ROBOT_NODES.items():
+    for name, values in overrides.items():
+        package, executable = EXECUTABLES[name]
         config_package, file_name = CONFIG_FILES[name]
         config = os.path.join(get_package_share_directory(config_package), "config", file_name)
         nodes.append(
             Node(
                 package=package,
                 executable=executable,
-                parameters=[config, overrides[name], *extra],
+                parameters=[config, values, *extra],
                 output="screen",
                 additional_env=supervised_by_this_process(),
             )
@@ -126,6 +139,17 @@ def generate_launch_description() -> LaunchDescription:
                 "servo_port",
                 default_value="/dev/ttyACM0",
                 description="the Pololu Maestro's command port",
+            ),
+            DeclareLaunchArgument(
+                "usbl_port",
+                default_value="/dev/ttyUSB2",
+                description="USBL positioning system's output line (navigation:=true)",
+            ),
+            DeclareLaunchArgument(
+                "navigation",
+                default_value="false",
+                description="true: also the USBL driver, the estimator (map -> odom -> "
+                "base_link on /tf) and the path follower (follow_waypoints)",
             ),
             DeclareLaunchArgument(
                 "dry_run",

@@ -211,3 +211,52 @@ def test_hardware_in_the_loop_puts_the_servo_driver_between_gait_generator_and_s
     assert status == 2 and "lockstep" in capsys.readouterr().err
     assert cli.main(["run", str(path), "--servo-driver"]) == 2
     assert "only a run with --ros has a servo driver" in capsys.readouterr().err
+
+
+def test_the_robots_graph_puts_every_driver_on_its_port_and_navigation_on_request():
+    from fish_bringup.graph.description import (
+        CONFIG_FILES,
+        NAVIGATION_NODES,
+        ROBOT_NODES,
+        ROBOT_PORTS,
+        robot_parameters,
+        servo_limits,
+    )
+    from fish_sim.core import load_vehicle
+
+    vehicle = load_vehicle()
+    ports = {argument: f"/dev/fish_{argument}" for argument in ROBOT_PORTS.values()}
+    plain = robot_parameters(vehicle, "/data/robot", ports, dry_run=False, navigation=False)
+    assert list(plain) == list(ROBOT_NODES)
+    assert plain["recorder"] == {"output": "/data/robot"}
+    for name in ("hmr3300_driver", "pdcr4010_driver"):
+        assert plain[name] == {"transport": "serial", "port": f"/dev/fish_{ROBOT_PORTS[name]}"}
+    assert plain["servo_driver"] == {
+        "transport": "serial",
+        "port": "/dev/fish_servo_port",
+        **servo_limits(vehicle),
+    }
+    dry = robot_parameters(vehicle, "/data/robot", ports, dry_run=True, navigation=True)
+    assert dry["servo_driver"]["transport"] == "sim"
+    assert dry["hmr3300_driver"]["transport"] == "serial"  # the sensors stay real
+    # Navigation: the USBL driver on its line, and the estimator owns map -> odom -> base_link
+    # (nothing else publishes map -> odom on the robot).
+    assert list(dry) == [*ROBOT_NODES, *NAVIGATION_NODES]
+    assert dry["usbl_driver"] == {"transport": "serial", "port": "/dev/fish_usbl_port"}
+    assert dry["estimator"] == {"publish_tf": True}
+    assert dry["path_follower"] == {}
+    assert set(dry) <= set(CONFIG_FILES)
+
+
+def test_the_hardware_launch_file_declares_every_port_and_navigation():
+    import ast
+
+    from fish_bringup.graph.description import ROBOT_PORTS
+
+    path = Path(__file__).resolve().parents[1] / "launch/hardware.launch.py"
+    declared = {
+        call.args[0].value
+        for call in ast.walk(ast.parse(path.read_text()))
+        if isinstance(call, ast.Call) and getattr(call.func, "id", "") == "DeclareLaunchArgument"
+    }
+    assert set(ROBOT_PORTS.values()) | {"navigation", "dry_run"} <= declared

@@ -1,7 +1,8 @@
 # Default parameters of the USBL acoustic positioning driver (fish_drivers usbl_driver); every
-# declared parameter is here. A node of the robot's graph, not yet of the simulated one (its
-# fixes wait for the estimator). Default transport sim (the simulator's sim/odom rendered
-# into $PSIMSSB sentences); the real system: transport serial, port the APOS output line.
+# declared parameter is here. In a navigation mission's graph (fish run --ros) and the
+# robot's (hardware.launch.py navigation:=true). Default transport sim (the simulator's
+# sim/odom rendered into $PSIMSSB sentences); the real system: transport serial, port the
+# APOS output line.
 # Parameters marked "configure" are read by the configure transition.
 usbl_driver:
   ros__parameters:

@@ -145,7 +145,55 @@ CONFIG_FILES = {
     "heading_controller": ("fish_control", "control.yaml"),
     "depth_controller": ("fish_control", "control.yaml"),
     "servo_driver": ("fish_drivers", "servo_driver.yaml"),
+    "usbl_driver": ("fish_drivers", "usbl_driver.yaml"),
+    "estimator": ("fish_control", "navigation.yaml"),
+    "path_follower": ("fish_control", "navigation.yaml"),
 }
+# The robot's serial devices (hardware.launch.py's launch arguments), by driver.
+ROBOT_PORTS = {
+    "hmr3300_driver": "compass_port",
+    "pdcr4010_driver": "pressure_port",
+    "servo_driver": "servo_port",
+    "usbl_driver": "usbl_port",
+}
+
+
+def robot_parameters(
+    vehicle, bag: str, ports: dict[str, str], dry_run: bool, navigation: bool
+) -> dict[str, dict[str, Any]]:
+    """Return the robot's graph (``hardware.launch.py``): each node's values over its file.
+
+    Parameters
+    ----------
+    vehicle : fish_sim.core.vehicle.Vehicle
+        The servo driver's joint travel and rate limits come from it (:func:`servo_limits`).
+    bag : str
+        The recording's path (a rosbag2 folder, or one file ending in ``.mcap``).
+    ports : dict
+        Serial device by launch argument (:data:`ROBOT_PORTS`' values).
+    dry_run : bool
+        Keep the servos on the Maestro emulator (the sensors stay real).
+    navigation : bool
+        Also the USBL driver on its port, the estimator owning ``map -> odom -> base_link``
+        on ``/tf`` (REP-105) and the path follower serving ``follow_waypoints``.
+
+    Returns
+    -------
+    dict
+        Node name -> parameter overrides, in start order (the recorder first).
+    """
+    names = [*ROBOT_NODES, *(NAVIGATION_NODES if navigation else ())]
+    params: dict[str, dict[str, Any]] = {name: {} for name in names}
+    params["recorder"]["output"] = bag
+    for name in names:
+        if name in ROBOT_PORTS:
+            params[name].update(transport="serial", port=ports[ROBOT_PORTS[name]])
+    params["servo_driver"].update(servo_limits(vehicle))
+    if dry_run:
+        params["servo_driver"]["transport"] = "sim"
+    if navigation:
+        params["estimator"]["publish_tf"] = True
+    return params
 
 
 def servo_limits(vehicle) -> dict[str, list[float]]:

@@ -398,7 +398,8 @@ def run_scenario(
     return dataclasses.replace(result, backend=backend, backend_reason=reason)
 
 
-def _initial_state(scenario: Scenario, model: Any, command) -> np.ndarray:
+def initial_state(scenario: Scenario, model: Any, command) -> np.ndarray:
+    """Return the scenario's initial state (21,), its joints at ``command`` unless it sets them."""
     initial = scenario.initial
     joints0 = initial.joints if initial.joints is not None else tuple(command)
     return model.initial_state(
@@ -445,7 +446,7 @@ def _run_open_loop(scenario: Scenario, model: Any, n: int, dt: float, backend: s
     command_input = open_loop_input(scenario)
     t_out = np.arange(n + 1) * dt
     commands = command_input(t_out)
-    state0 = _initial_state(scenario, model, commands[0])
+    state0 = initial_state(scenario, model, commands[0])
     states = np.empty((n + 1,) + state0.shape)
     states[0] = state0
     start = time.perf_counter()
@@ -478,7 +479,7 @@ def _run_closed_loop(scenario: Scenario, model: Any, n: int, dt: float) -> RunRe
     from fish_bringup.headless.closed_loop import ClosedLoop
 
     loop = ClosedLoop(scenario, rows=n + 1)
-    state = _initial_state(scenario, model, loop.initial_command())
+    state = initial_state(scenario, model, loop.initial_command())
     thrust = _thrust_argument(scenario)
     rows = n + 1
     t_out = np.empty(rows)

@@ -246,7 +246,10 @@ def summarize(result: RunResult) -> dict[str, Any]:
     fraction of its step). ``peak_joint_torque`` [4] N m, the largest |servo torque| of each
     joint, and ``envelope_fraction`` [4], the fraction of the recorded instants at which
     each servo is at its torque-speed envelope (null without joint torques: simplified
-    model, or a recording without ``/joint_states`` effort). With ``navigation``
+    model, or a recording without ``/joint_states`` effort). ``mean_power`` W, the servos'
+    mean positive mechanical power over the last quarter of the run, and ``cost_of_transport``
+    (dimensionless), that power over m g times the horizontal speed made good there
+    (:func:`servo_power`; null without joint torques). With ``navigation``
     (:func:`navigation_metrics`, null without): ``waypoints_reached``, ``mission_time`` s,
     ``waypoint_times`` s and ``arrival_errors`` m per waypoint, ``cross_track_rms`` and
     ``cross_track_max`` m, ``estimate_error_rms`` and ``estimate_error_max`` m,
@@ -286,10 +289,37 @@ def summarize(result: RunResult) -> dict[str, Any]:
         "envelope_fraction": (
             None if tr.at_envelope is None else tr.at_envelope.mean(axis=0).tolist()
         ),
+        **servo_power(result, tail),
     }
     out.update(closed_loop_summary(result))
     out.update(navigation_summary(result))
     return _clean(out)
+
+
+def servo_power(result: RunResult, rows: np.ndarray) -> dict[str, float | None]:
+    """Return ``mean_power`` (W) and ``cost_of_transport`` over the samples ``rows``.
+
+    The power is the servos' positive mechanical work rate
+    (:func:`fish_sim.core.joint_torque.mechanical_power`, negative work not recovered),
+    averaged over the samples; the cost of transport is that power over m g (the vehicle's
+    total mass and gravity) times the horizontal distance made good over their time span.
+    Both None without joint torques; the cost None when the fish made no way.
+    """
+    from fish_sim.core.joint_torque import mechanical_power
+
+    tr = result.trajectory
+    if tr.torque is None or tr.joint_rates is None or rows.sum() < 2:
+        return {"mean_power": None, "cost_of_transport": None}
+    power = float(mechanical_power(tr.torque[rows], tr.joint_rates[rows]).mean())
+    t, xy = tr.t[rows], tr.position[rows, :2]
+    speed = float(np.linalg.norm(xy[-1] - xy[0]) / (t[-1] - t[0]))
+    try:
+        vehicle = result.scenario.load_vehicle()
+    except (OSError, ValueError, KeyError, TypeError):  # a recording's vehicle not found here
+        return {"mean_power": power, "cost_of_transport": None}
+    weight = vehicle.total_mass * vehicle.gravity
+    cost = power / (weight * speed) if speed > 0.0 else None
+    return {"mean_power": power, "cost_of_transport": cost}
 
 
 def closed_loop_summary(result: RunResult) -> dict[str, float | None]:

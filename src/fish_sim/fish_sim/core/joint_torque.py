@@ -54,7 +54,7 @@ if TYPE_CHECKING:
 # are the model (a FullModel or PlanarModel) and its shape terms: fish_sim.core.models
 # imports this module, and the import graph has no circles, not even for the checker.
 
-__all__ = ["JointTorque", "TORQUE_COLUMNS"]
+__all__ = ["JointTorque", "TORQUE_COLUMNS", "mechanical_power"]
 
 TORQUE_COLUMNS: dict[str, slice] = {}
 """Columns of :meth:`_TorqueBasis.reference_terms`, in order: ``kinetic`` the moving links'
@@ -223,3 +223,23 @@ class JointTorque:
         """Return the foils' (chord, normal) forces, (B, 6), as the body rates compute them."""
         velocities = xp.einsum("bij,bj->bi", terms.foil_in, twist) + terms.foil_offset
         return self._model._foils.forces(velocities.reshape(-1, 3, 2), xp=xp).reshape(-1, 6)
+
+
+def mechanical_power(torque: Any, rates: Any, xp: Any = np) -> Any:
+    """Mechanical power the servos put into the shape, W, summed over the joints (..., ).
+
+    ``sum_j max(tau_j r_dot_j, 0)``: each servo's positive work only. Negative work (the
+    water or the body's inertia driving a servo back) is not recovered by a hobby servo's
+    H-bridge: it is dissipated in the motor and the gears, so it neither pays for another
+    joint's work nor counts as a saving (a regenerative drive would sum tau r_dot instead).
+
+    Parameters
+    ----------
+    torque : array, shape (..., 4)
+        Servo torques on their distal links, N m (:meth:`FullModel.joint_torques`).
+    rates : array, shape (..., 4)
+        Joint rates, rad/s, same sign convention.
+    xp : module
+        numpy or a traced array namespace.
+    """
+    return xp.sum(xp.maximum(torque * rates, 0.0), axis=-1)

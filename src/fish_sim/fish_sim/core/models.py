@@ -777,20 +777,28 @@ class FullModel(BodyModel):
         command = np.broadcast_to(np.asarray(joint_command, float), lead + (NUM_JOINTS,)).reshape(
             -1, NUM_JOINTS
         )
-        terms = self.shape_terms(flat[:, SHAPE])
-        body = self._body_rates(flat, None, terms)
+        return tuple(
+            value.reshape(lead + (NUM_JOINTS,)) for value in self.flat_joint_torques(flat, command)
+        )
+
+    def flat_joint_torques(self, flat: Any, command: Any, xp: Any = np) -> tuple[Any, Any, Any]:
+        """:meth:`joint_torques` of flat states (B, 21) and commands (B, 4), in ``xp``.
+
+        The form a traced step reads (numpy or JAX arrays): torque, needed, available.
+        """
+        terms = self.shape_terms(flat[:, SHAPE], xp)
+        body = self._body_rates(flat, None, terms, xp)
         rates = flat[:, JOINT_RATES]
-        demand = self._servo_acceleration(flat[:, JOINT_ANGLES], rates, command)
+        demand = self._servo_acceleration(flat[:, JOINT_ANGLES], rates, command, xp)
         acceleration = (
-            self._coupled_rates(flat, command, terms)[:, JOINT_RATES]
+            self._coupled_rates(flat, command, terms, xp)[:, JOINT_RATES]
             if self.coupled_servos
             else demand
         )
-        free, inertia = self._joint_torque.affine_terms(flat, body, terms)
-        torque = free + np.einsum("bij,bj->bi", inertia, acceleration)
-        needed = free + np.einsum("bij,bj->bi", inertia, demand)
-        available = self._available_torque(needed, rates)
-        return tuple(value.reshape(lead + (NUM_JOINTS,)) for value in (torque, needed, available))
+        free, inertia = self._joint_torque.affine_terms(flat, body, terms, xp)
+        torque = free + xp.einsum("bij,bj->bi", inertia, acceleration)
+        needed = free + xp.einsum("bij,bj->bi", inertia, demand)
+        return torque, needed, self._available_torque(needed, rates, xp)
 
 
 class PlanarModel(FullModel):

@@ -8,7 +8,7 @@ be differentiated with respect to them in forward mode (one tangent per directio
 step is the models' own
 (:meth:`~fish_sim.core.integrator.PrescribedShapeIntegrator.advance`, written once for any
 array namespace) in :mod:`.compiled`'s array namespace (``STEP_XP``); what is read out of
-the state at every step is the caller's ``observe(states, xp)``. System identification
+every step is the caller's ``observe(start, end, commands, xp)``. System identification
 (:mod:`fish_sim.identification`) is the user.
 
 JAX is imported when a step is first traced, not with this module.
@@ -24,7 +24,7 @@ from numpy.typing import ArrayLike
 
 from .state_layout import SHAPE
 
-__all__ = ["CHUNK_STEPS", "ModelConstants", "TracedModel", "traced_model"]
+__all__ = ["CHUNK_STEPS", "ModelConstants", "TracedModel", "model_signature", "traced_model"]
 
 CHUNK_STEPS = 256
 """Steps per traced call (one compilation for every chunk of every evaluation)."""
@@ -112,8 +112,9 @@ class TracedModel:
     """The model's step traced by JAX with the varying constants as inputs.
 
     ``run(values, state0, commands)`` integrates chunk by chunk and returns the observables
-    at every step; with ``d_values`` and ``d_state0`` it adds their forward-mode derivatives
-    along those tangent directions of (constants, initial state).
+    at every step; with ``d_values`` and ``d_state0`` (and ``d_commands``) it adds their
+    forward-mode derivatives along those tangent directions of (constants, initial state,
+    commands).
 
     Parameters
     ----------
@@ -124,8 +125,9 @@ class TracedModel:
     dt : float
         Integration step, s.
     observe : callable
-        ``observe(states, xp) -> array (..., n)``: what is read of the states (..., 21)
-        at every step end, in the array namespace ``xp``.
+        ``observe(start, end, commands, xp) -> array (..., n)``: what is read of each step,
+        from its start and end states (..., 21) and the commands (..., 4) held over it, in
+        the array namespace ``xp``.
     """
 
     def __init__(
@@ -133,7 +135,7 @@ class TracedModel:
         model: Any,
         paths: Sequence[ConstantPath],
         dt: float,
-        observe: Callable[[Any, Any], Any],
+        observe: Callable[..., Any],
     ):
         import jax  # lazy: only the fit needs JAX
 
@@ -154,19 +156,21 @@ class TracedModel:
             def one_step(carry: tuple[Any, Any], command: Any) -> tuple[tuple[Any, Any], Any]:
                 flat, terms = carry
                 new, terms_end = twin.advance(flat, command, None, self.dt, terms, xp=STEP_XP)
-                return (new, terms_end), observe(new, STEP_XP)
+                return (new, terms_end), observe(flat, new, command[0], STEP_XP)
 
             terms = twin.shape_terms(state[:, SHAPE], STEP_XP)
             (end, _), seen = jax.lax.scan(one_step, (state, terms), held)
             return end, seen
 
         def chunk_tangents(
-            values: Any, state: Any, commands: Any, d_values: Any, d_state: Any
+            values: Any, state: Any, commands: Any, d_values: Any, d_state: Any, d_commands: Any
         ) -> tuple[Any, Any, Any, Any]:
-            def along(dv: Any, ds: Any) -> Any:
-                return jax.jvp(lambda v, s: chunk(v, s, commands), (values, state), (dv, ds))
+            def along(dv: Any, ds: Any, dc: Any) -> Any:
+                return jax.jvp(chunk, (values, state, commands), (dv, ds, dc))
 
-            (end, seen), (d_end, d_seen) = jax.vmap(along, out_axes=(None, 0))(d_values, d_state)
+            (end, seen), (d_end, d_seen) = jax.vmap(along, out_axes=(None, 0))(
+                d_values, d_state, d_commands
+            )
             return end, seen, d_end, d_seen
 
         self._chunk = jax.jit(chunk)
@@ -182,6 +186,7 @@ class TracedModel:
         commands: np.ndarray,
         d_values: Sequence[Any] | None = None,
         d_state0: ArrayLike | None = None,
+        d_commands: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray | None]:
         """Observables at every step end, (S, B, n), and their tangents (T, S, B, n) or None.
 
@@ -194,6 +199,8 @@ class TracedModel:
             Servo targets held over each step, rad.
         d_values : list of arrays, each with a leading tangent axis T, optional
         d_state0 : numpy.ndarray, shape (T, B, 21), optional
+        d_commands : numpy.ndarray, shape (T, S, B, 4), optional
+            The commands' tangents (zero when not given).
         """
         steps = commands.shape[0]
         length = min(CHUNK_STEPS, 1 << max(0, steps - 1).bit_length())
@@ -202,6 +209,16 @@ class TracedModel:
             commands = np.concatenate([commands, np.repeat(commands[-1:], pad, axis=0)])
         state = np.asarray(state0, dtype=float)
         tangent = None if d_state0 is None else np.asarray(d_state0, dtype=float)
+        d_held = np.zeros((0,) + commands.shape)  # the commands' tangents, padded as they
+        if tangent is not None:
+            d_held = (
+                np.zeros((len(tangent),) + commands.shape)
+                if d_commands is None
+                else np.concatenate(
+                    [d_commands, np.zeros(d_commands.shape[:1] + (pad,) + d_commands.shape[2:])],
+                    axis=1,
+                )
+            )
         batch = state.shape[0]
         self._batch = max(self._batch, batch)
         extra = self._batch - batch
@@ -215,6 +232,9 @@ class TracedModel:
                 tangent = np.concatenate(
                     [tangent, np.repeat(tangent[:, :1], extra, axis=1)], axis=1
                 )
+                d_held = np.concatenate(
+                    [d_held, np.repeat(d_held[:, :, :1], extra, axis=2)], axis=2
+                )
         seen_parts, tangent_parts = [], []
         for begin in range(0, commands.shape[0], length):
             block = commands[begin : begin + length]
@@ -222,7 +242,7 @@ class TracedModel:
                 state, seen = self._chunk(values, state, block)
             else:
                 state, seen, tangent, d_seen = self._chunk_tangents(
-                    values, state, block, d_values, tangent
+                    values, state, block, d_values, tangent, d_held[:, begin : begin + length]
                 )
                 tangent_parts.append(np.asarray(d_seen))
             seen_parts.append(np.asarray(seen))
@@ -268,8 +288,17 @@ def _signature(model: Any, paths: Sequence[ConstantPath]) -> tuple[str, tuple[An
     return (type(model).__name__, tuple(parts))
 
 
+def model_signature(model: Any) -> tuple[str, tuple[Any, ...]]:
+    """Everything of a model that its step depends on: equal signatures step alike.
+
+    An ``observe`` that reads a model (its joint torques) may compare equal for models of
+    one signature, so that :func:`traced_model` reuses one trace for them.
+    """
+    return _signature(model, ())
+
+
 def traced_model(
-    model: Any, paths: Sequence[ConstantPath], dt: float, observe: Callable[[Any, Any], Any]
+    model: Any, paths: Sequence[ConstantPath], dt: float, observe: Callable[..., Any]
 ) -> TracedModel:
     """Return the traced step of ``model`` for ``paths``, reused while the rest of it is the same.
 

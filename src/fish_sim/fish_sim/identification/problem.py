@@ -43,6 +43,11 @@ from .measurements import (
 __all__ = ["FitProblem"]
 
 
+def _observe(start: Any, end: Any, commands: Any, xp: Any) -> Any:
+    """Return what the fit reads of each step: the measured channels at its end."""
+    return observables(end, xp)
+
+
 @dataclass
 class FitProblem:
     """Recordings, model factory and parameterisation of one fit."""
@@ -108,7 +113,7 @@ class FitProblem:
         model, constants, state0 = self._model_and_state(theta, local)
         if self.traced is None:
             self.traced = traced_model(
-                model, self._varying_paths(theta, constants), self.dt, observables
+                model, self._varying_paths(theta, constants), self.dt, _observe
             )
         values = [np.asarray(constants[p], dtype=float) for p in self.traced.paths]
         if not tangents:

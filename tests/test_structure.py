@@ -39,10 +39,21 @@ BRINGUP_LAYERS = {
     "headless": {"results", "scenario"},
     "sweep": {"headless", "results", "scenario"},
     "fit": {"bag", "headless", "results", "scenario", "sweep"},
+    "optimize": {"headless", "scenario", "sweep"},
     "graph": {"bag", "headless", "results", "scenario"},
     "foxglove": {"bag"},
     "nodes": {"bag", "foxglove", "graph"},
-    "cli": {"bag", "scenario", "results", "headless", "sweep", "fit", "graph", "foxglove"},
+    "cli": {
+        "bag",
+        "scenario",
+        "results",
+        "headless",
+        "sweep",
+        "fit",
+        "optimize",
+        "graph",
+        "foxglove",
+    },
 }
 # At most a handful of modules beside them.
 BRINGUP_FLAT = {"__init__"}
@@ -53,7 +64,7 @@ PURE = re.compile(
     r"^fish_\w+\.core(\.|$)|^fish_graph\.(joints|rotations|bracket_text|safe_yaml"
     r"|share|hydrostatics|keys|joint_programs)$"
     r"|^fish_sim\.identification(\.|$)"
-    r"|^fish_bringup\.foxglove\.scene$"
+    r"|^fish_bringup\.foxglove\.scene$|^fish_bringup\.optimize\.(program|steady_state)$"
 )
 # Within a package, layers that must not reach the one above them (directly or through any
 # other module): the dynamics core knows nothing of the identification that uses it.

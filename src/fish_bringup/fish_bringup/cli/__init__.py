@@ -15,6 +15,9 @@ Usage::
                [--scheduler tcp://HOST:PORT|local:N] [--overwrite]
     fish brackets [BRACKET ...] [--json]
     fish cache {info,clear}
+    fish optimize SCENARIO.yaml --objective OBJ --params KEY [KEY ...] -o GAIT.yaml
+                  [--constraint NAME<=VALUE ...] [--bounds KEY=LOW:HIGH ...] [--starts N]
+                  [--scheduler tcp://HOST:PORT|local:N] [--json] [--plot FILE] [--overwrite]
     fish validate [--vehicle FILE ...] [-o DIR] [--overwrite] [--json] [--row KEY ...]
                   [--duration S] [--backend {auto,numpy,jax}]
 
@@ -59,6 +62,7 @@ COMMAND_MODULES = (
     "fish_bringup.cli.brackets",
     "fish_bringup.cli.cache",
     "fish_bringup.cli.fit",
+    "fish_bringup.cli.optimize",
     "fish_bringup.cli.validate",
     "fish_bringup.cli.urdf",
 )

@@ -1,0 +1,132 @@
+"""fish optimize through the model: exact gradients, the graph's commands, a better gait.
+
+One design problem (the paper's planar forward gait, section 5.2, with its two amplitudes,
+the caudal phase and the shared frequency free) is traced once for the module. Its
+gradients are held against central differences of the integration itself, its integration
+against the numpy model stepping the same held commands, and the search against the
+starting gait: faster at no more power (the paper's gait's own), every servo limit held.
+"""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fish_bringup import cli
+from fish_bringup.optimize.problem import Constraint, GaitProblem, Objective
+from fish_bringup.optimize.search import default_bounds, search
+from fish_bringup.scenario import load_scenario
+
+pytestmark = pytest.mark.slow
+
+FORWARD = Path(__file__).resolve().parents[1] / "scenarios" / "forward.yaml"
+KEYS = [
+    "joints.peduncle.terms[0][0]",
+    "joints.caudal.terms[0][0]",
+    "joints.caudal.terms[0][2]",
+    "joints.peduncle.terms[0][1]=joints.caudal.terms[0][1]",
+]
+OVERRIDES = ["duration=4"]
+
+
+@pytest.fixture(scope="module")
+def problem():
+    return GaitProblem(
+        load_scenario(FORWARD, overrides=OVERRIDES), KEYS, Objective.parse("speed"), cycles=3
+    )
+
+
+def test_the_gradients_are_the_integrations_own(problem):
+    x = problem.parameters.x0 + np.array([0.05, -0.03, 0.2, 1.0])  # off the paper's symmetry
+    figures = problem.figures(x)
+    for p in range(len(x)):
+        h = 1e-6 * max(1.0, abs(x[p]))
+        step = np.zeros(len(x))
+        step[p] = h
+        up, down = problem.figures(x + step), problem.figures(x - step)
+        for name, (value, gradient) in figures.items():
+            numeric = (up[name][0] - down[name][0]) / (2 * h)
+            scale = max(abs(numeric), 1e-3 * max(abs(value), 1e-3))
+            assert abs(gradient[p] - numeric) <= 1e-4 * scale, (name, KEYS[p], numeric)
+
+
+def test_the_integration_is_the_models_on_the_graphs_held_commands(problem):
+    from fish_bringup.headless.runner import initial_state
+
+    x = problem.parameters.x0
+    held, _ = problem.held_commands(x)
+    # The gait generator's command of each 20 ms tick, held over its two 10 ms steps.
+    assert problem.steps_per_tick == 2 and np.array_equal(held[0], held[1])
+    seen, _ = problem.simulate(x)
+    model = problem.model
+    state = initial_state(problem.scenario, model, held[0])
+    for k in range(problem.steps):
+        state = model.step(state, k * problem.dt, problem.dt, held[k])
+    np.testing.assert_allclose(seen[-1, :3], model.position(state), atol=1e-9)
+
+
+def test_the_search_swims_faster_at_no_more_power_within_the_servos(problem):
+    x0 = problem.parameters.x0
+    start = problem.figures(x0)
+    faster = GaitProblem(
+        problem.scenario,
+        KEYS,
+        Objective.parse("speed"),
+        [Constraint("power", True, start["power"][0])],
+        cycles=3,
+    )
+    result = search(faster, x0, default_bounds(faster))
+    assert result.converged and result.feasible, result.message
+    assert result.figures["speed"] > 1.5 * start["speed"][0]
+    assert result.figures["power"] <= start["power"][0] * (1 + 1e-6)
+    assert all(margin >= -1e-6 for margin in result.margins.values()), result.margins
+    assert result.history[0] == pytest.approx(start["speed"][0])
+    assert result.history[-1] == pytest.approx(result.objective, rel=1e-3)
+
+
+def test_fish_optimize_writes_a_scenario_that_fish_run_plays(tmp_path, capsys):
+    output, figure = tmp_path / "fast.yaml", tmp_path / "fast.png"
+    arguments = ["optimize", str(FORWARD), "--objective", "speed", "--params", *KEYS]
+    arguments += ["--set", OVERRIDES[0], "--cycles", "3", "-o", str(output)]
+    status = cli.main([*arguments, "--plot", str(figure), "--json"])
+    report = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert status == 0 and output.is_file() and figure.stat().st_size > 0
+    best = report["best"]
+    assert best["feasible"] and best["figures"]["speed"] > report["starting_gait"]["speed"]
+    assert set(report) >= {"objective", "params", "constraints", "starts", "wall_time"}
+    assert "envelope_peduncle <= 1" in report["constraints"]
+    optimised = load_scenario(output)
+    np.testing.assert_allclose(
+        [optimised.joints["peduncle"].terms[0][0], optimised.joints["caudal"].terms[0][2]],
+        [best["x"][0], best["x"][2]],
+        rtol=1e-15,
+    )
+    assert optimised.joints["peduncle"].terms[0][1] == optimised.joints["caudal"].terms[0][1]
+    # fish run plays it (headless, the command continuous rather than held: close).
+    assert cli.main(["run", str(output), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert summary["mean_power"] > 0.0 and summary["cost_of_transport"] > 0.0
+    # The same output again is refused without --overwrite, before any work.
+    assert cli.main(arguments) == 2
+    assert "exists" in capsys.readouterr().err
+
+
+def test_fish_optimize_refuses_bad_input_and_reports_an_infeasible_design(tmp_path, capsys):
+    base = ["optimize", str(FORWARD), "--set", OVERRIDES[0], "--cycles", "3"]
+    output = tmp_path / "out.yaml"
+    for extra, reason in (
+        (["--objective", "speed", "--params", "duration"], "an entry of the joints"),
+        (["--objective", "sped", "--params", KEYS[0]], "no figure 'sped'"),
+        (["--objective", "speed", "--params", KEYS[0], "--constraint", "x<1"], "NAME<=VALUE"),
+        (["--objective", "speed", "--params", KEYS[0], "--bounds", "nope=0:1"], "not one of"),
+        (["--objective", "speed", "--params", KEYS[0], "--starts", "0"], "at least 1"),
+        (["--objective", "speed", "--params", KEYS[0], "--scheduler", "tcp://h:x"], "scheduler"),
+    ):
+        assert cli.main([*base, *extra, "-o", str(output)]) == 2, extra
+        assert reason in capsys.readouterr().err, extra
+        assert not output.exists()
+    impossible = ["--objective", "speed", "--params", KEYS[0], "--constraint", "speed>=5"]
+    assert cli.main([*base, *impossible, "--max-iterations", "5", "-o", str(output)]) == 1
+    assert "no start ended within the constraints" in capsys.readouterr().err
+    assert not output.exists()

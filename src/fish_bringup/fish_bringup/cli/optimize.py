@@ -4,7 +4,7 @@ Usage::
 
     fish optimize SCENARIO.yaml --objective OBJ --params KEY [KEY ...] -o GAIT.yaml
                   [--constraint NAME<=VALUE ...] [--bounds KEY=LOW:HIGH ...] [--starts N]
-                  [--seed N] [--cycles N] [--max-iterations N] [--set KEY=VALUE ...]
+                  [--seed N] [--pareto N] [--cycles N] [--max-iterations N] [--set KEY=VALUE ...]
                   [--scheduler tcp://HOST:PORT|local:N] [--json] [--plot FILE] [--overwrite]
 
 The scenario's ``joints:`` program is the starting gait; ``--params`` names the entries to
@@ -21,9 +21,10 @@ figure. The method is ``src/fish_bringup/OPTIMIZE.md``.
 stdout line): ``objective``, ``params``, ``bounds``, ``constraints``, ``starting_gait``
 (its figures), ``best`` and ``starts`` (each: ``x``, ``objective``, ``figures``,
 ``margins``, ``feasible``, ``gradient_norm``, ``iterations``, ``evaluations``,
-``converged``, ``message``, ``history``, ``wall_time``), ``output`` and ``wall_time``.
-``--plot`` draws the objective over the iterations and the joint commands of the starting
-and the optimised gait.
+``converged``, ``message``, ``history``, ``wall_time``), ``output`` and ``wall_time``; with
+``--pareto N`` also ``pareto`` (each point's ``weight``, ``speed``, ``power``, ``feasible``,
+``x``). ``--plot`` draws the objective over the iterations, the joint commands of the
+starting and the optimised gait, and the speed-power front.
 
 Exit status: 0; 1 when no start ends feasible (nothing is written); 2 for invalid input;
 3 when the Dask scheduler cannot be reached.
@@ -38,6 +39,8 @@ import math
 import sys
 import time
 from typing import Any
+
+import numpy as np
 
 from fish_bringup.cli.outputs import check_outputs
 from fish_bringup.scenario import ScenarioError
@@ -124,6 +127,14 @@ def _add_search_options(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--seed", type=int, default=0, help="seed of the random starts")
     parser.add_argument(
+        "--pareto",
+        type=int,
+        default=0,
+        metavar="N",
+        help="also N designs maximising speed - w power over two decades of w: the "
+        "speed-power front (report and figure)",
+    )
+    parser.add_argument(
         "--max-iterations", type=int, default=60, help="most SLSQP iterations per start"
     )
     parser.add_argument(
@@ -137,6 +148,7 @@ def _check(args: argparse.Namespace) -> None:
     """Refuse bad outputs and numbers before any work (exit 2)."""
     problems = []
     for option, value, low in (
+        ("--pareto", args.pareto, 0),
         ("--cycles", args.cycles, 1),
         ("--starts", args.starts, 1),
         ("--max-iterations", args.max_iterations, 1),
@@ -181,7 +193,6 @@ def _bounds(args: argparse.Namespace, problem: Any) -> list[tuple[float, float]]
 
 def optimize_command(args: argparse.Namespace) -> int:
     """Optimise, write the scenario and the figure, report; status as the module says."""
-    from fish_bringup.optimize.search import starts
     from fish_bringup.optimize.tasks import StartJob, build_problem, run_starts
     from fish_bringup.scenario import load_scenario
 
@@ -203,17 +214,21 @@ def optimize_command(args: argparse.Namespace) -> int:
     except ValueError as error:
         raise ScenarioError([("", str(error))], COMMAND) from None
     bounds = _bounds(args, problem)
-    jobs = [
-        dataclasses.replace(job, bounds=tuple(bounds), start=tuple(map(float, start)))
-        for start in starts(problem, bounds, args.starts, args.seed)
-    ]
-    starting = {name: value for name, (value, _) in problem.figures(problem.parameters.x0).items()}
+    jobs = _jobs(args, problem, dataclasses.replace(job, bounds=tuple(bounds)))
     try:
         outcomes = run_starts(jobs, args.scheduler)
     except OSError as error:
         print(f"{COMMAND}: {error}", file=sys.stderr)
         return EXIT_UNAVAILABLE
+    starting = {name: value for name, (value, _) in problem.figures(problem.parameters.x0).items()}
+    pareto = [
+        _front_point(j, o)
+        for j, o in zip(jobs[args.starts :], outcomes[args.starts :], strict=True)
+    ]
+    outcomes = outcomes[: args.starts]
     report = _report(args, problem, bounds, starting, outcomes)
+    if args.pareto:
+        report["pareto"] = sorted(pareto, key=lambda point: point["power"])
     best = report["best"]
     if best is None:
         print(
@@ -231,6 +246,40 @@ def optimize_command(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(report, allow_nan=False))
     return 0
+
+
+def _jobs(args: argparse.Namespace, problem: Any, job: Any) -> list[Any]:
+    """Return the starts' jobs, then one per weight of the Pareto front (``--pareto``).
+
+    The front's points maximise ``speed - w power`` from the scenario's gait, the weights
+    spread geometrically over two decades around the starting gait's speed per power.
+    """
+    from fish_bringup.optimize.search import starts
+
+    bounds = job.bounds
+    jobs = [
+        dataclasses.replace(job, start=tuple(map(float, start)))
+        for start in starts(problem, bounds, args.starts, args.seed)
+    ]
+    if args.pareto:
+        figures = problem.figures(problem.parameters.x0)
+        scale = figures["speed"][0] / max(figures["power"][0], 1e-12)
+        for weight in scale * np.geomspace(0.1, 10.0, args.pareto):
+            jobs.append(dataclasses.replace(jobs[0], objective=f"speed-{float(weight)!r}*power"))
+    return jobs
+
+
+def _front_point(job: Any, outcome: Any) -> dict[str, Any]:
+    """Return one point of the Pareto front: its weight, speed, power and parameters."""
+    result, _ = outcome
+    weight = float(job.objective.split("-", 1)[1].split("*", 1)[0])
+    return {
+        "weight": weight,
+        "speed": result.figures["speed"],
+        "power": result.figures["power"],
+        "feasible": result.feasible,
+        "x": result.x,
+    }
 
 
 def _report(args, problem, bounds, starting, outcomes) -> dict[str, Any]:
@@ -252,8 +301,6 @@ def _report(args, problem, bounds, starting, outcomes) -> dict[str, Any]:
 
 
 def _write(args: argparse.Namespace, problem: Any, best: dict[str, Any]) -> None:
-    import numpy as np
-
     from fish_bringup.optimize.output import write_scenario
 
     figures = best["figures"]

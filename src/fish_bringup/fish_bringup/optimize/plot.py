@@ -1,8 +1,9 @@
 """``fish optimize --plot``: the search and the gait it found.
 
-Left: the objective after each SLSQP iteration, one line per start (the best bold). Right:
+Left: the objective after each SLSQP iteration, one line per start (the best bold). Middle:
 each moving joint's command over two cycles of the averaging window, the starting gait
-dashed and the optimised one solid, as the graph plays them (held per servo tick).
+dashed and the optimised one solid, as the graph plays them (held per servo tick). Right,
+with ``--pareto``: the speed-power front, the starting gait and the optimised one marked.
 """
 
 from __future__ import annotations
@@ -22,7 +23,9 @@ def plot_optimization(path: str | PathLike[str], problem: Any, report: dict[str,
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    figure, (search, joints) = plt.subplots(1, 2, figsize=(11, 4.2))
+    front = report.get("pareto")
+    figure, axes = plt.subplots(1, 3 if front else 2, figsize=(16 if front else 11, 4.2))
+    search, joints = axes[:2]
     best = report["best"]
     for index, run in enumerate(report["starts"]):
         chosen = run is best
@@ -55,6 +58,8 @@ def plot_optimization(path: str | PathLike[str], problem: Any, report: dict[str,
     joints.legend(loc="upper right")
     joints.grid(alpha=0.3)
     s0, s1 = report["starting_gait"], best["figures"]
+    if front:
+        _draw_front(axes[2], front, s0, s1)
     figure.suptitle(
         f"speed {s0['speed']:.3g} -> {s1['speed']:.3g} m/s, power {s0['power']:.3g} -> "
         f"{s1['power']:.3g} W, cost of transport {s0['cost_of_transport']:.3g} -> "
@@ -63,3 +68,23 @@ def plot_optimization(path: str | PathLike[str], problem: Any, report: dict[str,
     figure.tight_layout()
     figure.savefig(path)
     plt.close(figure)
+
+
+def _draw_front(axes: Any, front: list[dict[str, Any]], start: dict, best: dict) -> None:
+    """Speed against power of the front's designs (hollow: outside the constraints)."""
+    for feasible, marker in ((True, "o"), (False, "x")):
+        points = [p for p in front if p["feasible"] is feasible]
+        if points:
+            axes.plot(
+                [p["power"] for p in points],
+                [p["speed"] for p in points],
+                marker,
+                color="C0" if feasible else "0.6",
+                label="front" if feasible else "outside the constraints",
+            )
+    axes.plot(start["power"], start["speed"], "s", color="C3", label="starting gait")
+    axes.plot(best["power"], best["speed"], "*", color="C2", markersize=12, label="optimised")
+    axes.set_xlabel("mean mechanical power, W")
+    axes.set_ylabel("speed, m/s")
+    axes.legend(loc="lower right")
+    axes.grid(alpha=0.3)

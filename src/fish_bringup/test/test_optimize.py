@@ -8,6 +8,7 @@ starting gait: faster at no more power (the paper's gait's own), every servo lim
 """
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -16,6 +17,7 @@ import pytest
 from fish_bringup import cli
 from fish_bringup.optimize.problem import Constraint, GaitProblem, Objective
 from fish_bringup.optimize.search import default_bounds, search
+from fish_bringup.optimize.steady_state import OBSERVABLES
 from fish_bringup.scenario import load_scenario
 
 pytestmark = pytest.mark.slow
@@ -130,3 +132,50 @@ def test_fish_optimize_refuses_bad_input_and_reports_an_infeasible_design(tmp_pa
     assert cli.main([*base, *impossible, "--max-iterations", "5", "-o", str(output)]) == 1
     assert "no start ended within the constraints" in capsys.readouterr().err
     assert not output.exists()
+
+
+def test_the_angle_of_attack_is_the_flows_angle_to_the_chord_line(problem):
+    x = problem.parameters.x0
+    seen, _ = problem.simulate(x)
+    figures = problem.figures(x)
+    held, _ = problem.held_commands(x)
+    # Independently: the foils' velocities at the window's last state, by the numpy model.
+    from fish_bringup.headless.runner import initial_state
+
+    model = problem.model
+    state = initial_state(problem.scenario, model, held[0])
+    for k in range(problem.steps):
+        state = model.step(state, k * problem.dt, problem.dt, held[k])
+    flow = model.flat_foil_velocities(state[None])[0]
+    column = list(OBSERVABLES).index("angle_of_attack_caudal")
+    assert seen[-1, column] == pytest.approx(math.atan2(abs(flow[0, 1]), abs(flow[0, 0])))
+    # The paper's forward gait flaps its caudal fin far past stall; the fins, held at zero
+    # in the plane, meet the flow edge on.
+    assert figures["angle_of_attack_caudal"][0] > math.radians(40.0)
+    assert figures["angle_of_attack_pectoral_right"][0] < 1e-9
+
+
+def test_starts_run_as_dask_tasks_give_the_starts_run_here(problem):
+    import dataclasses
+
+    from distributed import LocalCluster
+
+    from fish_bringup.optimize.search import starts
+    from fish_bringup.optimize.tasks import StartJob, run_starts
+
+    bounds = tuple(default_bounds(problem))
+    job = StartJob(problem.scenario, tuple(KEYS), "speed", (), 3, bounds, (), 4)
+    jobs = [
+        dataclasses.replace(job, start=tuple(map(float, start)))
+        for start in starts(problem, bounds, 2, seed=1)
+    ]
+    here = [result for result, _ in run_starts(jobs)]
+    # On TCP, so every job and result is serialised as for a remote worker; in this process,
+    # so the traced step is shared.
+    with LocalCluster(
+        n_workers=1, threads_per_worker=1, processes=False, protocol="tcp", dashboard_address=None
+    ) as cluster:
+        there = [result for result, _ in run_starts(jobs, cluster.scheduler_address)]
+    assert [r.x for r in there] == [r.x for r in here]
+    assert [r.history for r in there] == [r.history for r in here]
+    assert here[0].start != here[1].start  # the scenario's gait, then a random start

@@ -162,11 +162,12 @@ class Constraint:
 class _Observer:
     """The traced step's ``observe``: :data:`OBSERVABLES` of one step of ``model``.
 
-    The pose at the step's end. The servos' power, torques and envelope ratios are read at
-    both ends of the step under the command held over it (a command changes at a tick and
-    the servo's demanded acceleration with it, so the torque jumps there): the power is the
-    two ends' mean (the trapezoidal rule of the step's work, the jumps between steps taken
-    exactly), the torque the end of larger magnitude and the ratio the larger.
+    The pose and the foils' angles of attack at the step's end. The servos' power, torques
+    and envelope ratios are read at both ends of the step under the command held over it (a
+    command changes at a tick and the servo's demanded acceleration with it, so the torque
+    jumps there): the power is the two ends' mean (the trapezoidal rule of the step's work,
+    the jumps between steps taken exactly), the torque the end of larger magnitude and the
+    ratio the larger.
 
     Observers of models with one :func:`~fish_sim.core.traced.model_signature` are equal,
     so problems on equal models share one trace (and its compilation).
@@ -192,6 +193,8 @@ class _Observer:
         power_1, torque_1, ratio_1 = self._loads(end, commands, xp)
         torque = xp.where(xp.abs(torque_0) > xp.abs(torque_1), torque_0, torque_1)
         rpy = rpy_from_quaternion_xp(end[:, QUATERNION], xp)
+        flow = self.model.flat_foil_velocities(end, xp)
+        attack = xp.arctan2(xp.abs(flow[..., 1]), xp.abs(flow[..., 0]))
         return xp.concatenate(
             [
                 end[:, POSITION],
@@ -199,6 +202,7 @@ class _Observer:
                 0.5 * (power_0 + power_1)[:, None],
                 torque,
                 xp.maximum(ratio_0, ratio_1),
+                attack,
             ],
             axis=1,
         )

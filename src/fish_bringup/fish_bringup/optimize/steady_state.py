@@ -18,7 +18,12 @@ tangents, forward mode, one per parameter):
 * ``envelope_<joint>``: the largest ratio of the torque the servo's motion needs to what
   its torque-speed envelope gives at that speed (:meth:`FullModel.joint_torques`'
   ``needed`` / ``available``): above 1 the servo cannot follow its command;
-* ``roll_excursion``, ``pitch_excursion``: the largest |roll|, |pitch| in the window, rad.
+* ``roll_excursion``, ``pitch_excursion``: the largest |roll|, |pitch| in the window, rad;
+* ``angle_of_attack_<foil>``: the largest angle between a foil's chord line and its flow
+  in the window, rad, 0 to pi/2 (``atan2(|v_n|, |v_c|)`` of the velocities its force law
+  sees, :meth:`FullModel.flat_foil_velocities`; flow from behind counts by its angle to
+  the chord line): the caudal fin and both pectoral fins. A law of attached flow holds
+  below stall (``post_stall`` blends to the flat plate's above it, DYNAMICS.md).
 
 The window's length is held fixed (from the starting gait's cycle) while a frequency
 changes: a window that is not a whole number of the new cycles averages a fraction of a
@@ -37,7 +42,10 @@ from numpy.typing import NDArray
 
 from fish_graph.joints import JOINT_NAMES
 
-__all__ = ["OBSERVABLES", "QUANTITIES", "SENSES", "Window", "steady_state_figures"]
+__all__ = ["FOILS", "OBSERVABLES", "QUANTITIES", "SENSES", "Window", "steady_state_figures"]
+
+#: The foils, in the model's order.
+FOILS = ("caudal", "pectoral_right", "pectoral_left")
 
 #: Columns the traced model reads at each step: position (m, map ENU), attitude (rad), the
 #: servos' mechanical power (W), torques (N m, joint order) and envelope ratios (1).
@@ -51,10 +59,12 @@ OBSERVABLES = (
     "power",
     *(f"torque_{name}" for name in JOINT_NAMES),
     *(f"envelope_{name}" for name in JOINT_NAMES),
+    *(f"angle_of_attack_{name}" for name in FOILS),
 )
 X, Y, Z, ROLL, PITCH, YAW, POWER = range(7)
 TORQUE = slice(7, 7 + len(JOINT_NAMES))
 ENVELOPE = slice(TORQUE.stop, TORQUE.stop + len(JOINT_NAMES))
+ATTACK = slice(ENVELOPE.stop, ENVELOPE.stop + len(FOILS))
 
 #: Whether more of a figure is better (+1) or less (-1), for an objective that names it alone.
 SENSES = {
@@ -68,6 +78,7 @@ SENSES = {
     "pitch_excursion": -1.0,
     **{f"peak_torque_{name}": -1.0 for name in JOINT_NAMES},
     **{f"envelope_{name}": -1.0 for name in JOINT_NAMES},
+    **{f"angle_of_attack_{name}": -1.0 for name in FOILS},
 }
 #: Every figure of :func:`steady_state_figures`, with its unit.
 QUANTITIES = {
@@ -81,6 +92,7 @@ QUANTITIES = {
     "pitch_excursion": "rad",
     **{f"peak_torque_{name}": "N m" for name in JOINT_NAMES},
     **{f"envelope_{name}": "1" for name in JOINT_NAMES},
+    **{f"angle_of_attack_{name}": "rad" for name in FOILS},
 }
 
 Figure = tuple[float, NDArray[np.float64]]
@@ -179,4 +191,7 @@ def steady_state_figures(
         for figure, columns in (("peak_torque", TORQUE), ("envelope", ENVELOPE)):
             column = columns.start + j
             out[f"{figure}_{name}"] = _peak(seen[rows, column], tangents[:, rows, column])
+    for f, name in enumerate(FOILS):
+        column = ATTACK.start + f
+        out[f"angle_of_attack_{name}"] = _peak(seen[rows, column], tangents[:, rows, column])
     return out

@@ -700,12 +700,11 @@ class FullModel(BodyModel):
         """
         if terms is None:
             terms = self.shape_terms(flat[:, SHAPE], xp)
-        twist = xp.einsum("bij,bj->bi", terms.inverse, flat[:, MOMENTUM] - terms.shape_momentum)
+        twist = self._shape_twist(flat, terms, xp)
         rotation = rotation_from_quaternion(flat[:, QUATERNION])
         gravity_dir = -rotation[:, 2, :]  # Gamma = R^T (0, 0, -1)
 
-        foil_velocities = xp.einsum("bij,bj->bi", terms.foil_in, twist) + terms.foil_offset
-        foil_forces = self._foils.forces(foil_velocities.reshape(-1, 3, 2), xp=xp)
+        foil_forces = self._foils.forces(self._foil_flow(twist, terms, xp), xp=xp)
         external = (
             xp.einsum("bi,bij->bj", foil_forces.reshape(-1, 6), terms.foil_out)
             + xp.einsum("bij,bj->bi", terms.gravity, gravity_dir)
@@ -717,6 +716,27 @@ class FullModel(BodyModel):
             edge = cast(TrailingEdge, self._trailing_edge)
             external = external + edge.base_wrench(terms.trailing_edge, twist, xp)
         return self._pose_and_momentum_rates(flat, twist, rotation, external, xp)
+
+    def flat_foil_velocities(self, flat: Any, xp: Any = np) -> Any:
+        """Return the foils' velocities relative to the water as their forces see them.
+
+        Shape (B, 3, 2): caudal fin, right fin, left fin; each (v_c, v_n), m/s, in its chord
+        plane (chord toward the leading edge, normal), of flat states (B, 21), numpy or
+        traced.
+        """
+        terms = self.shape_terms(flat[:, SHAPE], xp)
+        return self._foil_flow(self._shape_twist(flat, terms, xp), terms, xp)
+
+    @staticmethod
+    def _shape_twist(flat: Any, terms: Any, xp: Any) -> Any:
+        """Return the body twist (B, 6) of flat states whose shape terms are ``terms``."""
+        return xp.einsum("bij,bj->bi", terms.inverse, flat[:, MOMENTUM] - terms.shape_momentum)
+
+    @staticmethod
+    def _foil_flow(twist: Any, terms: Any, xp: Any) -> Any:
+        """Return the foils' (v_c, v_n) relative to the water, (B, 3, 2), at twist."""
+        velocities = xp.einsum("bij,bj->bi", terms.foil_in, twist) + terms.foil_offset
+        return velocities.reshape(-1, 3, 2)
 
     # ------------------------------------------------------------------ joint torques
     def _coupled_rates(self, flat: Any, command: Any, terms: Any, xp: Any = np) -> Any:

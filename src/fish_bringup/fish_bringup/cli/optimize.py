@@ -42,6 +42,7 @@ from typing import Any
 
 import numpy as np
 
+from fish_bringup.cli.options import add_set_option
 from fish_bringup.cli.outputs import check_outputs
 from fish_bringup.scenario import ScenarioError
 from fish_bringup.sweep.cluster import EXIT_UNAVAILABLE, parse_scheduler
@@ -97,14 +98,7 @@ def _add_problem_options(parser: argparse.ArgumentParser) -> None:
         help="a bound on a figure (NAME<=VALUE or NAME>=VALUE, the figure's SI unit), "
         "e.g. speed>=0.2 (repeatable; the servo limits always hold)",
     )
-    parser.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a scenario key first, as fish run --set (repeatable)",
-    )
+    add_set_option(parser)
     parser.add_argument(
         "--cycles", type=int, default=5, help="cycles averaged at the run's end (default 5)"
     )

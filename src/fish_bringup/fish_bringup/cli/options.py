@@ -5,6 +5,23 @@ from __future__ import annotations
 import argparse
 
 
+def add_set_option(parser: argparse.ArgumentParser) -> None:
+    """Add ``--set KEY=VALUE`` (repeatable): scenario keys overridden before validation.
+
+    ``args.overrides`` is the list, applied in order by
+    :func:`fish_bringup.scenario.loading.apply_overrides`.
+    """
+    parser.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a scenario key before validation, e.g. "
+        "--set initial.position=[0,0,-2] (repeatable)",
+    )
+
+
 def add_progress_options(parser: argparse.ArgumentParser) -> None:
     """Add ``--progress`` and ``--no-progress``: ``args.progress`` True, False or None.
 

@@ -21,6 +21,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+from fish_bringup.cli.options import add_set_option
 from fish_bringup.cli.outputs import check_outputs, recording_output_problems
 from fish_bringup.headless.runner import BACKEND_CHOICES, default_model_factory, run_scenario
 from fish_bringup.results.metrics import format_summary, summarize
@@ -75,15 +76,7 @@ def _add_scenario_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--duration", type=float, metavar="S", help="override the scenario's duration, s"
     )
-    parser.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a scenario key before validation, e.g. "
-        "--set initial.position=[0,0,-2] (repeatable)",
-    )
+    add_set_option(parser)
     parser.add_argument(
         "--check",
         action="store_true",

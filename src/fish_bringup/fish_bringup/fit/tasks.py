@@ -126,9 +126,6 @@ def run_fit_jobs(jobs: Sequence[FitJob], scheduler: str | None = None) -> list[F
     OSError
         When the scheduler cannot be reached.
     """
-    if scheduler is None:
-        return [run_fit_job(job) for job in jobs]
-    from fish_bringup.sweep.cluster import connect, parse_scheduler, run_tasks
+    from fish_bringup.sweep.cluster import run_jobs
 
-    with connect(parse_scheduler(scheduler)) as client:
-        return run_tasks(client, run_fit_job, jobs)
+    return run_jobs(run_fit_job, jobs, scheduler)

@@ -94,9 +94,6 @@ def run_starts(
     OSError
         When the scheduler cannot be reached.
     """
-    if scheduler is None:
-        return [run_start(job) for job in jobs]
-    from fish_bringup.sweep.cluster import connect, parse_scheduler, run_tasks
+    from fish_bringup.sweep.cluster import run_jobs
 
-    with connect(parse_scheduler(scheduler)) as client:
-        return run_tasks(client, run_start, jobs)
+    return run_jobs(run_start, jobs, scheduler)

@@ -210,3 +210,33 @@ def run_tasks(
         if on_done is not None:
             on_done(i, results[i])
     return results
+
+
+def run_jobs(
+    function: Callable[[Any], Any], jobs: Sequence[Any], scheduler: str | None = None
+) -> list[Any]:
+    """Run ``function(job)`` for each job here in order, or as Dask tasks on ``scheduler``.
+
+    Parameters
+    ----------
+    function : callable
+        As for :func:`run_tasks`.
+    jobs : sequence
+    scheduler : str, optional
+        ``tcp://host:port`` of a running scheduler or ``local:N`` (:func:`parse_scheduler`);
+        None: in this process.
+
+    Returns
+    -------
+    list
+        The results in job order.
+
+    Raises
+    ------
+    OSError
+        When the scheduler cannot be reached.
+    """
+    if scheduler is None:
+        return [function(job) for job in jobs]
+    with connect(parse_scheduler(scheduler)) as client:
+        return run_tasks(client, function, jobs)

@@ -40,7 +40,8 @@ DESIGNS = {
         [*TAIL, "joints.peduncle.terms[0][2]", "joints.caudal.terms[0][2]"],
     ),
 }
-DURATION, CYCLES = 10.0, 3
+# The paper's forward gait reaches its cruise in about 5 s; the tail-yaw gait's cycle is 1.8 s.
+DURATION, CYCLES = 8.0, 3
 
 
 def _problem(name, objective, keys, constraints=()):

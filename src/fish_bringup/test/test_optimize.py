@@ -3,8 +3,9 @@
 One design problem (the paper's planar forward gait, section 5.2, with its two amplitudes,
 the caudal phase and the shared frequency free) is traced once for the module. Its
 gradients are held against central differences of the integration itself, its integration
-against the numpy model stepping the same held commands, and the search against the
-starting gait: faster at no more power (the paper's gait's own), every servo limit held.
+against the numpy model stepping the same held commands; the command writes a scenario
+that runs, refuses bad input, and runs its starts on Dask as here. The designs that beat
+the paper's gaits are tests/test_optimize_graph.py's.
 """
 
 import json
@@ -15,8 +16,8 @@ import numpy as np
 import pytest
 
 from fish_bringup import cli
-from fish_bringup.optimize.problem import Constraint, GaitProblem, Objective
-from fish_bringup.optimize.search import default_bounds, search
+from fish_bringup.optimize.problem import GaitProblem, Objective
+from fish_bringup.optimize.search import default_bounds
 from fish_bringup.optimize.steady_state import OBSERVABLES
 from fish_bringup.scenario import load_scenario
 
@@ -66,25 +67,6 @@ def test_the_integration_is_the_models_on_the_graphs_held_commands(problem):
     for k in range(problem.steps):
         state = model.step(state, k * problem.dt, problem.dt, held[k])
     np.testing.assert_allclose(seen[-1, :3], model.position(state), atol=1e-9)
-
-
-def test_the_search_swims_faster_at_no_more_power_within_the_servos(problem):
-    x0 = problem.parameters.x0
-    start = problem.figures(x0)
-    faster = GaitProblem(
-        problem.scenario,
-        KEYS,
-        Objective.parse("speed"),
-        [Constraint("power", True, start["power"][0])],
-        cycles=3,
-    )
-    result = search(faster, x0, default_bounds(faster))
-    assert result.converged and result.feasible, result.message
-    assert result.figures["speed"] > 1.5 * start["speed"][0]
-    assert result.figures["power"] <= start["power"][0] * (1 + 1e-6)
-    assert all(margin >= -1e-6 for margin in result.margins.values()), result.margins
-    assert result.history[0] == pytest.approx(start["speed"][0])
-    assert result.history[-1] == pytest.approx(result.objective, rel=1e-3)
 
 
 def test_fish_optimize_writes_a_scenario_that_fish_run_plays(tmp_path, capsys):

@@ -167,3 +167,19 @@ def test_constraints_read_both_directions_and_refuse_the_rest():
     ):
         with pytest.raises(ValueError, match=reason):
             Constraint.parse(text)
+
+
+def test_the_angle_of_attack_counts_only_where_the_flow_carries_force():
+    t = np.arange(201) * 0.01
+    seen = _observables(t, 0.1 * t, 0 * t, 0 * t, 0 * t, 0.0, 0 * t)
+    attack = OBSERVABLES.index("angle_of_attack_caudal")
+    flow = OBSERVABLES.index("flow_speed_sq_caudal")
+    seen[:, attack] = math.radians(10.0) * (1 + 0.1 * np.sin(7 * t))
+    seen[:, flow] = 0.04
+    seen[150, attack], seen[150, flow] = math.radians(80.0), 1e-6  # the flow nearly stops
+    tangents = np.zeros((1,) + seen.shape)
+    tangents[0, :, attack] = 1.0
+    figures = steady_state_figures(seen, tangents, Window(100, 200, 0.01), weight=20.0)
+    value, gradient = figures["angle_of_attack_caudal"]
+    assert math.degrees(value) == pytest.approx(11.0, abs=0.01)
+    assert gradient == pytest.approx([1.0])

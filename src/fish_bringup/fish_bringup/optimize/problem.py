@@ -203,6 +203,7 @@ class _Observer:
                 torque,
                 xp.maximum(ratio_0, ratio_1),
                 attack,
+                xp.sum(flow * flow, axis=-1),
             ],
             axis=1,
         )

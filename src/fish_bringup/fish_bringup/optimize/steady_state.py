@@ -22,7 +22,9 @@ tangents, forward mode, one per parameter):
 * ``angle_of_attack_<foil>``: the largest angle between a foil's chord line and its flow
   in the window, rad, 0 to pi/2 (``atan2(|v_n|, |v_c|)`` of the velocities its force law
   sees, :meth:`FullModel.flat_foil_velocities`; flow from behind counts by its angle to
-  the chord line): the caudal fin and both pectoral fins. A law of attached flow holds
+  the chord line), over the samples whose flow speed is at least half the window's RMS
+  (where the foil's force matters: a fin whose flow nearly stops turns through every
+  angle at no force): the caudal fin and both pectoral fins. A law of attached flow holds
   below stall (``post_stall`` blends to the flat plate's above it, DYNAMICS.md).
 
 The window's length is held fixed (from the starting gait's cycle) while a frequency
@@ -48,7 +50,8 @@ __all__ = ["FOILS", "OBSERVABLES", "QUANTITIES", "SENSES", "Window", "steady_sta
 FOILS = ("caudal", "pectoral_right", "pectoral_left")
 
 #: Columns the traced model reads at each step: position (m, map ENU), attitude (rad), the
-#: servos' mechanical power (W), torques (N m, joint order) and envelope ratios (1).
+#: servos' mechanical power (W), torques (N m, joint order) and envelope ratios (1), the
+#: foils' angles of attack (rad) and squared flow speeds (m^2/s^2).
 OBSERVABLES = (
     "x",
     "y",
@@ -60,11 +63,16 @@ OBSERVABLES = (
     *(f"torque_{name}" for name in JOINT_NAMES),
     *(f"envelope_{name}" for name in JOINT_NAMES),
     *(f"angle_of_attack_{name}" for name in FOILS),
+    *(f"flow_speed_sq_{name}" for name in FOILS),
 )
 X, Y, Z, ROLL, PITCH, YAW, POWER = range(7)
 TORQUE = slice(7, 7 + len(JOINT_NAMES))
 ENVELOPE = slice(TORQUE.stop, TORQUE.stop + len(JOINT_NAMES))
 ATTACK = slice(ENVELOPE.stop, ENVELOPE.stop + len(FOILS))
+FLOW = slice(ATTACK.stop, ATTACK.stop + len(FOILS))
+#: A sample counts for a foil's angle of attack where its flow speed is at least this
+#: fraction of the window's RMS flow speed.
+FLOW_FRACTION = 0.5
 
 #: Whether more of a figure is better (+1) or less (-1), for an objective that names it alone.
 SENSES = {
@@ -192,6 +200,9 @@ def steady_state_figures(
             column = columns.start + j
             out[f"{figure}_{name}"] = _peak(seen[rows, column], tangents[:, rows, column])
     for f, name in enumerate(FOILS):
-        column = ATTACK.start + f
-        out[f"angle_of_attack_{name}"] = _peak(seen[rows, column], tangents[:, rows, column])
+        column, flow = ATTACK.start + f, seen[rows, FLOW.start + f]
+        counted = flow >= FLOW_FRACTION**2 * flow.mean()
+        out[f"angle_of_attack_{name}"] = _peak(
+            seen[rows, column][counted], tangents[:, rows, column][:, counted]
+        )
     return out

@@ -8,7 +8,10 @@ Three designs from the paper's scenarios, each written by ``fish optimize`` and 
 * cheaper at no less speed: ``forward.yaml``, objective ``cost_of_transport``, constraint
   ``speed >=`` the paper gait's;
 * a faster turn within the same servos: ``tail_yaw.yaml`` (section 5.3), objective
-  ``turn_rate``.
+  ``turn_rate``;
+* a dive within a pitch limit: ``forward_full.yaml`` (the forward gait on the full model,
+  fins level), objective ``dive_rate``, the fins' bias (both one) and the peduncle's
+  amplitude free, constraint ``pitch_excursion <= 0.3`` rad.
 
 The recording shows the graph played exactly the commands that were optimised (each tick's,
 held), the fish moved as the optimiser predicted, the figure is better than the paper's
@@ -39,7 +42,13 @@ DESIGNS = {
         "turn_rate",
         [*TAIL, "joints.peduncle.terms[0][2]", "joints.caudal.terms[0][2]"],
     ),
+    "dive": (
+        "forward_full",
+        "dive_rate",
+        ["joints.pectoral_right.bias=joints.pectoral_left.bias", TAIL[0]],
+    ),
 }
+PITCH_LIMIT = 0.3  # rad, the dive's
 # The paper's forward gait reaches its cruise in about 5 s; the tail-yaw gait's cycle is 1.8 s.
 DURATION, CYCLES = 8.0, 3
 
@@ -84,6 +93,7 @@ def designs(ros, tmp_path_factory):
         constraints = {
             "faster": [f"power<={start['power'][0]!r}"],
             "cheaper": [f"speed>={start['speed'][0]!r}"],
+            "dive": [f"pitch_excursion<={PITCH_LIMIT}"],
         }.get(label, [])
         folder = tmp_path_factory.mktemp(label)
         arguments = ["optimize", str(SCENARIOS / f"{name}.yaml"), "--objective", objective]
@@ -105,13 +115,15 @@ def designs(ros, tmp_path_factory):
 
 
 def _recorded_figures(trajectory, period):
-    """Speed and turn rate over the recording's last CYCLES cycles of ``period`` s."""
+    """Speed, turn and dive rate, pitch excursion over the last CYCLES cycles of ``period``."""
     rows = trajectory.t >= trajectory.t[-1] - CYCLES * period - 1e-9
-    t, xy, yaw = trajectory.t[rows], trajectory.position[rows, :2], trajectory.rpy[rows, 2]
+    t, position, rpy = trajectory.t[rows], trajectory.position[rows], trajectory.rpy[rows]
     span = t[-1] - t[0]
     return {
-        "speed": float(np.hypot(*(xy[-1] - xy[0])) / span),
-        "turn_rate": (yaw[-1] - yaw[0]) / span,
+        "speed": float(np.hypot(*(position[-1, :2] - position[0, :2])) / span),
+        "turn_rate": (rpy[-1, 2] - rpy[0, 2]) / span,
+        "dive_rate": (position[0, 2] - position[-1, 2]) / span,
+        "pitch_excursion": float(np.abs(rpy[:, 1]).max()),
     }
 
 
@@ -152,8 +164,11 @@ def test_the_optimised_gait_beats_the_papers_within_every_limit(designs, label):
     elif label == "cheaper":
         assert after["speed"] >= before["speed"] * (1 - 1e-3)
         assert end["cost_of_transport"][0] < 0.8 * start["cost_of_transport"][0]
-    else:
+    elif label == "turn":
         assert after["turn_rate"] > 3.0 * before["turn_rate"] > 0.0
+    else:
+        assert after["dive_rate"] > before["dive_rate"] + 0.05
+        assert after["pitch_excursion"] <= PITCH_LIMIT
     # Every servo limit held, as recorded: travel and rate of each joint.
     trajectory = design["run"][1]
     vehicle = problem.model.vehicle

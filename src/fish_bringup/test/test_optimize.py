@@ -73,8 +73,12 @@ def test_fish_optimize_writes_a_scenario_that_fish_run_plays(tmp_path, capsys):
     output, figure = tmp_path / "fast.yaml", tmp_path / "fast.png"
     arguments = ["optimize", str(FORWARD), "--objective", "speed", "--params", *KEYS]
     arguments += ["--set", OVERRIDES[0], "--cycles", "3", "-o", str(output)]
-    status = cli.main([*arguments, "--plot", str(figure), "--json"])
+    status = cli.main([*arguments, "--plot", str(figure), "--json", "--pareto", "2"])
     report = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    # The front: two weights of power two decades apart, the cheaper design the slower.
+    low, high = sorted(report["pareto"], key=lambda point: point["weight"])
+    assert high["weight"] == pytest.approx(100 * low["weight"])
+    assert high["power"] <= low["power"] and high["speed"] <= low["speed"]
     assert status == 0 and output.is_file() and figure.stat().st_size > 0
     best = report["best"]
     assert best["feasible"] and best["figures"]["speed"] > report["starting_gait"]["speed"]

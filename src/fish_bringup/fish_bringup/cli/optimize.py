@@ -265,10 +265,12 @@ def _jobs(args: argparse.Namespace, problem: Any, job: Any) -> list[Any]:
 
 def _front_point(job: Any, outcome: Any) -> dict[str, Any]:
     """Return one point of the Pareto front: its weight, speed, power and parameters."""
+    from fish_bringup.optimize.problem import Objective
+
     result, _ = outcome
-    weight = float(job.objective.split("-", 1)[1].split("*", 1)[0])
+    weights = {name: weight for weight, name in Objective.parse(job.objective).terms}
     return {
-        "weight": weight,
+        "weight": -weights["power"],
         "speed": result.figures["speed"],
         "power": result.figures["power"],
         "feasible": result.feasible,

@@ -299,3 +299,57 @@ def test_a_burst_of_stop_signals_is_still_a_clean_stop(
         assert process.wait(timeout=30.0) == 0, group.log_tail(script)
         assert "ending now" not in group.log(script), group.log_tail(script)
         assert "Traceback" not in group.log(script), group.log_tail(script)
+
+
+HANGS_IN_TEARDOWN = '''
+from fish_graph import stop_signals
+
+stop_signals.install()
+
+import time
+
+from rclpy.node import Node
+
+from fish_graph.node_main import ReleasedOnStop, run_node
+
+
+class HangsInTeardown(ReleasedOnStop, Node):
+    """A node whose ROS teardown never ends, as one in a Fast DDS deletion deadlock."""
+
+    def __init__(self):
+        super().__init__("hangs_in_teardown")
+        self.create_timer(0.05, lambda: print("spinning", flush=True))
+
+    def release(self):
+        print("released", flush=True)
+
+    def destroy_node(self):
+        time.sleep(3600)
+
+
+run_node(HangsInTeardown)
+'''
+
+
+@pytest.mark.slow
+def test_a_stopped_node_ends_without_waiting_for_its_ros_teardown(ros, env, domain_id, tmp_path):
+    """The stop releases the node's own resources and never enters the DDS teardown.
+
+    Deleting Fast DDS readers and writers while peers leave can deadlock (fish_graph.
+    node_main); a node whose ``destroy_node`` would hang must still stop at once with
+    status 0, its resources released, and no watchdog report.
+    """
+    script = tmp_path / "hangs_in_teardown.py"
+    script.write_text(HANGS_IN_TEARDOWN)
+    with process_group(env, tmp_path) as group:
+        process = group.start("hangs", [sys.executable, str(script)])
+        deadline = time.monotonic() + 60.0
+        while "spinning" not in group.log("hangs") and time.monotonic() < deadline:
+            assert process.poll() is None, group.log("hangs")
+            time.sleep(0.05)
+        assert "spinning" in group.log("hangs"), group.log("hangs")
+        # A hung teardown would be ended by the watchdog, with status 1.
+        assert group.interrupt("hangs", timeout=30.0) == 0, group.log("hangs")
+        log = group.log("hangs")
+        assert "released" in log, log
+        assert stop_signals.TEARDOWN_REPORT not in log and "Traceback" not in log, log

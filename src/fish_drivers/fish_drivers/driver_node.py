@@ -404,11 +404,6 @@ class SensorDriver(LifecycleDriver):
         self._teardown()
         return TransitionCallbackReturn.SUCCESS
 
-    def destroy_node(self):
-        """Stop the reader thread and close the port before the node goes."""
-        self._teardown()
-        return super().destroy_node()
-
     def _teardown(self) -> None:
         self._active = False
         super()._teardown()

@@ -24,11 +24,12 @@ from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from fish_drivers.transports import SerialTransport, Transport, TransportError
 from fish_graph import topics
 from fish_graph.events import StackEvents
+from fish_graph.node_main import ReleasedOnStop
 
 __all__ = ["LifecycleDriver"]
 
 
-class LifecycleDriver(StackEvents, LifecycleNode):
+class LifecycleDriver(ReleasedOnStop, StackEvents, LifecycleNode):
     """A lifecycle driver node that can configure and activate itself (``autostart``).
 
     Parameters
@@ -163,6 +164,10 @@ class LifecycleDriver(StackEvents, LifecycleNode):
         # Only the serial transport queues what it read (its guard condition calls this).
         if isinstance(self._transport, SerialTransport):
             self._transport.drain(self._on_bytes, self._on_reconnect)
+
+    def release(self) -> None:
+        """Close the port (and stop its reader thread): the node is stopping."""
+        self._close_transport()
 
     def _teardown(self) -> None:
         """Close everything the configure transition made (a subclass extends it)."""

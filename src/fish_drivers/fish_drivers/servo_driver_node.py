@@ -420,7 +420,7 @@ class ServoDriver(LifecycleDriver):
         self._teardown()
         return TransitionCallbackReturn.SUCCESS
 
-    def destroy_node(self):
+    def release(self) -> None:
         """Send the safe pose if driving, then close the port.
 
         A stopped driver must not leave the tail mid-stroke: the Maestro holds its last
@@ -428,8 +428,8 @@ class ServoDriver(LifecycleDriver):
         """
         if self._active:
             self._send_safe_pose("stopping")
-        self._teardown()
-        return super().destroy_node()
+        self._active = False
+        super().release()
 
     def _teardown(self) -> None:
         self._active = False

@@ -16,6 +16,16 @@ process at once; the first signal after that shuts the ROS context down, which w
 and ends the spin; a signal during construction makes the next rclpy call fail on the
 invalid context, which is then a clean stop too. A third signal ends a node that hangs in
 its teardown at once (status 1), so a stop can always be forced.
+
+A stopped node's process ends without destroying its ROS entities: the node closes its own
+files, ports and servers (:class:`ReleasedOnStop`), and the operating system takes its DDS
+participant, sockets and shared memory with the process. Deleting a Fast DDS reader or
+writer while a peer leaves can deadlock (eProsima/Fast-DDS#6193, #6502), and at a stop every
+peer is leaving: 2 of 200 stops of the whole graph under two busy loops hung there, in
+``Node.destroy_node``, holding the interpreter. The cost is that peers which stay (the ros2
+daemon, Foxglove) see the node go when its participant's lease runs out (20 s by Fast DDS's
+default), not at once; the next participant on the domain removes the stale shared-memory
+segments.
 """
 
 from __future__ import annotations
@@ -24,7 +34,7 @@ import ctypes
 import os
 import signal
 import sys
-from typing import Callable, Sequence
+from typing import TYPE_CHECKING, Callable, NoReturn, Sequence
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -38,6 +48,30 @@ from fish_graph import stop_signals
 # node outlives the process that started it.
 SUPERVISOR_ENV = "FISH_SUPERVISOR_PID"
 PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
+
+if TYPE_CHECKING:
+    # For the checker the mixin is a node; at run time it has no base.
+    _NodeBase = Node
+else:
+    _NodeBase = object
+
+
+class ReleasedOnStop(_NodeBase):
+    """Node mixin (``class N(ReleasedOnStop, Node)``): what it holds besides ROS entities.
+
+    A node with files, serial ports or servers to close defines :meth:`release`.
+    :func:`run_node` calls it when the node stops, once the context is shut down, and then
+    ends the process without destroying the node (see the module docstring); a node used
+    in-process is released by ``destroy_node``.
+    """
+
+    def release(self) -> None:
+        """Close the node's files, ports and servers; may be called more than once."""
+
+    def destroy_node(self) -> None:
+        """Release the node, then destroy its ROS entities."""
+        self.release()
+        super().destroy_node()  # type: ignore[no-untyped-call]  # rclpy: unannotated
 
 
 def supervised_by_this_process() -> dict[str, str]:
@@ -75,8 +109,8 @@ def _stop_with_supervisor() -> None:
         os.kill(os.getpid(), signal.SIGTERM)
 
 
-def run_node(node_factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
-    """Initialise rclpy, spin the node built by ``node_factory`` and shut down cleanly.
+def run_node(node_factory: Callable[[], Node], args: Sequence[str] | None = None) -> NoReturn:
+    """Initialise rclpy, spin the node built by ``node_factory``, stop it and end the process.
 
     SIGINT, SIGTERM and SIGHUP stop the node (see the module docstring); so does the
     context's shutdown from elsewhere (``ExternalShutdownException``). An error raised
@@ -90,11 +124,8 @@ def run_node(node_factory: Callable[[], Node], args: Sequence[str] | None = None
     args : sequence of str, optional
         Command-line arguments (``--ros-args`` included); ``sys.argv`` when None.
 
-    Returns
-    -------
-    int
-        Process exit status: 0 on a clean stop, 1 when the node could not be built or
-        failed while running.
+    The process ends here (see the module docstring) with status 0 on a clean stop, and
+    1 when the node could not be built, failed while running or could not be released.
     """
     stop = stop_signals.install()
     _stop_with_supervisor()
@@ -134,7 +165,18 @@ def run_node(node_factory: Callable[[], Node], args: Sequence[str] | None = None
         # node are never torn down while the context's shutdown is still running.
         rclpy.try_shutdown()
         executor.shutdown()
-        if node is not None:
-            node.destroy_node()
-        stop.ignore_from_now()
-    return status
+    if isinstance(node, ReleasedOnStop):
+        try:
+            node.release()
+        except Exception as error:
+            print(f"[fatal] while stopping: {type(error).__name__}: {error}", file=sys.stderr)
+            status = 1
+    _end_process(status)
+
+
+def _end_process(status: int) -> NoReturn:
+    """End the process with ``status``, its output flushed, and nothing more torn down."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    ctypes.CDLL(None).fflush(None)  # C stdio: the ROS console logger's lines
+    os._exit(status)

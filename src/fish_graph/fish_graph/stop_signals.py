@@ -10,8 +10,9 @@ signal's number to a wake-up pipe (``signal.set_wakeup_fd``) from whichever thre
 kernel chose, and a thread of ours reads it and acts: until
 :func:`fish_graph.node_main.run_node` has a ROS context to shut down, a stop ends the
 process at once (status 0, nothing to tear down); from then on it shuts the context down,
-and a running node stops through it. After the teardown the signals are ignored, so a
-second one during Python's finalisation cannot kill the stopped process.
+and a running node stops through it. The stopped process then ends without Python's
+finalisation (:func:`fish_graph.node_main.run_node`), where a late signal would have its
+default action again.
 
 Before :func:`install` runs (the interpreter's start: 0.1 s idle, over a second with seven
 nodes starting on two cores) the signals are blocked, so they wait: the executables start
@@ -44,10 +45,11 @@ STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 FORCED_STOP_GRACE = 3.0
 # s a stop may take, from the first signal, before the process ends itself: shorter than a
 # supervisor waits before SIGTERM (5 s: fish run --ros, ros2 launch's sigterm_timeout). A
-# node whose teardown hangs, in C code that holds the interpreter (a Fast DDS deadlock),
-# cannot run Python any more, the reader thread of these signals included; faulthandler's
-# watchdog is a C thread that needs no interpreter: it writes every thread's traceback to
-# stderr (the node's log: where it hung) and ends the process with status 1.
+# node whose stop hangs in C code that holds the interpreter (the Fast DDS deletion deadlock
+# that node_main's stop now avoids, or a device driver's close) cannot run Python any more,
+# the reader thread of these signals included; faulthandler's watchdog is a C thread that
+# needs no interpreter: it writes every thread's traceback to stderr (the node's log: where
+# it hung) and ends the process with status 1.
 TEARDOWN_LIMIT = 4.5
 #: How faulthandler's watchdog opens its report, for a supervisor reading a node's log.
 TEARDOWN_REPORT = "Timeout ("
@@ -122,16 +124,6 @@ class StopSignals:
         if count == 1 and on_stop is not _exit_at_once:
             faulthandler.dump_traceback_later(TEARDOWN_LIMIT, exit=True, file=sys.stderr)
         on_stop()
-
-    def ignore_from_now(self) -> None:
-        """Ignore the stop signals for the rest of the process: its stop is complete.
-
-        Python's finalisation puts the default action back for every signal it handles,
-        so a launcher's second SIGINT arriving during it would kill the process (exit
-        status -2) after a clean stop; an ignored signal stays ignored.
-        """
-        for number in STOP_SIGNALS:
-            signal.signal(number, signal.SIG_IGN)
 
 
 def _exit_at_once() -> None:

@@ -32,13 +32,13 @@ from fish_bringup.foxglove.server import ClientStats, FoxgloveServer
 from fish_bringup.nodes.topic_taps import TopicTaps, matching_qos, message_class
 from fish_graph import topics
 from fish_graph.events import StackEvents
-from fish_graph.node_main import run_node
+from fish_graph.node_main import ReleasedOnStop, run_node
 from fish_graph.params import declare
 from fish_sim.core import load_vehicle
 from fish_sim.core.frames import BASE_FRAME, MAP_FRAME, ODOM_FRAME
 
 
-class LiveView(StackEvents, Node):
+class LiveView(ReleasedOnStop, StackEvents, Node):
     """Serve every topic and the robot's scene to Foxglove clients."""
 
     def __init__(self) -> None:
@@ -192,10 +192,9 @@ class LiveView(StackEvents, Node):
         message.header.stamp = self.get_clock().now().to_msg()
         self._diagnostics.publish(message)
 
-    def destroy_node(self) -> None:
-        """Close the clients' connections, then destroy the node."""
+    def release(self) -> None:
+        """Close the clients' connections and the server."""
         self._server.stop()
-        return super().destroy_node()
 
 
 def main(args: Sequence[str] | None = None) -> int:

@@ -12,11 +12,11 @@ from rclpy.serialization import deserialize_message
 
 from fish_bringup.bag import RUN_METADATA, BagWriter
 from fish_bringup.nodes.topic_taps import TopicTaps, message_class
-from fish_graph.node_main import run_node
+from fish_graph.node_main import ReleasedOnStop, run_node
 from fish_graph.params import declare
 
 
-class Recorder(Node):
+class Recorder(ReleasedOnStop, Node):
     """Subscribe to the recorded topics as they appear and write every message to MCAP.
 
     The subscription of each topic takes the publishers' offered QoS into account (best
@@ -37,6 +37,7 @@ class Recorder(Node):
 
     def __init__(self) -> None:
         super().__init__("recorder")
+        self._released = False
         self._output = declare(
             self,
             "output",
@@ -174,8 +175,11 @@ class Recorder(Node):
             for scene_topic, stamp_ns, payload in self._scene.feed(topic, message):
                 self._bag.write(scene_topic, payload, log_time, stamp_ns)
 
-    def destroy_node(self) -> None:
-        """Take what is still queued, finalise the recording, then destroy the node."""
+    def release(self) -> None:
+        """Take what is still queued and finalise the recording (once)."""
+        if self._released:
+            return
+        self._released = True
         self._taps.take()
         counts = dict(self._bag.counts)
         self._bag.close({"received": self.received, "written": sum(counts.values())})
@@ -190,7 +194,6 @@ class Recorder(Node):
             f"on {len(counts)} topics to {', '.join(str(p) for p in self._bag.paths)}{lost}",
             file=sys.stderr,
         )
-        return super().destroy_node()
 
 
 def main(args: Sequence[str] | None = None) -> int:

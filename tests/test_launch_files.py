@@ -133,14 +133,15 @@ def test_each_loop_node_waits_for_the_progress_of_the_nodes_of_the_run_it_depend
         "gait_generator",
         "depth_controller",
     }
-    assert inputs["recorder"] == ("/sim/odom", "/servo_command", "/gait_state")
+    assert inputs["recorder"][:3] == ("/sim/odom", "/servo_command", "/gait_state")
     progress = {
         name: [t for t in topics if t.endswith("/lockstep_progress")]
         for name, topics in inputs.items()
     }
-    # The gait generator waits for the controller that runs, not for an absent one.
+    # The gait generator waits for the controller that runs, not for an absent one; the
+    # recorder for every node that reports, so that it records their progress from tick 0.
     assert progress == {
-        "recorder": [],
+        "recorder": ["/pdcr4010_driver/lockstep_progress", "/depth_controller/lockstep_progress"],
         "simulator": [],
         "pdcr4010_driver": [],
         "gait_generator": ["/depth_controller/lockstep_progress"],

@@ -107,7 +107,8 @@ def loop_inputs(nodes: list[str]) -> dict[str, tuple[str, ...]]:
     """Return what each loop node of a run must hear before the first tick, by node.
 
     :data:`LOOP_INPUTS`, and the ``<node>/lockstep_progress`` of each node it waits for in
-    this run: a controller its driver, the gait generator the controllers that run.
+    this run: a controller its driver, the gait generator the controllers that run, and the
+    recorder every node that reports (it records their progress from the first tick).
     """
     controllers = [name for name in LOCKSTEP_SOURCES if name in nodes]
     navigation = SETPOINT_SOURCE in nodes
@@ -118,6 +119,7 @@ def loop_inputs(nodes: list[str]) -> dict[str, tuple[str, ...]]:
     waits_for["gait_generator"] = controllers
     waits_for["estimator"] = list(ESTIMATOR_SOURCES)
     waits_for[SETPOINT_SOURCE] = ["estimator"]
+    waits_for["recorder"] = [name for name in PROGRESS_REPORTERS if name in nodes]
     hears = {
         name: LOOP_INPUTS[name] + ((SETPOINT_TOPICS[name],) if navigation else ())
         for name in controllers

@@ -175,6 +175,47 @@ def test_reversing_the_tail_wave_keeps_lighthills_thrust_and_wastes_more():
     assert runs[1.0][1] > runs[-1.0][1]
 
 
+def _cruise_speed(vehicle, caudal_sign):
+    """Forward speed, m/s, over 8-12 s of the 24/36 deg gait from rest (full model, fins 0)."""
+    model = make_model("full", vehicle)
+    result = simulate(model, model.initial_state(), 12.0, _tail_gait(caudal_sign))
+    last = result.t > 8.0
+    start, end = result.positions[last][[0, -1], 0]
+    return (end - start) / (result.t[last][-1] - result.t[last][0])
+
+
+# Caudal sign of each wave direction (the stack's joints, DYNAMICS.md "The sign, settled").
+TAILWARD, HEADWARD = -1.0, 1.0
+
+
+@pytest.mark.parametrize("foil_lift", ["post_stall", "reversible"])
+def test_a_wave_toward_the_head_reverses_the_thrust_of_the_quasi_steady_fin(foil_lift):
+    """Where the caudal force sees the fin's angle of attack, the wave's direction is thrust's.
+
+    Toward the tail the fin feathers (its pitch takes away from the angle the heave makes),
+    toward the head it pitches into the flow: its lift then points backward.
+    """
+    vehicle = load_vehicle(
+        overrides={"options.caudal_model": "quasi_steady", "options.foil_lift": foil_lift}
+    )
+    assert _cruise_speed(vehicle, TAILWARD) > 0.1
+    assert _cruise_speed(vehicle, HEADWARD) < 0.0
+
+
+@pytest.mark.parametrize("foil_lift", ["post_stall", "reversible"])
+def test_under_lighthill_a_wave_toward_the_head_swims_slower_not_backward(foil_lift):
+    """Lighthill's reactive thrust does not see the wave's direction; its waste does.
+
+    At equal amplitudes of the edge's heave and slope the mean thrust m/2 <h_t^2 - U^2 h_x^2>
+    is the same both ways (see the test above on the paper's laws), and the wave toward the
+    head sheds more energy (m/2 <w^2> U): the default vehicle swims that way, slower.
+    """
+    vehicle = load_vehicle(overrides={"options.foil_lift": foil_lift})
+    assert vehicle.caudal_model == "lighthill"
+    tailward, headward = _cruise_speed(vehicle, TAILWARD), _cruise_speed(vehicle, HEADWARD)
+    assert 0.0 < headward < tailward
+
+
 @pytest.mark.slow
 def test_compiled_step_equals_numpy():
     model = make_model("full", VEHICLE)

@@ -333,23 +333,23 @@ run_node(HangsInTeardown)
 
 @pytest.mark.slow
 def test_a_stopped_node_ends_without_waiting_for_its_ros_teardown(ros, env, domain_id, tmp_path):
-    """The stop releases the node's own resources and never enters the DDS teardown.
+    """The stop releases the node's own resources and never enters rclpy's teardown.
 
     Deleting Fast DDS readers and writers while peers leave can deadlock (fish_graph.
-    node_main); a node whose ``destroy_node`` would hang must still stop at once with
-    status 0, its resources released, and no watchdog report.
+    node_main); a node whose ``destroy_node`` would hang must still stop with status 0, its
+    resources released, no watchdog report, and leave the graph at once (its participant
+    destroyed outside the interpreter), not when its lease runs out 20 s later.
     """
     script = tmp_path / "hangs_in_teardown.py"
     script.write_text(HANGS_IN_TEARDOWN)
-    with process_group(env, tmp_path) as group:
+    with process_group(env, tmp_path) as group, graph_probe(domain_id) as probe:
         process = group.start("hangs", [sys.executable, str(script)])
-        deadline = time.monotonic() + 60.0
-        while "spinning" not in group.log("hangs") and time.monotonic() < deadline:
-            assert process.poll() is None, group.log("hangs")
-            time.sleep(0.05)
-        assert "spinning" in group.log("hangs"), group.log("hangs")
+        assert probe.wait_for_node("/hangs_in_teardown", timeout=60.0), group.log("hangs")
+        assert probe.spin_until(lambda: "spinning" in group.log("hangs"), timeout=60.0)
         # A hung teardown would be ended by the watchdog, with status 1.
         assert group.interrupt("hangs", timeout=30.0) == 0, group.log("hangs")
         log = group.log("hangs")
         assert "released" in log, log
         assert stop_signals.TEARDOWN_REPORT not in log and "Traceback" not in log, log
+        assert process.poll() == 0
+        assert probe.spin_until(lambda: "/hangs_in_teardown" not in probe.node_names(), 10.0)

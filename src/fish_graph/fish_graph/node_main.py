@@ -17,15 +17,19 @@ and ends the spin; a signal during construction makes the next rclpy call fail o
 invalid context, which is then a clean stop too. A third signal ends a node that hangs in
 its teardown at once (status 1), so a stop can always be forced.
 
-A stopped node's process ends without destroying its ROS entities: the node closes its own
-files, ports and servers (:class:`ReleasedOnStop`), and the operating system takes its DDS
-participant, sockets and shared memory with the process. Deleting a Fast DDS reader or
+A stopped node's teardown never holds the interpreter. The node closes its own files, ports
+and servers (:class:`ReleasedOnStop`); then its rcl node is finalised from a thread of
+its own, outside the interpreter (through ctypes), which destroys the node's DDS participant
+and so tells its peers at once that it left; the process then ends (``os._exit``), waiting
+for that teardown :data:`MIDDLEWARE_TEARDOWN_LIMIT` at most. Deleting a Fast DDS reader or
 writer while a peer leaves can deadlock (eProsima/Fast-DDS#6193, #6502), and at a stop every
 peer is leaving: 2 of 200 stops of the whole graph under two busy loops hung there, in
-``Node.destroy_node``, holding the interpreter. The cost is that peers which stay (the ros2
-daemon, Foxglove) see the node go when its participant's lease runs out (20 s by Fast DDS's
-default), not at once; the next participant on the domain removes the stale shared-memory
-segments.
+rclpy's ``Node.destroy_node``, holding the interpreter, until the watchdog of
+:mod:`fish_graph.stop_signals` ended them (status 1). A teardown that hangs now is left
+behind: the operating system takes the participant, its sockets and its shared memory with
+the process (the next participant on the domain removes the stale segments), and peers see
+it go when its lease runs out (20 s by Fast DDS's default). The one deletion still under the
+interpreter is the ``/rosout`` writer's, in the context's shutdown.
 """
 
 from __future__ import annotations
@@ -34,6 +38,7 @@ import ctypes
 import os
 import signal
 import sys
+import threading
 from typing import TYPE_CHECKING, Callable, NoReturn, Sequence
 
 import rclpy
@@ -48,6 +53,9 @@ from fish_graph import stop_signals
 # node outlives the process that started it.
 SUPERVISOR_ENV = "FISH_SUPERVISOR_PID"
 PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
+#: s a stopped node's middleware teardown may take before its process ends without it
+#: (idle here: 0.02 s); well inside stop_signals.TEARDOWN_LIMIT.
+MIDDLEWARE_TEARDOWN_LIMIT = 2.0
 
 if TYPE_CHECKING:
     # For the checker the mixin is a node; at run time it has no base.
@@ -60,9 +68,9 @@ class ReleasedOnStop(_NodeBase):
     """Node mixin (``class N(ReleasedOnStop, Node)``): what it holds besides ROS entities.
 
     A node with files, serial ports or servers to close defines :meth:`release`.
-    :func:`run_node` calls it when the node stops, once the context is shut down, and then
-    ends the process without destroying the node (see the module docstring); a node used
-    in-process is released by ``destroy_node``.
+    :func:`run_node` calls it when the node stops, once the context is shut down, before
+    the node leaves the graph (see the module docstring); a node used in-process is released
+    by ``destroy_node``.
     """
 
     def release(self) -> None:
@@ -171,7 +179,48 @@ def run_node(node_factory: Callable[[], Node], args: Sequence[str] | None = None
         except Exception as error:
             print(f"[fatal] while stopping: {type(error).__name__}: {error}", file=sys.stderr)
             status = 1
+    if node is not None:
+        _leave_the_graph(node)
     _end_process(status)
+
+
+def call_outside_the_interpreter(
+    function: Callable[..., int], *args: object, limit: float
+) -> int | None:
+    """Call the C ``function`` from a thread of its own; wait ``limit`` s for it at most.
+
+    A ctypes call releases the interpreter while it runs, so a call that never returns
+    holds up nothing but its thread (a daemon: the process does not wait for it).
+
+    Returns
+    -------
+    int or None
+        What the function returned, or None if it had not returned in time.
+    """
+    returned: list[int] = []
+    thread = threading.Thread(
+        target=lambda: returned.append(function(*args)), name="teardown", daemon=True
+    )
+    thread.start()
+    thread.join(limit)
+    return returned[0] if returned else None
+
+
+def _leave_the_graph(node: Node) -> None:
+    """Finalise the rcl node outside the interpreter (see the module docstring)."""
+    rcl = ctypes.CDLL("librcl.so")  # the library rclpy itself loaded
+    rcl.rcl_node_fini.argtypes = [ctypes.c_void_p]
+    rcl.rcl_node_fini.restype = ctypes.c_int
+    # rclpy's own object still points at the finalised node: the process ends next.
+    returned = call_outside_the_interpreter(
+        rcl.rcl_node_fini, node.handle.pointer, limit=MIDDLEWARE_TEARDOWN_LIMIT
+    )
+    if returned is None:
+        print(
+            f"[shutdown] the middleware's teardown did not finish in "
+            f"{MIDDLEWARE_TEARDOWN_LIMIT:g} s; ending without it",
+            file=sys.stderr,
+        )
 
 
 def _end_process(status: int) -> NoReturn:

@@ -227,7 +227,8 @@ class PathFollower(Node):
         self._goal = goal
         self._goal_started = self.get_clock().now().nanoseconds * 1e-9
         self._finished = Future()
-        self.get_logger().info(f"following {len(request.waypoints)} waypoints")
+        count = len(request.waypoints)
+        self.get_logger().info(f"following {count} waypoint{'' if count == 1 else 's'}")
         result = await self._finished
         return result
 

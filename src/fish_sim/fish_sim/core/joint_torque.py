@@ -190,7 +190,7 @@ class JointTorque:
         foils = values[:, 52:76].reshape(batch, NUM_JOINTS, 6)
         edge = values[:, 76:].reshape(batch, NUM_JOINTS, 2)
 
-        twist = xp.einsum("bij,bj->bi", terms.inverse, flat[:, MOMENTUM] - terms.shape_momentum)
+        twist = self._model.shape_twist(flat, terms, xp)
         velocities = xp.concatenate([twist, rates], axis=1)
         momenta = (velocities @ self._kinetic_times).reshape(batch, -1, _VELOCITIES)  # M_n z
         energies = 0.5 * xp.einsum("bnj,bj->bn", momenta, velocities)
@@ -221,8 +221,8 @@ class JointTorque:
 
     def _foil_forces(self, twist: Any, terms: Any, xp: Any) -> Any:
         """Return the foils' (chord, normal) forces, (B, 6), as the body rates compute them."""
-        velocities = xp.einsum("bij,bj->bi", terms.foil_in, twist) + terms.foil_offset
-        return self._model._foils.forces(velocities.reshape(-1, 3, 2), xp=xp).reshape(-1, 6)
+        flow = self._model.foil_flow(twist, terms, xp)
+        return self._model._foils.forces(flow, xp=xp).reshape(-1, 6)
 
 
 def mechanical_power(torque: Any, rates: Any, xp: Any = np) -> Any:

@@ -700,11 +700,11 @@ class FullModel(BodyModel):
         """
         if terms is None:
             terms = self.shape_terms(flat[:, SHAPE], xp)
-        twist = self._shape_twist(flat, terms, xp)
+        twist = self.shape_twist(flat, terms, xp)
         rotation = rotation_from_quaternion(flat[:, QUATERNION])
         gravity_dir = -rotation[:, 2, :]  # Gamma = R^T (0, 0, -1)
 
-        foil_forces = self._foils.forces(self._foil_flow(twist, terms, xp), xp=xp)
+        foil_forces = self._foils.forces(self.foil_flow(twist, terms, xp), xp=xp)
         external = (
             xp.einsum("bi,bij->bj", foil_forces.reshape(-1, 6), terms.foil_out)
             + xp.einsum("bij,bj->bi", terms.gravity, gravity_dir)
@@ -725,15 +725,15 @@ class FullModel(BodyModel):
         traced.
         """
         terms = self.shape_terms(flat[:, SHAPE], xp)
-        return self._foil_flow(self._shape_twist(flat, terms, xp), terms, xp)
+        return self.foil_flow(self.shape_twist(flat, terms, xp), terms, xp)
 
     @staticmethod
-    def _shape_twist(flat: Any, terms: Any, xp: Any) -> Any:
+    def shape_twist(flat: Any, terms: Any, xp: Any) -> Any:
         """Return the body twist (B, 6) of flat states whose shape terms are ``terms``."""
         return xp.einsum("bij,bj->bi", terms.inverse, flat[:, MOMENTUM] - terms.shape_momentum)
 
     @staticmethod
-    def _foil_flow(twist: Any, terms: Any, xp: Any) -> Any:
+    def foil_flow(twist: Any, terms: Any, xp: Any) -> Any:
         """Return the foils' (v_c, v_n) relative to the water, (B, 3, 2), at twist."""
         velocities = xp.einsum("bij,bj->bi", terms.foil_in, twist) + terms.foil_offset
         return velocities.reshape(-1, 3, 2)

@@ -27,11 +27,12 @@ if TYPE_CHECKING:
     from rclpy.qos import QoSProfile
     from rclpy.subscription import Subscription
 
-    # The mixin's methods call the node class's own: for the checker it is a node (the
-    # lifecycle one, which has both publishers' factories); at run time it has no base.
-    _NodeBase = LifecycleNode
+    # The base of the stack's node mixins (here and fish_graph.node_main): their methods
+    # call the node class's own, so for the checker a mixin is a node (the lifecycle one,
+    # which has both publishers' factories); at run time it has no base.
+    NodeMixinBase = LifecycleNode
 else:
-    _NodeBase = object
+    NodeMixinBase = object
 
 PUBLISHER_EVENTS = PublisherEventCallbacks(use_default_callbacks=False)
 
@@ -63,7 +64,7 @@ def subscription_events(node: Node, topic: str) -> SubscriptionEventCallbacks:
     return SubscriptionEventCallbacks(incompatible_qos=warn, use_default_callbacks=False)
 
 
-class StackEvents(_NodeBase):
+class StackEvents(NodeMixinBase):
     """Node mixin: the stack's QoS-event handlers by default (``class N(StackEvents, Node)``).
 
     ``create_publisher`` and a lifecycle node's ``create_lifecycle_publisher`` (which calls

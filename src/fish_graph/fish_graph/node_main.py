@@ -39,7 +39,7 @@ import os
 import signal
 import sys
 import threading
-from typing import TYPE_CHECKING, Callable, NoReturn, Sequence
+from typing import Callable, NoReturn, Sequence
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -47,6 +47,7 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 from fish_graph import stop_signals
+from fish_graph.events import NodeMixinBase
 
 # Set by a supervisor (``fish run --ros``, or ``ros2 launch`` through the project's launch
 # files) to its process id: the node then stops when its parent dies, however it dies, so no
@@ -57,14 +58,8 @@ PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
 #: (idle here: 0.02 s); well inside stop_signals.TEARDOWN_LIMIT.
 MIDDLEWARE_TEARDOWN_LIMIT = 2.0
 
-if TYPE_CHECKING:
-    # For the checker the mixin is a node; at run time it has no base.
-    _NodeBase = Node
-else:
-    _NodeBase = object
 
-
-class ReleasedOnStop(_NodeBase):
+class ReleasedOnStop(NodeMixinBase):
     """Node mixin (``class N(ReleasedOnStop, Node)``): what it holds besides ROS entities.
 
     A node with files, serial ports or servers to close defines :meth:`release`.
@@ -208,7 +203,11 @@ def call_outside_the_interpreter(
 
 def _leave_the_graph(node: Node) -> None:
     """Finalise the rcl node outside the interpreter (see the module docstring)."""
-    rcl = ctypes.CDLL("librcl.so")  # the library rclpy itself loaded
+    try:
+        rcl = ctypes.CDLL("librcl.so")  # the library rclpy itself loaded
+    except OSError as error:  # an rclpy built otherwise: the process ends without it
+        print(f"[shutdown] middleware teardown skipped: {error}", file=sys.stderr)
+        return
     rcl.rcl_node_fini.argtypes = [ctypes.c_void_p]
     rcl.rcl_node_fini.restype = ctypes.c_int
     # rclpy's own object still points at the finalised node: the process ends next.

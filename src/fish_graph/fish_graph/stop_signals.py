@@ -152,7 +152,8 @@ def run(module: str) -> int:
     """Catch the stop signals, then import ``module`` and return its ``main()``'s status.
 
     A node's executable calls this and nothing else, so nothing heavy is imported before
-    the signals are caught.
+    the signals are caught. A node's ``main()`` (``fish_graph.node_main.run_node``) ends
+    the process itself; the status is returned for a module whose ``main()`` returns.
     """
     install()
     status: int = importlib.import_module(module).main()
